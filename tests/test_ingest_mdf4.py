@@ -405,3 +405,29 @@ def test_to_registry_dtype_refuses_lossy_casts():
         to_registry_dtype(np.array([1e39]), "float32")
     out = to_registry_dtype(np.array([np.nan, 1.0]), "float32")
     assert out.dtype == np.float32 and np.isnan(out[0])
+
+
+@pytest.mark.parametrize("fragment_bytes", [64, 1000, 4096])
+def test_a_read_in_fragments_is_the_read_of_the_whole_block(tmp_path, mdf4_dir, monkeypatch,
+                                                            fragment_bytes):
+    from brake_campaign.ingest import mdf4 as mdf4_module
+
+    rng = np.random.default_rng(5)
+    ours = _write(tmp_path / "a.mf4", {"p_bmc": rng.normal(size=5001),
+                                       "abs_iv_fl": (rng.random(5001) > 0.5).astype(np.uint8),
+                                       "s_susp_fl": rng.normal(size=5001)},
+                  time_s=np.arange(5001) / 2000.0)
+    files = {ours: cmap({"p_bmc": ("p_bmc_bar", "bar"), "abs_iv_fl": ("abs_iv_fl", ""),
+                         "s_susp_fl": ("s_susp_fl_m", "m")}),
+             mdf4_dir / "Vector_DataList_Deflate.mf4": cmap({
+                 "Sine data": ("a_x_body_mps2", "m/s^2"), "Sawtooth data": ("p_bmc_bar", "bar")})}
+    for path, channel_map in files.items():
+        monkeypatch.setattr(mdf4_module, "READ_FRAGMENT_BYTES", 1 << 30)
+        whole = read_mdf4(path, channel_map)
+        monkeypatch.setattr(mdf4_module, "READ_FRAGMENT_BYTES", fragment_bytes)
+        parts = read_mdf4(path, channel_map)
+        assert list(parts.channels) == list(whole.channels)
+        for name, ch in whole.channels.items():
+            np.testing.assert_array_equal(parts[name].time_s, ch.time_s)
+            np.testing.assert_array_equal(parts[name].values, ch.values)
+            assert parts[name].values.dtype == ch.values.dtype
