@@ -1,6 +1,7 @@
 """End to end: an analytic example campaign through ingestion into the warehouse."""
 
 import hashlib
+import threading
 
 import numpy as np
 import pandas as pd
@@ -134,3 +135,59 @@ def test_failures_are_reported_in_the_order_autobox_rim_can(example, tmp_path):
     mf4 = run / "autobox.mf4"
     mf4.write_bytes(mf4.read_bytes()[: mf4.stat().st_size // 2])
     assert failing_file() == "runs/r001/autobox.mf4"
+
+
+def test_a_store_that_fails_fails_its_run_and_the_others_go_on(example, tmp_path, monkeypatch):
+    # the signals are stored in a thread while the next run is read: a failed write must
+    # still fail its own run, leave none of its data, and not stop the others
+    from brake_campaign.errors import WarehouseError
+    from brake_campaign.warehouse import WarehouseWriter
+
+    root, _ = example
+    write = WarehouseWriter.write_signals
+    stored_in = []
+
+    def flaky(self, campaign_id, run_id, time_s, channels):
+        stored_in.append(threading.current_thread().name)
+        if run_id == "r002":
+            raise WarehouseError("disk full (test)")
+        return write(self, campaign_id, run_id, time_s, channels)
+
+    monkeypatch.setattr(WarehouseWriter, "write_signals", flaky)
+    progress = []
+    result = run_campaign(root, tmp_path / "wh", process=True,
+                          progress=lambda run_id, status, done, total:
+                          progress.append((run_id, status, done, total)))
+    assert all(name.startswith("brake-campaign-store") for name in stored_in)
+    assert [o.run_id for o in result.outcomes] == ["r001", "r002", "r003", "r004"]
+    assert progress == [("r001", "ok", 1, 4), ("r002", "failed", 2, 4), ("r003", "ok", 3, 4),
+                        ("r004", "ok", 4, 4)]
+    assert "disk full (test)" in result.outcomes[1].error
+    wh = open_warehouse(tmp_path / "wh")
+    runs = wh.runs.set_index("run_id")
+    assert runs.loc["r002", "ingest_status"] == "failed"
+    assert (runs.loc[["r001", "r003", "r004"], "ingest_status"] == "ok").all()
+    # the processed runs carry their file hashes (computed beside the parse) and the
+    # ingest row of the log comes before the process row
+    assert runs.loc["r003", "autobox_sha256"] == sha256_file(root / "runs/r003/autobox.mf4")
+    log = wh.ingest_log
+    assert list(log[log["run_id"] == "r003"]["step"]) == ["ingest", "process"]
+    with pytest.raises(Exception, match="no signals"):
+        wh.signals("r002")
+    writer = WarehouseWriter(tmp_path / "wh")
+    assert not writer.derived_path(result.campaign_id, "r002").exists()
+    assert len(wh.signals("r004")) > 0
+
+
+def test_do_run_returns_once_the_signals_are_on_disk(example, tmp_path):
+    from brake_campaign.pipeline.campaign import do_run
+    from brake_campaign.warehouse import WarehouseWriter
+
+    root, _ = example
+    writer = WarehouseWriter(tmp_path / "wh")
+    ctx = load_context(root)
+    outcome = do_run(ctx, "r001", writer, process=False)
+    assert outcome.status == "ok" and [r["step"] for r in outcome.log] == ["ingest"]
+    assert writer.signals_path(ctx.campaign_id, "r001").is_file()
+    assert outcome.fields["rim_sha256"] == sha256_file(root / "runs/r001/rim.csv")
+    assert outcome.log[0]["duration_s"] > 0

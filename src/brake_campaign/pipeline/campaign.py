@@ -5,13 +5,21 @@ warehouse root alone, so a process pool or a Dask worker can run it; it writes t
 signal tables and returns the run's row, events and log rows. :func:`run_campaign` gathers
 the rows and writes the campaign's runs, events and log tables. A failing run is recorded with
 its reason and the others go on; raw files are only ever read.
+
+Two threads beside the run loop take the work that releases the GIL: one hashes a run's files
+while the run is parsed, the other stores a run's signals (Parquet encoding, zstd, fsync)
+while the run is processed or, in :func:`run_campaign`, while the next run is read. At most one
+store is pending, so a campaign holds at most two runs' signals at a time; a run counts as done
+only once its files are on disk, and a store that fails fails its run.
 """
 
 from __future__ import annotations
 
 import time
 import warnings as _warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from os import PathLike
@@ -67,35 +75,103 @@ def _log_row(run_id: str, step: str, status: str, seconds: float, error: str = "
             "duration_s": seconds, "error": error, "file": file}
 
 
+@dataclass
+class Helpers:
+    """The two background threads of a run loop (see the module docs)."""
+
+    hashing: ThreadPoolExecutor
+    storing: ThreadPoolExecutor
+
+
+@contextmanager
+def helper_threads() -> Iterator[Helpers]:
+    """The background threads for :func:`start_run`; leaving the block waits for their work."""
+    with (ThreadPoolExecutor(1, thread_name_prefix="brake-campaign-hash") as hashing,
+          ThreadPoolExecutor(1, thread_name_prefix="brake-campaign-store") as storing):
+        yield Helpers(hashing, storing)
+
+
+@dataclass
+class RunInFlight:
+    """A run whose signals may still be being stored (:func:`start_run`, :func:`finish_run`)."""
+
+    campaign_id: str
+    outcome: RunOutcome
+    hashes: Future | None
+    stored: Future | None
+    started: float
+
+
 def do_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter, *,
            process: bool = True, process_options: ProcessOptions | None = None) -> RunOutcome:
     """Ingest (and process) one run and store its signals; never raises for bad data.
 
     ``process_options`` (from the pipeline config) are handed to the process step as
-    ``options=``; None leaves the step's defaults.
+    ``options=``; None leaves the step's defaults. Returns once the run's files are on disk.
     """
+    with helper_threads() as helpers:
+        return finish_run(start_run(ctx, run_id, writer, helpers, process=process,
+                                    process_options=process_options), writer)
+
+
+def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter, helpers: Helpers, *,
+              process: bool = True, process_options: ProcessOptions | None = None
+              ) -> RunInFlight:
+    """:func:`do_run` up to the store of the run's signals, which goes on in ``helpers``;
+    :func:`finish_run` waits for it and gives the outcome."""
     cid = ctx.campaign_id
-    fields: dict[str, object] = dict(input_hashes(ctx, run_id)) if run_id in ctx.layout.runs \
-        else {}
+    hashes = helpers.hashing.submit(input_hashes, ctx, run_id) if run_id in ctx.layout.runs \
+        else None
     t0 = time.perf_counter()
+    fields: dict[str, object] = {}
     try:
         sig = ingest_run(ctx, run_id)
     except RunFailure as err:
         writer.remove_run_data(cid, run_id)
         fields.update(ingest_status="failed", ingest_error=str(err), ingest_warnings="")
-        return RunOutcome(run_id, "failed", fields,
-                          log=[_log_row(run_id, "ingest", "failed", time.perf_counter() - t0,
-                                        str(err), err.file)])
-    writer.write_signals(cid, run_id, sig.time_s, sig.channels)
+        outcome = RunOutcome(run_id, "failed", fields,
+                             log=[_log_row(run_id, "ingest", "failed",
+                                           time.perf_counter() - t0, str(err), err.file)])
+        return RunInFlight(cid, outcome, hashes, None, t0)
+    stored = helpers.storing.submit(_store_signals, writer, cid, run_id, sig.time_s,
+                                    sig.channels)
     fields.update(sig.fields)
     fields.update(ingest_status="ok", ingest_error="", ingest_warnings="\n".join(sig.warnings))
-    outcome = RunOutcome(run_id, "ok", fields,
-                         log=[_log_row(run_id, "ingest", "ok", time.perf_counter() - t0)])
+    outcome = RunOutcome(run_id, "ok", fields, log=[])
     if process:
         from .process_step import process_signals
 
         process_signals(ctx, run_id, sig, writer, outcome, options=process_options)
+    return RunInFlight(cid, outcome, hashes, stored, t0)
+
+
+def _store_signals(writer: WarehouseWriter, campaign_id: str, run_id: str, time_s: np.ndarray,
+                   channels: dict[str, np.ndarray]) -> float:
+    """Write a run's signals table; returns when it was on disk (``perf_counter``)."""
+    writer.write_signals(campaign_id, run_id, time_s, channels)
+    return time.perf_counter()
+
+
+def finish_run(run: RunInFlight, writer: WarehouseWriter) -> RunOutcome:
+    """Wait for a run's hashes and signals store; a store that failed fails the run."""
+    outcome = run.outcome
+    hashes = run.hashes.result() if run.hashes is not None else {}
+    outcome.fields = {**hashes, **outcome.fields}
+    if run.stored is None:
+        return outcome
+    try:
+        done = run.stored.result()
+    except BaseException:  # as a write in the loop would: raised, and no partial run is kept
+        writer.remove_run_data(run.campaign_id, outcome.run_id)
+        raise
+    outcome.log.insert(0, _log_row(outcome.run_id, "ingest", "ok", done - run.started))
     return outcome
+
+
+def _defect(run_id: str, err: BrakeCampaignError) -> RunOutcome:
+    """A run stopped by an error outside the recording of bad data (a defect of ours)."""
+    return RunOutcome(run_id, "failed", {"ingest_status": "failed", "ingest_error": str(err)},
+                      log=[_log_row(run_id, "ingest", "failed", 0.0, str(err))])
 
 
 def runsheet_fields(ctx: CampaignContext) -> pd.DataFrame:
@@ -126,24 +202,41 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
     for key in ctx.layout.problems:  # rows whose id was unusable still get reported
         if key not in ctx.layout.runs:
             run_ids.append(key)
-    outcomes = []
-    for run_id in run_ids:
-        if run_id not in ctx.layout.runs:
-            msg = "; ".join(ctx.layout.problems[run_id])
-            outcome = RunOutcome(run_id, "failed",
-                                 {"ingest_status": "failed", "ingest_error": msg},
-                                 log=[_log_row(run_id, "ingest", "failed", 0.0, msg,
-                                               "runsheet.csv")])
-        else:
-            try:
-                outcome = do_run(ctx, run_id, writer, process=process)
-            except BrakeCampaignError as err:  # a defect of ours must still not stop the others
-                outcome = RunOutcome(run_id, "failed",
-                                     {"ingest_status": "failed", "ingest_error": str(err)},
-                                     log=[_log_row(run_id, "ingest", "failed", 0.0, str(err))])
+    outcomes: list[RunOutcome] = []
+
+    def done(outcome: RunOutcome) -> None:
         outcomes.append(outcome)
         if progress is not None:
-            progress(run_id, outcome.status, len(outcomes), len(run_ids))
+            progress(outcome.run_id, outcome.status, len(outcomes), len(run_ids))
+
+    def settle(run: RunInFlight) -> None:
+        try:
+            done(finish_run(run, writer))
+        except BrakeCampaignError as err:  # a store that failed: the run fails, the rest go on
+            done(_defect(run.outcome.run_id, err))
+
+    pending: RunInFlight | None = None  # the previous run, stored while this one is read
+    with helper_threads() as helpers:
+        for run_id in run_ids:
+            run: RunInFlight | None = None
+            if run_id not in ctx.layout.runs:
+                msg = "; ".join(ctx.layout.problems[run_id])
+                outcome = RunOutcome(run_id, "failed",
+                                     {"ingest_status": "failed", "ingest_error": msg},
+                                     log=[_log_row(run_id, "ingest", "failed", 0.0, msg,
+                                                   "runsheet.csv")])
+            else:
+                try:
+                    run = start_run(ctx, run_id, writer, helpers, process=process)
+                except BrakeCampaignError as err:  # a defect of ours must not stop the others
+                    outcome = _defect(run_id, err)
+            if pending is not None:
+                settle(pending)
+            pending = run
+            if run is None:
+                done(outcome)
+        if pending is not None:
+            settle(pending)
     runs = assemble_runs(sheet, outcomes)
     write_campaign_tables(writer, ctx.campaign_id, runs, outcomes)
     return CampaignResult(ctx.campaign_id, runs, outcomes, ctx.notes, ctx.config)
