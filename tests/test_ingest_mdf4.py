@@ -405,6 +405,13 @@ def test_to_registry_dtype_refuses_lossy_casts():
         to_registry_dtype(np.array([1e39]), "float32")
     out = to_registry_dtype(np.array([np.nan, 1.0]), "float32")
     assert out.dtype == np.float32 and np.isnan(out[0])
+    # a cast that cannot lose anything is no copy and no check
+    f32 = np.array([np.nan, 3.5], dtype=np.float32)
+    assert to_registry_dtype(f32, "float32") is f32
+    np.testing.assert_array_equal(to_registry_dtype(np.array([-300, 7], dtype=np.int16),
+                                                    "float32"), [-300.0, 7.0])
+    with pytest.raises(SignalError, match=r"expected 0\.\.255"):
+        to_registry_dtype(np.array([300], dtype=np.uint16), "uint8")
 
 
 @pytest.mark.parametrize("fragment_bytes", [64, 1000, 4096])

@@ -112,6 +112,8 @@ def to_registry_dtype(values: np.ndarray, dtype: str, *, file: str | PathLike[st
     """
     target = np.dtype(dtype)
     values = np.asarray(values)
+    if np.can_cast(values.dtype, target, "safe"):  # nothing to lose: float32 stays float32,
+        return values.astype(target, copy=False)  # uint8 bits stay uint8, int16 -> float32
     if target.kind == "f":
         finite = values[np.isfinite(values)] if values.dtype.kind == "f" else values
         limit = np.finfo(target).max
