@@ -6,7 +6,10 @@ interleaved and best of ``--repeat`` (the machine is shared):
 
 * ``full``: the whole ingest, ``run_campaign(process=False)``: hash the three files of every
   run, read MDF4 + rim CSV + CAN ASC, align the rim by the sync pulses, resample onto the
-  2 kHz grid, write the signals tables; runs table and log at the end;
+  2 kHz grid, write the signals tables; runs table and log at the end. The hashing and the
+  store of a run's signals run in threads beside the parse (the store of run i while run
+  i + 1 is read), so this method uses up to two cores; the CPU column (every thread's time)
+  shows what it costs beside the wall time;
 * ``autobox``: ``read_mdf4`` + ``write_signals`` of the Autobox channels alone, the part the
   references also do;
 * ``asammdf``: ``MDF(path).export("parquet", filename=...)`` of each Autobox file;
@@ -160,10 +163,11 @@ def method_pyarrow_defaults(tables: list[pa.Table], out: Path) -> None:
         pq.write_table(table, out / f"run{i}.parquet")
 
 
-def _timed(fn, *args) -> float:
-    t0 = time.perf_counter()
+def _timed(fn, *args) -> tuple[float, float]:
+    """(wall time, CPU time of every thread of this process) of ``fn(*args)`` [s]."""
+    t0, c0 = time.perf_counter(), time.process_time()
     fn(*args)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def _vm_hwm_mib() -> float:
@@ -244,11 +248,14 @@ def main() -> None:
                    "floor": method_floor, "floor_autobox": method_floor,
                    "pyarrow_defaults": method_pyarrow_defaults}
         best = dict.fromkeys(methods, np.inf)
+        cpu = dict.fromkeys(methods, np.inf)  # CPU time of the best (wall) repetition
         for i in range(args.repeat):
             for name, method in methods.items():
                 data = inputs[name]()
                 out = work / f"out_{name}_{i}"
-                best[name] = min(best[name], _timed(method, data, out))
+                wall, cpu_s = _timed(method, data, out)
+                if wall < best[name]:
+                    best[name], cpu[name] = wall, cpu_s
                 del data
                 shutil.rmtree(out, ignore_errors=True)
 
@@ -266,10 +273,10 @@ def main() -> None:
                   "floor": "floor: bare write of the ingest's tables",
                   "floor_autobox": "floor: bare write of the Autobox tables",
                   "pyarrow_defaults": "pyarrow defaults, asammdf's arrays (no floor)"}
-        print(f"\n{'method':46s} {'best s':>7s} {'Msamples/s':>10s} {'peak RSS':>9s} "
-              f"{'- interp.':>9s} {'- warm':>7s}  [MiB]")
+        print(f"\n{'method':46s} {'best s':>7s} {'CPU s':>6s} {'Msamples/s':>10s} "
+              f"{'peak RSS':>9s} {'- interp.':>9s} {'- warm':>7s}  [MiB]")
         for name in methods:
-            line = (f"{labels[name]:46s} {best[name]:7.2f} "
+            line = (f"{labels[name]:46s} {best[name]:7.2f} {cpu[name]:6.2f} "
                     f"{n[name] / best[name] / 1e6:10.1f}")
             if name in peaks:
                 p = peaks[name]
@@ -283,7 +290,9 @@ def main() -> None:
         print("\ngoals (issue: >= 2x asammdf's export, <= 2x the floor, peak < interpreter + "
               "3 x largest raw run)")
         print(f"full ingest:  {rate('full') / rate('asammdf'):.2f}x asammdf's rate, "
-              f"{best['full'] / best['floor']:.2f}x the floor's time (same output)")
+              f"{best['full'] / best['floor']:.2f}x the floor's time (same output); "
+              f"on CPU time {cpu['full'] / cpu['floor']:.2f}x the floor's (its store and "
+              "hashing threads run beside the parse)")
         print(f"Autobox path: {rate('autobox') / rate('asammdf'):.2f}x asammdf's rate, "
               f"{best['autobox'] / best['floor_autobox']:.2f}x the floor's time (same output)")
         p = peaks["full"]
