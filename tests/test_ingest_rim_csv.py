@@ -345,36 +345,7 @@ def test_infinite_value(tmp_path, cmap):
         read_rim_csv(rim_file(tmp_path, rows), cmap)
 
 
-def _refuse(*args, **kwargs):
-    raise rim_csv.pa.ArrowInvalid("refused (test)")
-
-
-def test_pyarrow_parse_is_the_pandas_parse(tmp_path, cmap, monkeypatch):
-    rng = np.random.default_rng(3)
-    rows = [f"{i / 2500:.4f};" + ";".join(f"{v:.3f}" for v in rng.uniform(-5e3, 5e3, 7))
-            + f";{rng.uniform(0, 5):.2f}" for i in range(400)]
-    rows = [r.replace(".", ",") for r in rows]
-    rows[17] = rows[17].replace(rows[17].split(";")[2], "NaN", 1)
-    path = rim_file(tmp_path, rows)
-    chunks = []
-    parsed_chunks = rim_csv._parsed_chunks
-    monkeypatch.setattr(rim_csv, "_parsed_chunks", lambda *a: chunks.append(1) or parsed_chunks(*a))
-    fast = read_rim_csv(path, cmap)
-    assert not chunks  # a clean file is read by pyarrow alone
-    monkeypatch.setattr(rim_csv.pa_csv, "read_csv", _refuse)
-    slow = read_rim_csv(path, cmap)
-    assert chunks and list(slow.channels) == list(fast.channels)
-    assert slow.warnings == fast.warnings and any("NaN" in w for w in fast.warnings)
-    for name, ch in fast.channels.items():
-        np.testing.assert_array_equal(slow[name].time_s, ch.time_s)
-        # both round the decimal text to float32 once (pandas through a float64 that holds
-        # every 7-digit decimal exactly enough); the angle is converted deg -> rad in float64
-        np.testing.assert_array_equal(slow[name].values, ch.values)
-        assert slow[name].values.dtype == ch.values.dtype == np.float32
-
-
 def test_parse_in_chunks_is_the_parse_of_the_whole(tmp_path, cmap, monkeypatch):
-    monkeypatch.setattr(rim_csv.pa_csv, "read_csv", _refuse)  # the pandas path, in chunks
     rows = regular_rows(50)
     rows[33] = rows[33].replace("-12,3", "NaN")
     path = rim_file(tmp_path, rows)

@@ -15,10 +15,9 @@ column-name row, a units row and semicolon-separated data rows with decimal comm
 ``Time`` is seconds on the rim's own clock since ``StartTime_UTC``; :mod:`brake_campaign.align`
 maps it onto the Autobox clock. The data block is checked and parsed without a Python loop over
 rows and without copies of the text: byte-level checks in numpy (field counts, a stray decimal
-point; :mod:`.rim_csv_text`), then pyarrow's CSV reader (``decimal_point=","``) on the checked
-rows, converting only the columns the channel map reads. Should pyarrow refuse a field,
-pandas' C parser reads the block again, :data:`CHUNK_ROWS` rows at a time, and names the line
-of the field that is not a number (a slow path taken only for a broken file).
+point; :mod:`.rim_csv_text`), then pandas' C parser, :data:`CHUNK_ROWS` rows at a time straight
+into the channels in their registry dtype (float32), so that the parse needs a few MB whatever
+the file's length.
 A row that is broken stops the read with the line number; only a last row cut short by the end
 of the file and bursts of ``NaN`` samples are recoverable (``Recording.warnings``).
 The header, column-name and units rows are parsed in :mod:`.rim_csv_header`.
@@ -32,8 +31,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.csv as pa_csv
 
 from .. import schema
 from ..channel_map import ChannelMap
@@ -125,16 +122,16 @@ def read_rim_csv(
 
     row_offsets, n_fields_warnings = _check_body(raw, body_start, len(names), body_line, ctx)
     registry = schema.channels()
-    # a column read without conversion is parsed straight into its registry dtype (float32:
-    # half the memory, rounded once from the decimal text); the others go through float64
-    dtypes = {0: np.dtype(np.float64)}
-    for col, m, conv in plan:
-        dtypes[col] = np.dtype(registry[m.canonical].dtype if conv.is_identity else np.float64)
-    parsed = _parse_columns(raw, body_start, row_offsets, names, dtypes, body_line, ctx)
+    # each chunk of rows goes straight into the channels, converted and in the registry
+    # dtype: no float64 copy of the whole table
+    time_s = np.empty(row_offsets.size)
+    values = [np.empty(row_offsets.size, dtype=registry[m.canonical].dtype) for _, m, _ in plan]
+    for first, chunk in _parsed_chunks(raw, body_start, row_offsets, names, body_line, ctx):
+        rows = slice(first, first + chunk.shape[0])
+        time_s[rows] = chunk[:, 0]
+        for (col, _, conv), out in zip(plan, values, strict=True):
+            out[rows] = conv.raw_to_scaled(chunk[:, col])
     del raw, row_offsets
-    time_s = parsed.pop(0)
-    values = [conv.raw_to_scaled(parsed.pop(col)).astype(registry[m.canonical].dtype, copy=False)
-              for col, m, conv in plan]
     warnings = n_fields_warnings + _check_time(time_s, sample_rate_hz, body_line, ctx)
 
     channels = {}
@@ -163,64 +160,6 @@ def read_rim_csv(
         metadata=meta,
         warnings=ctx.warnings + warnings,
     )
-
-
-def _parse_columns(raw: bytes, start: int, row_offsets: np.ndarray, names: list[str],
-                   dtypes: dict[int, np.dtype], first_line: int, ctx: _Context
-                   ) -> dict[int, np.ndarray]:
-    """The checked data rows at ``row_offsets`` in ``raw[start:]``: ``{column index: values}``
-    of the columns in ``dtypes`` (float32 or float64 each).
-
-    pyarrow's CSV reader parses the block in place (a zero-copy view of the bytes) and
-    converts only those columns. If it refuses a field (a text, an empty field, a space),
-    the block is parsed again by :func:`_parsed_chunks`, which accepts what pandas accepts and
-    names the line of a field that is not a number.
-    """
-    wanted = sorted(dtypes)
-    arrow_types = {str(c): pa.from_numpy_dtype(dtypes[c]) for c in wanted}
-    n_rows = row_offsets.size
-    # the block ends after the last checked row: a row cut short by the end of the file and
-    # trailing empty lines are not in it
-    stop = raw.find(b"\n", start + int(row_offsets[-1]))
-    stop = len(raw) if stop < 0 else stop
-    try:
-        table = pa_csv.read_csv(
-            pa.BufferReader(pa.py_buffer(memoryview(raw)[start:stop])),
-            read_options=pa_csv.ReadOptions(column_names=[str(i) for i in range(len(names))],
-                                            use_threads=False, block_size=stop - start + 1),
-            parse_options=pa_csv.ParseOptions(delimiter=";", quote_char=False),
-            convert_options=pa_csv.ConvertOptions(
-                column_types=arrow_types, decimal_point=",",
-                null_values=list(NAN_TOKENS), strings_can_be_null=False,
-                include_columns=[str(i) for i in wanted]),
-            memory_pool=pa.system_memory_pool())
-    except pa.ArrowInvalid:
-        table = None
-    if table is None or table.num_rows != n_rows:
-        out = {c: np.empty(n_rows, dtype=dtypes[c]) for c in wanted}
-        for first, chunk in _parsed_chunks(raw, start, row_offsets, names, first_line, ctx):
-            for c in wanted:
-                out[c][first:first + chunk.shape[0]] = chunk[:, c]
-        return out
-    out = {c: table.column(str(c)).to_numpy() for c in wanted}
-    del table
-    _check_finite_parsed(out, names, first_line, ctx)
-    return out
-
-
-def _check_finite_parsed(columns: dict[int, np.ndarray], names: list[str], first_line: int,
-                         ctx: _Context) -> None:
-    """No infinite value (as :func:`_parsed_chunks` reports it: the first in row order)."""
-    first: tuple[int, int] | None = None
-    for c, values in columns.items():
-        inf = np.flatnonzero(np.isinf(values))
-        if inf.size and (first is None or (int(inf[0]), c) < first):
-            first = (int(inf[0]), c)
-    if first is not None:
-        r, c = first
-        raise InputFileError(ctx.msg(f"line {first_line + r}: infinite value in column "
-                                     f"{names[c]!r}", expected="a finite number or NaN",
-                                     found=repr(str(float(columns[c][r])))))
 
 
 def _parsed_chunks(raw: bytes, start: int, row_offsets: np.ndarray, names: list[str],
