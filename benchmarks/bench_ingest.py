@@ -1,7 +1,9 @@
 """Ingest throughput and peak memory, beside two references on the same files.
 
 Writes an analytic example campaign (default 40 runs of 20 s at 2 kHz with every channel of the
-spec: Autobox MDF4, rim CSV at 2.5 kHz, CAN ASC at 100 Hz), then times, in this process,
+spec: Autobox MDF4, rim CSV at 2.5 kHz, CAN ASC at 100 Hz) with sensor noise on every analog
+channel (``sensor_noise=True``: a channel that sits at exactly zero parses and compresses far
+faster than a measured one, which would flatter every method), then times, in this process,
 interleaved and best of ``--repeat`` (the machine is shared):
 
 * ``full``: the whole ingest, ``run_campaign(process=False)``: hash the three files of every
@@ -71,7 +73,7 @@ def _campaign(workdir: Path, runs: int, duration: float, campaign_id: str) -> Pa
     from brake_campaign.synthetic import write_example_campaign
 
     root, _ = write_example_campaign(workdir, n_runs=runs, duration_s=duration, seed=1,
-                                     campaign_id=campaign_id)
+                                     campaign_id=campaign_id, sensor_noise=True)
     return root
 
 

@@ -191,3 +191,25 @@ def test_do_run_returns_once_the_signals_are_on_disk(example, tmp_path):
     assert writer.signals_path(ctx.campaign_id, "r001").is_file()
     assert outcome.fields["rim_sha256"] == sha256_file(root / "runs/r001/rim.csv")
     assert outcome.log[0]["duration_s"] > 0
+
+
+def test_example_with_sensor_noise_has_no_constant_channel_and_the_same_truth(tmp_path):
+    plain_root, plain = write_example_campaign(tmp_path / "plain", n_runs=2, duration_s=6.0,
+                                               seed=9)
+    noisy_root, noisy = write_example_campaign(tmp_path / "noisy", n_runs=2, duration_s=6.0,
+                                               seed=9, sensor_noise=True)
+    assert noisy == plain  # the noise has a generator of its own
+    result = run_campaign(noisy_root, tmp_path / "wh", process=False)
+    assert not result.failed, [o.error for o in result.failed]
+    signals = open_warehouse(tmp_path / "wh").signals("r002")
+    floats = [c for c in signals.columns if signals[c].dtype.kind == "f"]
+    assert [c for c in floats if signals[c].std() == 0] == []
+    # the rim turns with the wheel: about distance / 0.305 m of angle by the end of the run
+    angle = signals["angle_rim_fl_rad"].dropna()
+    assert angle.iloc[-1] - angle.iloc[0] > 100.0
+    # the same Correvit and light barrier: the Autobox files differ only in the disc temperature
+    plain_result = run_campaign(plain_root, tmp_path / "wh_plain", process=False)
+    assert not plain_result.failed
+    quiet = open_warehouse(tmp_path / "wh_plain").signals("r002")
+    np.testing.assert_array_equal(quiet["speed_correvit_mps"], signals["speed_correvit_mps"])
+    assert not np.array_equal(quiet["fy_rim_fl_n"], signals["fy_rim_fl_n"])

@@ -118,10 +118,19 @@ def autobox_signals(run: ExampleRun, t_s: np.ndarray, rng: np.random.Generator,
 def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
                            duration_s: float = 12.0, seed: int = 0,
                            campaign_id: str = "example_campaign",
-                           strategies: tuple[str, ...] = ("hard", "soft")
-                           ) -> tuple[Path, list[ExampleRun]]:
-    """Write an analytic example campaign folder; return its path and the per-run truth."""
+                           strategies: tuple[str, ...] = ("hard", "soft"),
+                           sensor_noise: bool = False) -> tuple[Path, list[ExampleRun]]:
+    """Write an analytic example campaign folder; return its path and the per-run truth.
+
+    ``sensor_noise`` adds white noise to the channels that are otherwise exact and often
+    constant (the rim's forces and moments at the simulator's noise levels, the disc
+    temperature, the damper currents) and lets the rim's angle turn with the wheel: files with
+    the content of a real recording for speed measurements (a constant channel parses and
+    compresses far faster than a measured one). The noise has a generator of its own: the runs
+    and their truth are those of the same seed without it.
+    """
     rng = np.random.default_rng(seed)
+    noise_rng = np.random.default_rng([seed, 1])
     root = Path(out_dir) / campaign_id
     (root / "can").mkdir(parents=True, exist_ok=True)
     config = parse_campaign_config({
@@ -155,6 +164,8 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
         folder = root / "runs" / run.run_id
         folder.mkdir(parents=True, exist_ok=True)
         sig = autobox_signals(run, t, rng, config.reflector_gap_m)
+        if sensor_noise:
+            sig["t_disc_fl_degc"] = sig["t_disc_fl_degc"] + noise_rng.normal(0, 0.3, t.size)
         write_autobox_mdf4(folder / "autobox.mf4", t, sig, cmap, start_time_utc=start)
         # the rim: its own clock, started run.rim_offset_s after the Autobox, drifting
         fs_rim = 2500.0
@@ -172,6 +183,12 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
             "angle_rim_fl_rad": np.zeros_like(t_rim),
             "sync_rim_v": sync_pulse_v(t_ab, rise_s=0.5e-3),
         }
+        if sensor_noise:
+            from .sim.sensors import RimModel
+
+            rim["angle_rim_fl_rad"] = _distance(t_ab, v_rim) / RimModel().r_eff_m
+            for name, sd in RimModel().noise.items():
+                rim[name] = rim[name] + noise_rng.normal(0, sd, t_rim.size)
         write_rim_from_canonical(folder / "rim.csv", t_rim, rim, cmap,
                                  start_time_utc=start + timedelta(seconds=run.rim_offset_s),
                                  sample_rate_hz=fs_rim)
@@ -179,6 +196,9 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
         can = {f"speed_wheel_{w}_mps": v for w in WHEELS}
         current = 0.0 if run.strategy == "hard" else 1.6
         can.update({f"i_damper_{w}_a": np.full(t.size, current) for w in WHEELS})
+        if sensor_noise:
+            can.update({f"i_damper_{w}_a": np.clip(current + noise_rng.normal(0, 0.005, t.size),
+                                                    0.0, None) for w in WHEELS})
         can["damper_mode"] = np.full(t.size, 0 if run.strategy == "hard" else 1)
         frames = frames_from_canonical(db, cmap, t, can)
         write_asc(folder / "can.asc", frames, start_time_utc=start)
