@@ -15,9 +15,10 @@ column-name row, a units row and semicolon-separated data rows with decimal comm
 ``Time`` is seconds on the rim's own clock since ``StartTime_UTC``; :mod:`brake_campaign.align`
 maps it onto the Autobox clock. The data block is checked and parsed without a Python loop over
 rows and without copies of the text: byte-level checks in numpy (field counts, a stray decimal
-point; :mod:`.rim_csv_text`), then pandas' C parser, :data:`CHUNK_ROWS` rows at a time straight
-into the channels in their registry dtype (float32), so that the parse needs a few MB whatever
-the file's length.
+point; :mod:`.rim_csv_text`), then one exact compiled pass over the numbers
+(:mod:`.rim_csv_numbers`) straight into the channels in their registry dtype (float32). A field
+that pass does not take (``NaN``, an exponent) sends the block through pandas' C parser,
+:data:`CHUNK_ROWS` rows at a time, which names the line of a field that is not a number.
 A row that is broken stops the read with the line number; only a last row cut short by the end
 of the file and bursts of ``NaN`` samples are recoverable (``Recording.warnings``).
 The header, column-name and units rows are parsed in :mod:`.rim_csv_header`.
@@ -122,15 +123,8 @@ def read_rim_csv(
 
     row_offsets, n_fields_warnings = _check_body(raw, body_start, len(names), body_line, ctx)
     registry = schema.channels()
-    # each chunk of rows goes straight into the channels, converted and in the registry
-    # dtype: no float64 copy of the whole table
-    time_s = np.empty(row_offsets.size)
-    values = [np.empty(row_offsets.size, dtype=registry[m.canonical].dtype) for _, m, _ in plan]
-    for first, chunk in _parsed_chunks(raw, body_start, row_offsets, names, body_line, ctx):
-        rows = slice(first, first + chunk.shape[0])
-        time_s[rows] = chunk[:, 0]
-        for (col, _, conv), out in zip(plan, values, strict=True):
-            out[rows] = conv.raw_to_scaled(chunk[:, col])
+    time_s, values = _parse_values(raw, body_start, row_offsets, names, plan, registry,
+                                   body_line, ctx)
     del raw, row_offsets
     warnings = n_fields_warnings + _check_time(time_s, sample_rate_hz, body_line, ctx)
 
@@ -160,6 +154,37 @@ def read_rim_csv(
         metadata=meta,
         warnings=ctx.warnings + warnings,
     )
+
+
+def _parse_values(raw: bytes, start: int, row_offsets: np.ndarray, names: list[str],
+                  plan: list, registry: dict, first_line: int, ctx: _Context
+                  ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The time column [float64] and the planned channels, converted, in their registry dtype.
+
+    :func:`~.rim_csv_numbers.parse_block` reads the block in one exact pass (a channel without
+    conversion straight into its float32); a field it does not take (``NaN``, an exponent, a
+    space) sends the whole block through pandas' parser, chunk by chunk, as before it.
+    """
+    from . import rim_csv_numbers  # numba: loaded when a rim export is first read
+
+    dtypes = {0: np.dtype(np.float64)}
+    for col, mapping, conv in plan:
+        dtype = np.dtype(registry[mapping.canonical].dtype)
+        dtypes[col] = dtype if conv.is_identity and dtype == np.float32 else np.dtype(np.float64)
+    parsed = rim_csv_numbers.parse_block(raw, start, row_offsets.size, dtypes, len(names))
+    if parsed is not None:
+        return parsed[0], [conv.raw_to_scaled(parsed[col]).astype(
+            registry[m.canonical].dtype, copy=False) for col, m, conv in plan]
+    # each chunk of rows goes straight into the channels, converted and in the registry
+    # dtype: no float64 copy of the whole table
+    time_s = np.empty(row_offsets.size)
+    values = [np.empty(row_offsets.size, dtype=registry[m.canonical].dtype) for _, m, _ in plan]
+    for first, chunk in _parsed_chunks(raw, start, row_offsets, names, first_line, ctx):
+        rows = slice(first, first + chunk.shape[0])
+        time_s[rows] = chunk[:, 0]
+        for (col, _, conv), out in zip(plan, values, strict=True):
+            out[rows] = conv.raw_to_scaled(chunk[:, col])
+    return time_s, values
 
 
 def _parsed_chunks(raw: bytes, start: int, row_offsets: np.ndarray, names: list[str],
