@@ -56,7 +56,7 @@ def _parse(buf: np.ndarray, pos: int, n_rows: int, kind: np.ndarray, slot: np.nd
             mantissa = 0
             digits = 0
             while pos < stop:
-                d = np.int64(buf[pos]) - 48
+                d = int(buf[pos]) - 48
                 if d < 0 or d > 9:
                     break
                 mantissa = mantissa * 10 + d
@@ -66,7 +66,7 @@ def _parse(buf: np.ndarray, pos: int, n_rows: int, kind: np.ndarray, slot: np.nd
             if pos < stop and buf[pos] == _COMMA:
                 pos += 1
                 while pos < stop:
-                    d = np.int64(buf[pos]) - 48
+                    d = int(buf[pos]) - 48
                     if d < 0 or d > 9:
                         break
                     mantissa = mantissa * 10 + d
