@@ -41,8 +41,9 @@ def test_every_plain_decimal_is_the_correctly_rounded_double(tmp_path):
     rows = [fields[i:i + 3] for i in range(0, len(fields), 3)]
     raw = b"header line\n" + _block(rows)
     start = raw.index(b"\n") + 1
-    parsed = parse_block(raw, start, len(rows), {0: F64, 1: F64, 2: F32}, 3)
-    assert parsed is not None
+    result = parse_block(raw, start, {0: F64, 1: F64, 2: F32}, 3)
+    assert result is not None and result[1] == len(rows)
+    parsed = result[0]
     for col in range(3):
         expected = np.array([float(r[col].replace(",", ".")) for r in rows])
         if col == 2:
@@ -53,8 +54,9 @@ def test_every_plain_decimal_is_the_correctly_rounded_double(tmp_path):
 
 def test_signed_zero_crlf_and_a_last_row_without_newline():
     raw = b"-0,0;+1,5\r\n0,;,25\r\n7;-0012,500"
-    parsed = parse_block(raw, 0, 3, {0: F64, 1: F64}, 2)
-    assert parsed is not None
+    result = parse_block(raw, 0, {0: F64, 1: F64}, 2)
+    assert result is not None and result[1] == 3
+    parsed = result[0]
     np.testing.assert_array_equal(parsed[0], [-0.0, 0.0, 7.0])
     assert np.signbit(parsed[0][0]) and not np.signbit(parsed[0][1])
     np.testing.assert_array_equal(parsed[1], [1.5, 0.25, -12.5])
@@ -62,11 +64,11 @@ def test_signed_zero_crlf_and_a_last_row_without_newline():
 
 def test_only_the_asked_columns_are_returned_in_order():
     raw = _block([["1,5", "2,5", "3,5"], ["4", "5", "6"]])
-    parsed = parse_block(raw, 0, 2, {2: F32, 0: F64}, 3)
-    assert list(parsed) == [2, 0]
+    parsed, rows = parse_block(raw, 0, {2: F32, 0: F64}, 3)
+    assert list(parsed) == [2, 0] and rows == 2
     np.testing.assert_array_equal(parsed[2], np.array([3.5, 6.0], dtype=np.float32))
     with pytest.raises(ValueError, match="float64 or float32"):
-        parse_block(raw, 0, 2, {0: np.dtype(np.int32)}, 3)
+        parse_block(raw, 0, {0: np.dtype(np.int32)}, 3)
 
 
 @pytest.mark.parametrize("field", [
@@ -78,12 +80,26 @@ def test_only_the_asked_columns_are_returned_in_order():
 ])
 def test_a_field_it_cannot_convert_exactly_declines_the_block(field):
     raw = _block([["1,0", "2,0"], ["3,0", field], ["5,0", "6,0"]])
-    assert parse_block(raw, 0, 3, {0: F64, 1: F64}, 2) is None
+    assert parse_block(raw, 0, {0: F64, 1: F64}, 2) is None
 
 
-def test_a_row_with_too_many_fields_or_a_short_block_declines():
-    assert parse_block(b"1;2;3\n4;5\n", 0, 2, {0: F64}, 2) is None
-    assert parse_block(b"1;2\n", 0, 2, {0: F64}, 2) is None  # fewer rows than asked
+@pytest.mark.parametrize(("raw", "rows"), [
+    (b"1;2;3\n4;5\n", None),          # a row with another number of fields
+    (b"1;2\n\n3;4\n", None),          # an empty line before more rows
+    (b"1;2\n3", None),                 # the last row cut short
+    (b"1;2\n3;4\n\r\n\n", 2),          # trailing empty lines are no rows
+    (b"", None), (b"\n\n", None),      # no rows at all
+])
+def test_the_block_structure(raw, rows):
+    result = parse_block(raw, 0, {0: F64, 1: F64}, 2)
+    assert (result is None) if rows is None else (result[1] == rows)
+
+
+def test_stop_ends_the_block():
+    raw = b"1;2\n3;4\n5;x"
+    parsed, rows = parse_block(raw, 0, {1: F64}, 2, stop=raw.index(b"5"))
+    assert rows == 2
+    np.testing.assert_array_equal(parsed[1], [2.0, 4.0])
 
 
 def test_the_reader_gives_the_same_channels_through_either_parser(tmp_path, monkeypatch):
@@ -103,7 +119,7 @@ def test_the_reader_gives_the_same_channels_through_either_parser(tmp_path, monk
     monkeypatch.setattr(rim_csv, "_parsed_chunks", lambda *a: calls.append(1) or chunks(*a))
     fast = read_rim_csv(path, cmap)
     assert not calls  # a clean export goes through the compiled pass alone
-    monkeypatch.setattr(rim_csv_numbers, "parse_block", lambda *a: None)
+    monkeypatch.setattr(rim_csv_numbers, "parse_block", lambda *a, **k: None)
     slow = read_rim_csv(path, cmap)
     assert calls and list(slow.channels) == list(fast.channels)
     assert slow.warnings == fast.warnings

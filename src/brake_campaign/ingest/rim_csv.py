@@ -121,11 +121,22 @@ def read_rim_csv(
     meta, start_time_utc, sample_rate_hz = _parse_header(header, ctx)
     plan = _column_plan(names, units, channel_map, instrument, required, ctx, body_line - 1)
 
-    row_offsets, n_fields_warnings = _check_body(raw, body_start, len(names), body_line, ctx)
     registry = schema.channels()
-    time_s, values = _parse_values(raw, body_start, row_offsets, names, plan, registry,
-                                   body_line, ctx)
-    del raw, row_offsets
+    dtypes = _parse_dtypes(plan, registry)
+    from . import rim_csv_numbers  # numba: loaded when a rim export is first read
+
+    parsed = rim_csv_numbers.parse_block(raw, body_start, dtypes, len(names))
+    n_fields_warnings: list[str] = []
+    if parsed is None:  # something the compiled pass does not take: check, then parse again
+        row_offsets, n_fields_warnings = _check_body(raw, body_start, len(names), body_line,
+                                                     ctx)
+        parsed = _parse_checked(raw, body_start, row_offsets, names, dtypes, body_line, ctx)
+    del raw
+    columns = parsed[0]
+    time_s = columns[0]
+    values = [conv.raw_to_scaled(columns[col]).astype(registry[m.canonical].dtype, copy=False)
+              for col, m, conv in plan]
+    del columns, parsed
     warnings = n_fields_warnings + _check_time(time_s, sample_rate_hz, body_line, ctx)
 
     channels = {}
@@ -156,35 +167,35 @@ def read_rim_csv(
     )
 
 
-def _parse_values(raw: bytes, start: int, row_offsets: np.ndarray, names: list[str],
-                  plan: list, registry: dict, first_line: int, ctx: _Context
-                  ) -> tuple[np.ndarray, list[np.ndarray]]:
-    """The time column [float64] and the planned channels, converted, in their registry dtype.
-
-    :func:`~.rim_csv_numbers.parse_block` reads the block in one exact pass (a channel without
-    conversion straight into its float32); a field it does not take (``NaN``, an exponent, a
-    space) sends the whole block through pandas' parser, chunk by chunk, as before it.
-    """
-    from . import rim_csv_numbers  # numba: loaded when a rim export is first read
-
+def _parse_dtypes(plan: list, registry: dict) -> dict[int, np.dtype]:
+    """The dtype each column is parsed into: float64 for the time and for the columns still to
+    be converted, the registry's float32 for a channel read without conversion."""
     dtypes = {0: np.dtype(np.float64)}
     for col, mapping, conv in plan:
         dtype = np.dtype(registry[mapping.canonical].dtype)
         dtypes[col] = dtype if conv.is_identity and dtype == np.float32 else np.dtype(np.float64)
-    parsed = rim_csv_numbers.parse_block(raw, start, row_offsets.size, dtypes, len(names))
-    if parsed is not None:
-        return parsed[0], [conv.raw_to_scaled(parsed[col]).astype(
-            registry[m.canonical].dtype, copy=False) for col, m, conv in plan]
-    # each chunk of rows goes straight into the channels, converted and in the registry
-    # dtype: no float64 copy of the whole table
-    time_s = np.empty(row_offsets.size)
-    values = [np.empty(row_offsets.size, dtype=registry[m.canonical].dtype) for _, m, _ in plan]
+    return dtypes
+
+
+def _parse_checked(raw: bytes, start: int, row_offsets: np.ndarray, names: list[str],
+                   dtypes: dict[int, np.dtype], first_line: int, ctx: _Context
+                   ) -> tuple[dict[int, np.ndarray], int]:
+    """The rows :func:`~.rim_csv_text._check_body` kept (without a last row cut short or
+    trailing empty lines): the compiled pass on exactly those, else pandas' parser, chunk by
+    chunk, which names the line of a field that is not a number (or is infinite)."""
+    from . import rim_csv_numbers
+
+    n_rows = row_offsets.size
+    stop = raw.find(b"\n", start + int(row_offsets[-1]))
+    parsed = rim_csv_numbers.parse_block(raw, start, dtypes, len(names),
+                                         len(raw) if stop < 0 else stop + 1)
+    if parsed is not None and parsed[1] == n_rows:
+        return parsed
+    out = {c: np.empty(n_rows, dtype=dtype) for c, dtype in dtypes.items()}
     for first, chunk in _parsed_chunks(raw, start, row_offsets, names, first_line, ctx):
-        rows = slice(first, first + chunk.shape[0])
-        time_s[rows] = chunk[:, 0]
-        for (col, _, conv), out in zip(plan, values, strict=True):
-            out[rows] = conv.raw_to_scaled(chunk[:, col])
-    return time_s, values
+        for c, values in out.items():
+            values[first:first + chunk.shape[0]] = chunk[:, c]
+    return out, n_rows
 
 
 def _parsed_chunks(raw: bytes, start: int, row_offsets: np.ndarray, names: list[str],

@@ -43,11 +43,23 @@ _MINUS, _PLUS, _COMMA, _SEMICOLON, _CR, _LF = 45, 43, 44, 59, 13, 10
 
 
 @njit(cache=True, nogil=True)
-def _parse(buf: np.ndarray, pos: int, n_rows: int, kind: np.ndarray, slot: np.ndarray,
+def _parse(buf: np.ndarray, pos: int, max_rows: int, kind: np.ndarray, slot: np.ndarray,
            out64: np.ndarray, out32: np.ndarray, pow10: np.ndarray) -> int:
+    """Rows parsed into the outputs, up to where only line ends are left; -1 if declined."""
     n_fields = kind.size
     stop = buf.size
-    for r in range(n_rows):
+    for r in range(max_rows + 1):
+        if pos < stop and (buf[pos] == _CR or buf[pos] == _LF):  # an empty line: the end?
+            end = pos
+            while end < stop and (buf[end] == _CR or buf[end] == _LF):
+                end += 1
+            if end < stop:
+                return -1
+            pos = stop
+        if pos >= stop:
+            return r
+        if r == max_rows:
+            return -1
         for f in range(n_fields):
             negative = False
             if pos < stop and (buf[pos] == _MINUS or buf[pos] == _PLUS):
@@ -74,7 +86,7 @@ def _parse(buf: np.ndarray, pos: int, n_rows: int, kind: np.ndarray, slot: np.nd
                     pos += 1
             total = digits + decimals
             if total == 0 or total > _MAX_DIGITS or decimals > 22 or mantissa > _EXACT_INTEGER:
-                return r * n_fields + f
+                return -1
             value = mantissa / pow10[decimals]
             if negative:
                 value = -value
@@ -84,25 +96,26 @@ def _parse(buf: np.ndarray, pos: int, n_rows: int, kind: np.ndarray, slot: np.nd
                 out32[slot[f], r] = value
             if f < n_fields - 1:
                 if pos >= stop or buf[pos] != _SEMICOLON:
-                    return r * n_fields + f
+                    return -1
                 pos += 1
             else:
                 if pos < stop and buf[pos] == _CR:
                     pos += 1
                 if pos < stop:
                     if buf[pos] != _LF:
-                        return r * n_fields + f
+                        return -1
                     pos += 1
-                elif r < n_rows - 1:
-                    return r * n_fields + f
     return -1
 
 
-def parse_block(raw: bytes, start: int, n_rows: int, dtypes: dict[int, np.dtype],
-                n_fields: int) -> dict[int, np.ndarray] | None:
-    """The first ``n_rows`` rows of ``raw[start:]`` (``n_fields`` fields each): ``{column:
-    values}`` for the columns in ``dtypes`` (float64 or float32 each); None if a field is not
-    a plain decimal this pass converts exactly (see the module docs)."""
+def parse_block(raw: bytes, start: int, dtypes: dict[int, np.dtype], n_fields: int,
+                stop: int | None = None) -> tuple[dict[int, np.ndarray], int] | None:
+    """The rows of ``raw[start:stop]`` (``n_fields`` fields each) and their number: ``{column:
+    values}`` for the columns in ``dtypes`` (float64 or float32 each), read up to ``stop``
+    (default: the end of the bytes; trailing line ends are allowed). None if a field is not a
+    plain decimal this pass converts exactly, a row has another number of fields, an empty
+    line precedes more rows, or the last row is cut short (see the module docs): the caller
+    then checks the block and names what is wrong."""
     kind = np.zeros(n_fields, dtype=np.int8)
     slot = np.zeros(n_fields, dtype=np.int64)
     cols64 = [c for c, d in dtypes.items() if d == np.float64]
@@ -113,11 +126,14 @@ def parse_block(raw: bytes, start: int, n_rows: int, dtypes: dict[int, np.dtype]
         kind[c], slot[c] = TO_FLOAT64, i
     for i, c in enumerate(cols32):
         kind[c], slot[c] = TO_FLOAT32, i
-    out64 = np.empty((len(cols64), n_rows))
-    out32 = np.empty((len(cols32), n_rows), dtype=np.float32)
-    buf = np.frombuffer(raw, dtype=np.uint8)
-    if _parse(buf, start, n_rows, kind, slot, out64, out32, _POW10) >= 0:
+    stop = len(raw) if stop is None else stop
+    buf = np.frombuffer(raw, dtype=np.uint8)[:stop]
+    max_rows = raw.count(b"\n", start, stop) + 1
+    out64 = np.empty((len(cols64), max_rows))
+    out32 = np.empty((len(cols32), max_rows), dtype=np.float32)
+    rows = _parse(buf, start, max_rows, kind, slot, out64, out32, _POW10)
+    if rows <= 0:
         return None
-    out = {c: out64[i] for i, c in enumerate(cols64)}
-    out.update({c: out32[i] for i, c in enumerate(cols32)})
-    return {c: out[c] for c in dtypes}
+    out = {c: out64[i, :rows] for i, c in enumerate(cols64)}
+    out.update({c: out32[i, :rows] for i, c in enumerate(cols32)})
+    return {c: out[c] for c in dtypes}, rows
