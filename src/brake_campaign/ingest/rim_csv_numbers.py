@@ -134,6 +134,6 @@ def parse_block(raw: bytes, start: int, dtypes: dict[int, np.dtype], n_fields: i
     rows = _parse(buf, start, max_rows, kind, slot, out64, out32, _POW10)
     if rows <= 0:
         return None
-    out = {c: out64[i, :rows] for i, c in enumerate(cols64)}
+    out: dict[int, np.ndarray] = {c: out64[i, :rows] for i, c in enumerate(cols64)}
     out.update({c: out32[i, :rows] for i, c in enumerate(cols32)})
     return {c: out[c] for c in dtypes}, rows
