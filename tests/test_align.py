@@ -426,3 +426,37 @@ def test_blockwise_filter_keeps_decaying_states_out_of_subnormal_numbers():
     assert subnormal(y) == 0
     np.testing.assert_allclose(y, scipy_y, rtol=0, atol=1e-98 * 1400.0)
     np.testing.assert_array_equal(y.astype(np.float32), scipy_y.astype(np.float32))
+
+
+def _subnormal_count(y):
+    return np.count_nonzero((np.abs(y) < np.finfo(np.float64).tiny) & (y != 0))
+
+
+def test_zero_runs_up_to_the_limit_cannot_make_subnormal_numbers():
+    from brake_campaign.antialias import zero_run_limit
+
+    limit = zero_run_limit(ANTIALIAS_SOS)
+    assert 300 < limit < 5000
+    rng = np.random.default_rng(8)
+    burst = 1e4 * rng.standard_normal(200)  # large states going into each zero run
+    short = np.concatenate([np.concatenate([burst, np.zeros(limit)]) for _ in range(6)])
+    assert _subnormal_count(signal.sosfiltfilt(ANTIALIAS_SOS, short[None, :], padlen=51)) == 0
+    # the bound is not vacuous: runs eight times as long do reach them
+    long = np.concatenate([np.concatenate([burst, np.zeros(8 * limit)]) for _ in range(2)])
+    assert _subnormal_count(signal.sosfiltfilt(ANTIALIAS_SOS, long[None, :], padlen=51)) > 0
+
+
+def test_the_anti_alias_filter_is_scipys_on_measured_rows_and_blockwise_on_long_zero_runs():
+    t = np.arange(20000) / RIM_HZ
+    rng = np.random.default_rng(9)
+    noisy = rng.normal(0, 5.0, (3, t.size))
+    sos = signal.butter(8, 0.4 * AUTOBOX_HZ, fs=RIM_HZ, output="sos")
+    pad = 3 * (2 * sos.shape[0] + 1)
+    np.testing.assert_array_equal(antialias_filter(t, noisy.T, AUTOBOX_HZ).T,
+                                  signal.sosfiltfilt(sos, noisy, axis=-1, padlen=pad))
+    quiet = noisy.copy()
+    quiet[1, 2000:16000] = 0.0  # a torque at exactly zero between two stops
+    out = antialias_filter(t, quiet.T, AUTOBOX_HZ).T
+    assert _subnormal_count(out) == 0
+    assert _subnormal_count(signal.sosfiltfilt(sos, quiet, axis=-1, padlen=pad)) > 0
+    np.testing.assert_array_equal(out[0], signal.sosfiltfilt(sos, quiet, axis=-1, padlen=pad)[0])

@@ -86,7 +86,11 @@ def _filter_padded(sos: np.ndarray, buffer: np.ndarray, pad: int, time_s: np.nda
         rows[all_nan] = 0.0
     else:
         nan = None
-    _sosfiltfilt_padded(sos, buffer, pad, FILTER_BLOCK)
+    # only a run of exact zeros longer than zero_run_limit lets a state decay into subnormal
+    # numbers; without one (a measured channel with noise) one call each way is the same
+    # arithmetic without the per-block overhead
+    block = FILTER_BLOCK if _has_long_zero_run(rows, zero_run_limit(sos)) else buffer.shape[1]
+    _sosfiltfilt_padded(sos, buffer, pad, block)
     if nan is not None:
         rows[nan] = np.nan
 
@@ -130,9 +134,35 @@ def sosfiltfilt_rows(sos: np.ndarray, x: np.ndarray, *, padlen: int,
     return buffer[:, padlen:padlen + n]
 
 
+def zero_run_limit(sos: np.ndarray) -> int:
+    """Longest run of exactly-zero input [samples] after which no state of the filter can have
+    decayed into subnormal numbers: a quarter of what its slowest pole takes to bring a state
+    from 1 down to the smallest normal double (a state starts larger, so it takes longer)."""
+    return _zero_run_limit(np.ascontiguousarray(sos, dtype=np.float64).tobytes())
+
+
+@functools.lru_cache(maxsize=16)
+def _zero_run_limit(sos_bytes: bytes) -> int:
+    _, poles, _ = signal.sos2zpk(np.frombuffer(sos_bytes).reshape(-1, 6))
+    slowest = float(np.abs(poles).max())
+    return int(np.log(np.finfo(np.float64).tiny) / np.log(slowest) / 4)
+
+
+def _has_long_zero_run(x: np.ndarray, limit: int) -> bool:
+    """Whether a row of ``x`` holds more than ``limit`` consecutive exact zeros."""
+    zero = x == 0.0
+    for i in np.flatnonzero(np.count_nonzero(zero, axis=1) > limit):
+        edges = np.diff(np.concatenate(([0], zero[i].view(np.int8), [0])))
+        if (np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max() > limit:
+            return True
+    return False
+
+
 def _sosfiltfilt_padded(sos: np.ndarray, buffer: np.ndarray, pad: int, block: int) -> None:
     """:func:`sosfiltfilt_rows` in place: the rows are ``buffer[:, pad:-pad]``; the odd
-    extension goes into the margins, and the result replaces the rows."""
+    extension goes into the margins, and the result replaces the rows.
+
+    """
     n = buffer.shape[1] - 2 * pad
     x = buffer[:, pad:pad + n]
     largest = np.maximum(x.max(axis=1), -x.min(axis=1))  # max |x| without a copy of |x|
