@@ -35,11 +35,12 @@ grows within one, above two baselines:
 * interpreter: after the imports every method pays (asammdf, the pipeline); for the floors,
   after their tables are loaded, so that theirs is the write's own memory;
 * warm: after the child has also run the method once on a one-run, 4 s campaign. That first
-  use loads what stays whatever the data: code pages of shared libraries touched for the
-  first time (pyarrow's string kernels behind pandas' ``str`` columns of the run sheet, the
-  Parquet writer, zstd), the DBC and channel maps, allocator arenas: about 22 MiB here, of
-  which the 4 s run's own data is a small part. The goal "3 x the largest raw run" is about
-  data memory, so the warm figure is the one to hold to it; both are printed.
+  use loads what stays whatever the data: numba and the compiled parse of the rim export
+  (about 100 MiB, :mod:`brake_campaign.ingest.rim_csv_numbers`), code pages of shared
+  libraries touched for the first time (pyarrow's string kernels behind pandas' ``str``
+  columns of the run sheet, the Parquet writer, zstd), the DBC and channel maps, allocator
+  arenas; the 4 s run's own data is a small part of it. The goal "3 x the largest raw run" is
+  about data memory, so the warm figure is the one to hold to it; both are printed.
 
 glibc raises its mmap threshold to the largest block freed so far (here a few MB), after which
 freed arrays stay in the heap and RSS keeps the fragments; the full ingest is measured a
