@@ -6,11 +6,12 @@ signal tables and returns the run's row, events and log rows. :func:`run_campaig
 the rows and writes the campaign's runs, events and log tables. A failing run is recorded with
 its reason and the others go on; raw files are only ever read.
 
-Two threads beside the run loop take the work that releases the GIL: one hashes a run's files
-while the run is parsed, the other stores a run's signals (Parquet encoding, zstd, fsync)
-while the run is processed or, in :func:`run_campaign`, while the next run is read. At most one
-store is pending, so a campaign holds at most two runs' signals at a time; a run counts as done
-only once its files are on disk, and a store that fails fails its run.
+A thread beside the run loop takes the work that releases the GIL: it hashes a run's files
+while the run is parsed, and stores a run's signals (Parquet encoding, zstd, fsync) while the
+run is processed or, in :func:`run_campaign`, while the next run is read. One thread, so that
+the parse keeps a core of its own on a two-core machine. At most one store is pending, so a
+campaign holds at most two runs' signals at a time; a run counts as done only once its files
+are on disk, and a store that fails fails its run.
 """
 
 from __future__ import annotations
@@ -75,20 +76,12 @@ def _log_row(run_id: str, step: str, status: str, seconds: float, error: str = "
             "duration_s": seconds, "error": error, "file": file}
 
 
-@dataclass
-class Helpers:
-    """The two background threads of a run loop (see the module docs)."""
-
-    hashing: ThreadPoolExecutor
-    storing: ThreadPoolExecutor
-
-
 @contextmanager
-def helper_threads() -> Iterator[Helpers]:
-    """The background threads for :func:`start_run`; leaving the block waits for their work."""
-    with (ThreadPoolExecutor(1, thread_name_prefix="brake-campaign-hash") as hashing,
-          ThreadPoolExecutor(1, thread_name_prefix="brake-campaign-store") as storing):
-        yield Helpers(hashing, storing)
+def helper_thread() -> Iterator[ThreadPoolExecutor]:
+    """The background thread for :func:`start_run` (see the module docs); leaving the block
+    waits for its work."""
+    with ThreadPoolExecutor(1, thread_name_prefix="brake-campaign-store") as helper:
+        yield helper
 
 
 @dataclass
@@ -109,19 +102,19 @@ def do_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter, *,
     ``process_options`` (from the pipeline config) are handed to the process step as
     ``options=``; None leaves the step's defaults. Returns once the run's files are on disk.
     """
-    with helper_threads() as helpers:
-        return finish_run(start_run(ctx, run_id, writer, helpers, process=process,
+    with helper_thread() as helper:
+        return finish_run(start_run(ctx, run_id, writer, helper, process=process,
                                     process_options=process_options), writer)
 
 
-def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter, helpers: Helpers, *,
+def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter,
+              helper: ThreadPoolExecutor, *,
               process: bool = True, process_options: ProcessOptions | None = None
               ) -> RunInFlight:
-    """:func:`do_run` up to the store of the run's signals, which goes on in ``helpers``;
+    """:func:`do_run` up to the store of the run's signals, which goes on in ``helper``;
     :func:`finish_run` waits for it and gives the outcome."""
     cid = ctx.campaign_id
-    hashes = helpers.hashing.submit(input_hashes, ctx, run_id) if run_id in ctx.layout.runs \
-        else None
+    hashes = helper.submit(input_hashes, ctx, run_id) if run_id in ctx.layout.runs else None
     t0 = time.perf_counter()
     fields: dict[str, object] = {}
     try:
@@ -133,8 +126,7 @@ def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter, helper
                              log=[_log_row(run_id, "ingest", "failed",
                                            time.perf_counter() - t0, str(err), err.file)])
         return RunInFlight(cid, outcome, hashes, None, t0)
-    stored = helpers.storing.submit(_store_signals, writer, cid, run_id, sig.time_s,
-                                    sig.channels)
+    stored = helper.submit(_store_signals, writer, cid, run_id, sig.time_s, sig.channels)
     fields.update(sig.fields)
     fields.update(ingest_status="ok", ingest_error="", ingest_warnings="\n".join(sig.warnings))
     outcome = RunOutcome(run_id, "ok", fields, log=[])
@@ -216,7 +208,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
             done(_defect(run.outcome.run_id, err))
 
     pending: RunInFlight | None = None  # the previous run, stored while this one is read
-    with helper_threads() as helpers:
+    with helper_thread() as helper:
         for run_id in run_ids:
             run: RunInFlight | None = None
             if run_id not in ctx.layout.runs:
@@ -227,7 +219,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
                                                    "runsheet.csv")])
             else:
                 try:
-                    run = start_run(ctx, run_id, writer, helpers, process=process)
+                    run = start_run(ctx, run_id, writer, helper, process=process)
                 except BrakeCampaignError as err:  # a defect of ours must not stop the others
                     outcome = _defect(run_id, err)
             if pending is not None:
