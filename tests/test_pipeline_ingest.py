@@ -213,3 +213,32 @@ def test_example_with_sensor_noise_has_no_constant_channel_and_the_same_truth(tm
     quiet = open_warehouse(tmp_path / "wh_plain").signals("r002")
     np.testing.assert_array_equal(quiet["speed_correvit_mps"], signals["speed_correvit_mps"])
     assert not np.array_equal(quiet["fy_rim_fl_n"], signals["fy_rim_fl_n"])
+
+
+def test_finish_run_removes_the_data_of_a_failed_store_only(example, tmp_path):
+    from concurrent.futures import Future
+
+    from brake_campaign.errors import WarehouseError
+    from brake_campaign.pipeline.campaign import RunInFlight, RunOutcome, finish_run
+    from brake_campaign.warehouse import WarehouseWriter
+
+    writer = WarehouseWriter(tmp_path / "wh")
+    path = writer.signals_path("c1", "r001")
+
+    def in_flight(stored):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(b"a run's signals")
+        return RunInFlight("c1", RunOutcome("r001", "ok", {}), None, stored, 0.0)
+
+    class Interrupted(Future):  # the wait is interrupted (Ctrl-C) while the store still runs
+        def result(self, timeout=None):
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        finish_run(in_flight(Interrupted()), writer)
+    assert path.is_file()  # the store finishes on its own and keeps its file
+    failed = Future()
+    failed.set_exception(WarehouseError("disk full (test)"))
+    with pytest.raises(WarehouseError, match="disk full"):
+        finish_run(in_flight(failed), writer)
+    assert not path.exists()

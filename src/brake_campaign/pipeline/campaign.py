@@ -153,8 +153,11 @@ def finish_run(run: RunInFlight, writer: WarehouseWriter) -> RunOutcome:
         return outcome
     try:
         done = run.stored.result()
-    except BaseException:  # as a write in the loop would: raised, and no partial run is kept
-        writer.remove_run_data(run.campaign_id, outcome.run_id)
+    except BaseException:
+        if run.stored.done() and run.stored.exception() is not None:
+            # the store failed: raised as a write in the loop would be, and none of the run's
+            # data is kept (an interrupted wait leaves the store to finish and keeps it)
+            writer.remove_run_data(run.campaign_id, outcome.run_id)
         raise
     outcome.log.insert(0, _log_row(outcome.run_id, "ingest", "ok", done - run.started))
     return outcome
