@@ -15,6 +15,7 @@ import numpy as np
 from scipy import signal
 
 from .errors import SignalError, describe
+from .masks import runs_of
 
 #: anti-alias cut-off as a fraction of the target sample rate, and the filter order
 ANTIALIAS_FRACTION = 0.4
@@ -152,17 +153,14 @@ def _has_long_zero_run(x: np.ndarray, limit: int) -> bool:
     """Whether a row of ``x`` holds more than ``limit`` consecutive exact zeros."""
     zero = x == 0.0
     for i in np.flatnonzero(np.count_nonzero(zero, axis=1) > limit):
-        edges = np.diff(np.concatenate(([0], zero[i].view(np.int8), [0])))
-        if (np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max() > limit:
+        if np.diff(runs_of(zero[i]), axis=1).max() > limit:
             return True
     return False
 
 
 def _sosfiltfilt_padded(sos: np.ndarray, buffer: np.ndarray, pad: int, block: int) -> None:
     """:func:`sosfiltfilt_rows` in place: the rows are ``buffer[:, pad:-pad]``; the odd
-    extension goes into the margins, and the result replaces the rows.
-
-    """
+    extension goes into the margins, and the result replaces the rows."""
     n = buffer.shape[1] - 2 * pad
     x = buffer[:, pad:pad + n]
     largest = np.maximum(x.max(axis=1), -x.min(axis=1))  # max |x| without a copy of |x|

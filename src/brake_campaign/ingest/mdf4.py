@@ -31,6 +31,7 @@ from asammdf import MDF
 from .. import schema
 from ..channel_map import ChannelMap, ChannelMapping
 from ..errors import ConfigError, InputFileError, MissingChannelError, SignalError, describe
+from ..masks import runs_of
 from ..recording import Channel, Recording
 from ..units import normalise_unit
 from .mdf4_contents import (
@@ -94,13 +95,7 @@ def non_increasing_index(time_s: np.ndarray) -> int | None:
 
 def nan_bursts(values: np.ndarray) -> list[tuple[int, int]]:
     """``(first, stop)`` index ranges of consecutive NaN samples (empty if none)."""
-    isnan = np.isnan(values)
-    if not isnan.any():
-        return []
-    edges = np.diff(np.concatenate(([0], isnan.view(np.int8), [0])))
-    starts = np.flatnonzero(edges == 1)
-    stops = np.flatnonzero(edges == -1)
-    return list(zip(starts.tolist(), stops.tolist(), strict=True))
+    return [(first, stop) for first, stop in runs_of(np.isnan(values)).tolist()]
 
 
 def to_registry_dtype(values: np.ndarray, dtype: str, *, file: str | PathLike[str] | None = None,

@@ -37,6 +37,7 @@ from .. import schema
 from ..channel_map import ChannelMap
 from ..errors import InputFileError, SignalError
 from ..inspect import ChannelRow, InspectionReport
+from ..masks import runs_of
 from ..recording import Channel, Recording
 from .rim_csv_header import HEADER_KEYS as HEADER_KEYS
 from .rim_csv_header import TIME_COLUMN, _column_plan, _parse_header, _split_preamble
@@ -286,8 +287,7 @@ def _nan_bursts(values: np.ndarray, time_s: np.ndarray, first_line: int, raw_nam
     nan = np.isnan(values)
     if not nan.any():
         return []
-    edges = np.diff(np.concatenate(([0], nan.view(np.int8), [0])))
-    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    starts, stops = runs_of(nan).T
     lengths = stops - starts
     k = int(np.argmax(lengths))
     duration_s = float(time_s[stops[k] - 1] - time_s[starts[k]])

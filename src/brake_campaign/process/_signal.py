@@ -13,17 +13,12 @@ from functools import lru_cache
 import numpy as np
 from scipy import signal
 
+from ..masks import runs_of as runs_of  # shared with the ingestors
+
 
 def sample_rate_hz(time_s: np.ndarray) -> float:
     """Sample rate [Hz] of a (nearly) uniform time grid [s]."""
     return 1.0 / float(np.median(np.diff(time_s)))
-
-
-def runs_of(mask: np.ndarray) -> np.ndarray:
-    """``(n, 2)`` array of ``[start, stop)`` index pairs of the True runs of ``mask``."""
-    m = np.concatenate(([False], np.asarray(mask, dtype=bool), [False]))
-    d = np.flatnonzero(m[1:] != m[:-1])
-    return d.reshape(-1, 2)
 
 
 @lru_cache(maxsize=32)
