@@ -186,8 +186,9 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
         if sensor_noise:
             from .sim.sensors import RimModel
 
-            rim["angle_rim_fl_rad"] = _distance(t_ab, v_rim) / RimModel().r_eff_m
-            for name, sd in RimModel().noise.items():
+            rim_model = RimModel()
+            rim["angle_rim_fl_rad"] = _distance(t_ab, v_rim) / rim_model.r_eff_m
+            for name, sd in rim_model.noise.items():
                 rim[name] = rim[name] + noise_rng.normal(0, sd, t_rim.size)
         write_rim_from_canonical(folder / "rim.csv", t_rim, rim, cmap,
                                  start_time_utc=start + timedelta(seconds=run.rim_offset_s),

@@ -13,12 +13,13 @@ column-name row, a units row and semicolon-separated data rows with decimal comm
     0,0000;-12,3;4,1;4712,9;0,8;3,2;-1,1;0,0;0,21
 
 ``Time`` is seconds on the rim's own clock since ``StartTime_UTC``; :mod:`brake_campaign.align`
-maps it onto the Autobox clock. The data block is checked and parsed without a Python loop over
-rows and without copies of the text: byte-level checks in numpy (field counts, a stray decimal
-point; :mod:`.rim_csv_text`), then one exact compiled pass over the numbers
-(:mod:`.rim_csv_numbers`) straight into the channels in their registry dtype (float32). A field
-that pass does not take (``NaN``, an exponent) sends the block through pandas' C parser,
-:data:`CHUNK_ROWS` rows at a time, which names the line of a field that is not a number.
+maps it onto the Autobox clock. The data block is parsed without a Python loop over rows and
+without copies of the text: one exact compiled pass over the numbers (:mod:`.rim_csv_numbers`)
+checks the rows as it goes and writes straight into the channels in their registry dtype
+(float32). Should it decline the block (``NaN``, an exponent, a broken row), byte-level checks
+in numpy (field counts, a stray decimal point; :mod:`.rim_csv_text`) name what is wrong, and
+pandas' C parser reads the checked rows, :data:`CHUNK_ROWS` at a time, naming the line of a
+field that is not a number.
 A row that is broken stops the read with the line number; only a last row cut short by the end
 of the file and bursts of ``NaN`` samples are recoverable (``Recording.warnings``).
 The header, column-name and units rows are parsed in :mod:`.rim_csv_header`.

@@ -3,9 +3,9 @@
 The export's fields are plain decimals with a decimal comma (``-12,3``, ``4712,9``, ``0,0004``).
 pandas' and pyarrow's CSV readers take 15 to 20 ms for the 450,000 fields of a 20 s export with
 noise on every channel; this pass takes about 6 ms, which is why it is written here rather than
-taken from a library. It accepts only what it can convert exactly, and says where it stopped
-otherwise, so that the reader falls back to pandas' parser for the whole block (which accepts
-more, and names the line of a field that is not a number):
+taken from a library. It accepts only what it can convert exactly and declines the block
+otherwise, so that the reader checks the block byte by byte and falls back to pandas' parser
+(which accepts more, and names the line of a field that is not a number):
 
 * a field is ``[+|-]digits[,digits]`` with at least one digit and at most 18, ended by ``;``
   (``\\n`` or ``\\r\\n`` after the row's last field);
@@ -19,10 +19,12 @@ The price of the compiled pass is numba's: loading it and this kernel (cached on
 first compilation) takes about 0.3 s and 100 MiB of a process's memory, once, when the first
 rim export is read (the simulator loads numba too).
 
-The rows are those :func:`brake_campaign.ingest.rim_csv_text._check_body` checked (field
-counts, no decimal point). A column goes to one of two outputs: float64 (the time, and the
-columns the reader still converts), or float32 for a channel read without conversion (rounded
-once more from the double, as a float64 parse cast to float32 is).
+The pass checks the block's structure as it parses (every row ``n_fields`` fields, no empty
+line before more rows, no last row cut short); it declines anything else, and the reader's
+byte-level checks (:func:`brake_campaign.ingest.rim_csv_text._check_body`) then name what is
+wrong. A column goes to one of two outputs: float64 (the time, and the columns the reader
+still converts), or float32 for a channel read without conversion (rounded once more from the
+double, as a float64 parse cast to float32 is).
 """
 
 from __future__ import annotations
