@@ -12,19 +12,19 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from .errors import BrakeCampaignError
+from brake_campaign.errors import BrakeCampaignError
 
 __version__ = "0.1.0"
 __all__ = ["BrakeCampaignError", "open_warehouse", "__version__"]
 
 if TYPE_CHECKING:
-    from .warehouse import open_warehouse
+    from brake_campaign.warehouse import open_warehouse
 
 
 def __getattr__(name: str) -> Any:
     # the warehouse pulls in pyarrow.dataset; import it only when it is asked for
     if name == "open_warehouse":
-        from .warehouse import open_warehouse
+        from brake_campaign.warehouse import open_warehouse
 
         return open_warehouse
     raise AttributeError(f"module 'brake_campaign' has no attribute {name!r}")

@@ -48,18 +48,18 @@ from os import PathLike
 import numpy as np
 import numpy.typing as npt
 
-from .antialias import ANTIALIAS_FRACTION as ANTIALIAS_FRACTION
-from .antialias import ANTIALIAS_ORDER as ANTIALIAS_ORDER
-from .antialias import FILTER_BLOCK as FILTER_BLOCK
-from .antialias import STATE_FLUSH as STATE_FLUSH
-from .antialias import _antialias_plan, _filter_padded
-from .antialias import _antialias_sos as _antialias_sos
-from .antialias import _sosfilt_blocks as _sosfilt_blocks
-from .antialias import _sosfiltfilt_padded as _sosfiltfilt_padded
-from .antialias import antialias_filter as antialias_filter
-from .antialias import sosfiltfilt_rows as sosfiltfilt_rows
-from .errors import AlignmentError, MissingChannelError, SignalError, describe
-from .recording import Recording, resample_channel
+from brake_campaign.antialias import ANTIALIAS_FRACTION as ANTIALIAS_FRACTION
+from brake_campaign.antialias import ANTIALIAS_ORDER as ANTIALIAS_ORDER
+from brake_campaign.antialias import FILTER_BLOCK as FILTER_BLOCK
+from brake_campaign.antialias import STATE_FLUSH as STATE_FLUSH
+from brake_campaign.antialias import _antialias_plan, _filter_padded
+from brake_campaign.antialias import _antialias_sos as _antialias_sos
+from brake_campaign.antialias import _sosfilt_blocks as _sosfilt_blocks
+from brake_campaign.antialias import _sosfiltfilt_padded as _sosfiltfilt_padded
+from brake_campaign.antialias import antialias_filter as antialias_filter
+from brake_campaign.antialias import sosfiltfilt_rows as sosfiltfilt_rows
+from brake_campaign.errors import AlignmentError, MissingChannelError, SignalError, describe
+from brake_campaign.recording import Recording, resample_channel
 
 #: canonical channel of the sync pulse as the rim records it
 RIM_SYNC_CHANNEL = "sync_rim_v"

@@ -14,8 +14,8 @@ import functools
 import numpy as np
 from scipy import signal
 
-from .errors import SignalError, describe
-from .masks import runs_of
+from brake_campaign.errors import SignalError, describe
+from brake_campaign.masks import runs_of
 
 #: anti-alias cut-off as a fraction of the target sample rate, and the filter order
 ANTIALIAS_FRACTION = 0.4

@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
 
-from . import schema
-from .errors import ConfigError, did_you_mean
-from .resources import resource_dir
-from .units import LinearConversion, conversion
+from brake_campaign import schema
+from brake_campaign.errors import ConfigError, did_you_mean
+from brake_campaign.resources import resource_dir
+from brake_campaign.units import LinearConversion, conversion
 
 INSTRUMENTS = ("autobox", "rim", "can")
 

@@ -7,8 +7,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from . import __version__
-from .errors import BrakeCampaignError
+from brake_campaign import __version__
+from brake_campaign.errors import BrakeCampaignError
 
 # subcommand -> one-line help; the module brake_campaign.commands.<name> does the work
 COMMANDS: dict[str, str] = {

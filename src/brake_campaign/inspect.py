@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputFileError, describe
+from brake_campaign.errors import InputFileError, describe
 
 
 @dataclass(frozen=True)
@@ -156,7 +156,7 @@ def inspect_mdf4(path: str | PathLike[str]) -> InspectionReport:
     Value-to-text tables are appended to the comment; each channel group and the events
     get a note. The file is read as :func:`brake_campaign.ingest.mdf4.open_mdf4` reads it.
     """
-    from .ingest import mdf4  # asammdf loads only when an MDF file is inspected
+    from brake_campaign.ingest import mdf4  # asammdf loads only when an MDF file is inspected
 
     path = Path(path)
     rows: list[ChannelRow] = []

@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
 
-from .errors import CampaignLayoutError, describe
-from .ingest.campaign_config import CampaignConfig, did_you_mean, id_problem, load_campaign_config
-from .ingest.runsheet import RunSheet, read_runsheet
-from .resources import resource_dir
+from brake_campaign.errors import CampaignLayoutError, describe
+from brake_campaign.ingest.campaign_config import CampaignConfig, did_you_mean, id_problem, load_campaign_config
+from brake_campaign.ingest.runsheet import RunSheet, read_runsheet
+from brake_campaign.resources import resource_dir
 
 CONFIG_FILE = "campaign.toml"
 RUNSHEET_FILE = "runsheet.csv"

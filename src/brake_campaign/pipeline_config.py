@@ -33,8 +33,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
-from .errors import ConfigError, describe, did_you_mean
-from .resources import resource_dir
+from brake_campaign.errors import ConfigError, describe, did_you_mean
+from brake_campaign.resources import resource_dir
 
 #: Every step the nightly knows, in the order it runs them.
 STEP_NAMES: tuple[str, ...] = ("ingest", "process", "stats", "report")
@@ -73,7 +73,7 @@ class _ReportOptions(BaseModel):
 def _process_model() -> type[BaseModel] | None:
     """A strict model of :class:`~brake_campaign.process.ProcessOptions` (None if absent)."""
     try:
-        from .process.options import ProcessOptions
+        from brake_campaign.process.options import ProcessOptions
     except ModuleNotFoundError as err:
         if err.name and err.name.startswith("brake_campaign.process"):
             return None

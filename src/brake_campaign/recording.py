@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import schema
-from .errors import SignalError, describe
+from brake_campaign import schema
+from brake_campaign.errors import SignalError, describe
 
 
 @dataclass

@@ -10,7 +10,7 @@ from __future__ import annotations
 from functools import cache
 from pathlib import Path
 
-from .errors import BrakeCampaignError
+from brake_campaign.errors import BrakeCampaignError
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 SHIPPED_DIRS = ("data_schema", "pipelines", "reports")

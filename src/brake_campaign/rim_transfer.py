@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal
 
-from .errors import ConfigError, InputFileError, describe
+from brake_campaign.errors import ConfigError, InputFileError, describe
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,8 @@ from typing import Literal
 
 import pyarrow as pa
 
-from .errors import ConfigError
-from .resources import resource_dir
+from brake_campaign.errors import ConfigError
+from brake_campaign.resources import resource_dir
 
 TimeClass = Literal["short", "medium", "long"]
 ControlClass = Literal["controllable", "measurable", "neither"]

@@ -19,13 +19,13 @@ import cantools
 import numpy as np
 import pandas as pd
 
-from .channel_map import load_channel_map
-from .ingest.campaign_config import parse_campaign_config
-from .layout import default_dbc_path
-from .writers.campaign_files import write_campaign_toml, write_runsheet, write_weather
-from .writers.can_asc import frames_from_canonical, write_asc
-from .writers.mdf4 import write_autobox_mdf4
-from .writers.rim_csv import write_rim_from_canonical
+from brake_campaign.channel_map import load_channel_map
+from brake_campaign.ingest.campaign_config import parse_campaign_config
+from brake_campaign.layout import default_dbc_path
+from brake_campaign.writers.campaign_files import write_campaign_toml, write_runsheet, write_weather
+from brake_campaign.writers.can_asc import frames_from_canonical, write_asc
+from brake_campaign.writers.mdf4 import write_autobox_mdf4
+from brake_campaign.writers.rim_csv import write_rim_from_canonical
 
 WHEELS = ("fl", "fr", "rl", "rr")
 
@@ -184,7 +184,7 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
             "sync_rim_v": sync_pulse_v(t_ab, rise_s=0.5e-3),
         }
         if sensor_noise:
-            from .sim.sensors import RimModel
+            from brake_campaign.sim.sensors import RimModel
 
             rim_model = RimModel()
             rim["angle_rim_fl_rad"] = _distance(t_ab, v_rim) / rim_model.r_eff_m

@@ -13,8 +13,8 @@ from functools import cache
 import numpy as np
 import numpy.typing as npt
 
-from .errors import ConfigError
-from .resources import resource_dir
+from brake_campaign.errors import ConfigError
+from brake_campaign.resources import resource_dir
 
 
 @dataclass(frozen=True)

@@ -17,26 +17,14 @@ from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
-from .channel_map import ChannelMap, load_channel_map
-from .errors import BrakeCampaignError, describe
-from .ingest.campaign_config import CampaignConfig, load_campaign_config
-from .ingest.runsheet import RunSheet, read_runsheet
-from .ingest.weather import read_weather, uncovered
-from .layout import (
-    CONFIG_FILE,
-    RUN_FILES,
-    RUNS_DIR,
-    RUNSHEET_FILE,
-    TRANSFER_FILE,
-    WEATHER_FILE,
-    RunLayout,
-    config_notes,
-    dbc_location,
-    required_file,
-    scan_runs,
-)
-from .recording import Recording
-from .rim_transfer import read_frf_csv
+from brake_campaign.channel_map import ChannelMap, load_channel_map
+from brake_campaign.errors import BrakeCampaignError, describe
+from brake_campaign.ingest.campaign_config import CampaignConfig, load_campaign_config
+from brake_campaign.ingest.runsheet import RunSheet, read_runsheet
+from brake_campaign.ingest.weather import read_weather, uncovered
+from brake_campaign.layout import CONFIG_FILE, RUN_FILES, RUNS_DIR, RUNSHEET_FILE, TRANSFER_FILE, WEATHER_FILE, RunLayout, config_notes, dbc_location, required_file, scan_runs
+from brake_campaign.recording import Recording
+from brake_campaign.rim_transfer import read_frf_csv
 
 if TYPE_CHECKING:
     from cantools.database import Database
@@ -206,9 +194,9 @@ def _load_dbc(dbc_path: Path, out: _Findings) -> Database | None:
 def _deep_readers(cmap: ChannelMap, db: Database | None, config: CampaignConfig
                   ) -> dict[str, Callable[[Path, str], Recording]]:
     """Instrument -> ``read(path, run_id)`` through the project's ingestors."""
-    from .ingest.can_frames import read_can_log
-    from .ingest.mdf4 import read_mdf4
-    from .ingest.rim_csv import read_rim_csv
+    from brake_campaign.ingest.can_frames import read_can_log
+    from brake_campaign.ingest.mdf4 import read_mdf4
+    from brake_campaign.ingest.rim_csv import read_rim_csv
 
     readers: dict[str, Callable[[Path, str], Recording]] = {
         "autobox": lambda p, r: read_mdf4(p, cmap, run_id=r),

@@ -22,15 +22,9 @@ from os import PathLike
 import numpy as np
 import pandas as pd
 
-from .process.truth import (
-    ACCURACY_TARGETS,
-    accuracy_failures,
-    accuracy_summary,
-    band_rms_error,
-    metric_errors,
-)
-from .sim.campaign import read_true_signals, read_truth
-from .warehouse import open_warehouse
+from brake_campaign.process.truth import ACCURACY_TARGETS, accuracy_failures, accuracy_summary, band_rms_error, metric_errors
+from brake_campaign.sim.campaign import read_true_signals, read_truth
+from brake_campaign.warehouse import open_warehouse
 
 #: Targets beyond those of :data:`ACCURACY_TARGETS`: rim clock offset [s], and the
 #: contact-patch Fz error as a share of the raw rim Fz's error (0–40 Hz RMS).

@@ -30,9 +30,9 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from . import schema
-from .atomic import atomic_path
-from .errors import WarehouseError, describe
+from brake_campaign import schema
+from brake_campaign.atomic import atomic_path
+from brake_campaign.errors import WarehouseError, describe
 
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 TABLES = ("signals", "derived", "runs", "events", "ingest_log")

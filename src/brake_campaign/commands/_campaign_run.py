@@ -18,7 +18,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_and_report(args: argparse.Namespace, *, process: bool) -> int:
     """Run the campaign; print every failed run with its reason. Exit 0 all ok, 1 some failed."""
-    from ..pipeline.campaign import run_campaign  # heavy: imported when the command runs
+    from brake_campaign.pipeline.campaign import run_campaign  # heavy: imported when the command runs
 
     bar = tqdm(unit="run", disable=not sys.stderr.isatty(), file=sys.stderr)
 

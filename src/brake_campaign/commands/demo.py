@@ -26,9 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..pipeline.campaign import run_campaign
-    from ..report.build import build_campaign_report, build_index
-    from ..sim.campaign import simulate_campaign
+    from brake_campaign.pipeline.campaign import run_campaign
+    from brake_campaign.report.build import build_campaign_report, build_index
+    from brake_campaign.sim.campaign import simulate_campaign
 
     out: Path = args.out_dir
     t0 = time.perf_counter()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._campaign_run import add_common_arguments, run_and_report
+from brake_campaign.commands._campaign_run import add_common_arguments, run_and_report
 
 HELP = (
     "Read every run of a campaign folder (Autobox MDF4, rim CSV, CAN log, run sheet, weather) "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..inspect import INSPECTORS, inspect_file
+from brake_campaign.inspect import INSPECTORS, inspect_file
 
 HELP = ("List the channels of an instrument file (MDF 4 ...): names, units, rasters, "
         "sample counts, channel groups and comments. The format is detected from the file's "

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from ..nightly.batch import RunRecord
+    from brake_campaign.nightly.batch import RunRecord
 
 HELP = """Process every campaign folder below ROOT into the warehouse: ingest and process each
 new or changed run (a run is redone exactly when one of its files, its run-sheet row, its
@@ -83,7 +83,7 @@ class _Progress:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..nightly.batch import run_nightly
+    from brake_campaign.nightly.batch import run_nightly
 
     progress = _Progress()
     try:

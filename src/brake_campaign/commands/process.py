@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._campaign_run import add_common_arguments, run_and_report
+from brake_campaign.commands._campaign_run import add_common_arguments, run_and_report
 
 HELP = (
     "Ingest every run of a campaign folder and process it: reflector edges, the 5 m speed "

@@ -26,8 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..ingest.campaign_config import load_campaign_config
-    from ..report.build import build_campaign_report, build_index
+    from brake_campaign.ingest.campaign_config import load_campaign_config
+    from brake_campaign.report.build import build_campaign_report, build_index
 
     config = load_campaign_config(args.config) if args.config is not None else None
     info = build_campaign_report(args.warehouse, args.campaign_id, args.output, config=config,

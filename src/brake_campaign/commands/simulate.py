@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..errors import ConfigError, describe
+from brake_campaign.errors import ConfigError, describe
 
 HELP = """Simulate a campaign of ABS full brakings and write it below OUT exactly as the test
 track delivers one (OUT/<campaign_id>/: campaign.toml, runsheet.csv, weather.csv, the DBC, the
@@ -65,7 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from ..sim.campaign import simulate_campaign
+    from brake_campaign.sim.campaign import simulate_campaign
 
     if args.runs < 1:
         raise ConfigError(describe("--runs must be at least 1", found=str(args.runs)))

@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..validate import validate_campaign  # heavy: imported when the command runs
+    from brake_campaign.validate import validate_campaign  # heavy: imported when the command runs
 
     problems = validate_campaign(args.campaign_dir, deep=args.deep)
     for problem in problems:

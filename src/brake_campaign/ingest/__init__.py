@@ -13,7 +13,7 @@ import importlib
 from collections.abc import Callable
 from typing import Any
 
-from ..recording import Recording
+from brake_campaign.recording import Recording
 
 
 class LazyReader:

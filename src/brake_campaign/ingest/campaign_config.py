@@ -31,8 +31,8 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from .. import schema
-from ..errors import ConfigError, describe, did_you_mean
+from brake_campaign import schema
+from brake_campaign.errors import ConfigError, describe, did_you_mean
 
 #: A campaign id, run id or strategy name: what may name a folder of the campaign.
 ID_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"

@@ -25,11 +25,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import InputFileError, describe
-from .can_frames import MAX_CLASSIC_LENGTH, CanFrames, empty_frames
+from brake_campaign.errors import InputFileError, describe
+from brake_campaign.ingest.can_frames import MAX_CLASSIC_LENGTH, CanFrames, empty_frames
 
 if TYPE_CHECKING:
-    from ..inspect import InspectionReport
+    from brake_campaign.inspect import InspectionReport
 
 SOURCE_FORMAT = "asc"
 
@@ -268,6 +268,6 @@ def parse_asc_date(text: str) -> datetime | None:
 
 def inspect_asc(path: str | PathLike[str]) -> InspectionReport:
     """What a Vector ASC log holds: one row per bus channel and frame id."""
-    from .can_frames import inspection_report
+    from brake_campaign.ingest.can_frames import inspection_report
 
     return inspection_report(read_asc_frames(path), SOURCE_FORMAT)

@@ -22,11 +22,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import InputFileError, describe
-from .can_frames import MAX_CLASSIC_LENGTH, CanFrames
+from brake_campaign.errors import InputFileError, describe
+from brake_campaign.ingest.can_frames import MAX_CLASSIC_LENGTH, CanFrames
 
 if TYPE_CHECKING:
-    from ..inspect import InspectionReport
+    from brake_campaign.inspect import InspectionReport
 
 SOURCE_FORMAT = "blf"
 MAGIC = b"LOGG"
@@ -105,6 +105,6 @@ def _check_header(path: Path, run_id: str | None) -> None:
 
 def inspect_blf(path: str | PathLike[str]) -> InspectionReport:
     """What a Vector BLF log holds: one row per bus channel and frame id."""
-    from .can_frames import inspection_report
+    from brake_campaign.ingest.can_frames import inspection_report
 
     return inspection_report(read_blf_frames(path), SOURCE_FORMAT)

@@ -34,25 +34,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import schema
-from ..errors import ConfigError, InputFileError, MissingChannelError, SignalError, describe
-from ..recording import Channel, Recording
-from .dbc_bits import (
-    MAX_CLASSIC_LENGTH,
-    SignalLayout,
-    decode_payload,
-    encode_payload,
-    extract_raw,
-    payload_words,
-    raw_to_physical,
-    signal_layout,
-)
+from brake_campaign import schema
+from brake_campaign.errors import ConfigError, InputFileError, MissingChannelError, SignalError, describe
+from brake_campaign.recording import Channel, Recording
+from brake_campaign.ingest.dbc_bits import MAX_CLASSIC_LENGTH, SignalLayout, decode_payload, encode_payload, extract_raw, payload_words, raw_to_physical, signal_layout
 
 if TYPE_CHECKING:
     from cantools.database.can import Database, Message
 
-    from ..channel_map import ChannelMap, ChannelMapping
-    from ..inspect import InspectionReport
+    from brake_campaign.channel_map import ChannelMap, ChannelMapping
+    from brake_campaign.inspect import InspectionReport
 
 __all__ = [
     "EXTENSIONS", "INSTRUMENT", "MAGIC", "MAX_CLASSIC_LENGTH", "READERS", "CanFrames",
@@ -381,7 +372,7 @@ def read_can_log(path: str | PathLike[str], db: Database, channel_map: ChannelMa
 def inspection_report(frames: CanFrames, format_name: str) -> InspectionReport:
     """An :class:`~brake_campaign.inspect.InspectionReport` of raw frames: one row per bus
     channel and frame id (no DBC needed), with frame count, median period and DLCs."""
-    from ..inspect import ChannelRow, InspectionReport
+    from brake_campaign.inspect import ChannelRow, InspectionReport
 
     rows = []
     key = (frames.channel.astype(np.int64) << 33) | (frames.is_extended.astype(np.int64) << 32) \

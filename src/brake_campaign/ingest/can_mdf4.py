@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputFileError, describe
-from .can_frames import MAX_CLASSIC_LENGTH, CanFrames, empty_frames
+from brake_campaign.errors import InputFileError, describe
+from brake_campaign.ingest.can_frames import MAX_CLASSIC_LENGTH, CanFrames, empty_frames
 
 SOURCE_FORMAT = "mdf4"
 FRAME_GROUP = "CAN_DataFrame"
@@ -49,7 +49,7 @@ def read_mdf4_bus_frames(path: str | PathLike[str], *, run_id: str | None = None
 
     from asammdf.blocks.utils import MdfException
 
-    from .mdf4 import open_mdf4, start_time_utc
+    from brake_campaign.ingest.mdf4 import open_mdf4, start_time_utc
 
     errors = (MdfException, ValueError, KeyError, IndexError, struct.error, zlib.error)
     path = Path(path)

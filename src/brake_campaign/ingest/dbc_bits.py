@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import ConfigError, describe
+from brake_campaign.errors import ConfigError, describe
 
 if TYPE_CHECKING:
     from cantools.database.can import Message, Signal

@@ -28,27 +28,14 @@ from pathlib import Path
 import numpy as np
 from asammdf import MDF
 
-from .. import schema
-from ..channel_map import ChannelMap, ChannelMapping
-from ..errors import ConfigError, InputFileError, MissingChannelError, SignalError, describe
-from ..masks import runs_of
-from ..recording import Channel, Recording
-from ..units import normalise_unit
-from .mdf4_contents import (
-    TEXT_CONVERSIONS,
-    MdfChannel,
-    channel_unit,
-    check_time_master,
-    comment_text,
-    group_time_s,
-    list_channels,
-    master_channel,
-    master_values,
-    start_time_utc,
-    sync_type_name,
-    value_table_text,
-)
-from .mdf4_structure import _ASAMMDF_ERRORS, MDF_MAGIC, check_structure, open_mdf4, read_bytes
+from brake_campaign import schema
+from brake_campaign.channel_map import ChannelMap, ChannelMapping
+from brake_campaign.errors import ConfigError, InputFileError, MissingChannelError, SignalError, describe
+from brake_campaign.masks import runs_of
+from brake_campaign.recording import Channel, Recording
+from brake_campaign.units import normalise_unit
+from brake_campaign.ingest.mdf4_contents import TEXT_CONVERSIONS, MdfChannel, channel_unit, check_time_master, comment_text, group_time_s, list_channels, master_channel, master_values, start_time_utc, sync_type_name, value_table_text
+from brake_campaign.ingest.mdf4_structure import _ASAMMDF_ERRORS, MDF_MAGIC, check_structure, open_mdf4, read_bytes
 
 __all__ = [
     "MDF_MAGIC", "SOURCE_FORMAT", "TEXT_CONVERSIONS", "MdfChannel", "channel_unit",

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from asammdf import MDF
 
-from ..errors import InputFileError, describe
-from .mdf4_structure import _ASAMMDF_ERRORS
+from brake_campaign.errors import InputFileError, describe
+from brake_campaign.ingest.mdf4_structure import _ASAMMDF_ERRORS
 
 # cc_type of the MDF 4 conversions whose physical value is a text: keep the numeric code
 TEXT_CONVERSIONS = {7: "value to text", 8: "value range to text"}

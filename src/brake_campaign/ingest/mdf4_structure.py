@@ -21,7 +21,7 @@ from os import PathLike
 from asammdf import MDF
 from asammdf.blocks.utils import MdfException
 
-from ..errors import InputFileError, describe
+from brake_campaign.errors import InputFileError, describe
 
 # first eight bytes of an MDF file; "UnFinMF " marks one whose recorder did not finalise it
 MDF_MAGIC = (b"MDF     ", b"UnFinMF ")

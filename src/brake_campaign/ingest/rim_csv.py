@@ -34,33 +34,26 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import schema
-from ..channel_map import ChannelMap
-from ..errors import InputFileError, SignalError
-from ..inspect import ChannelRow, InspectionReport
-from ..masks import runs_of
-from ..recording import Channel, Recording
-from .rim_csv_header import HEADER_KEYS as HEADER_KEYS
-from .rim_csv_header import TIME_COLUMN, _column_plan, _parse_header, _split_preamble
-from .rim_csv_header import TIME_UNIT as TIME_UNIT
-from .rim_csv_header import _is_number as _is_number
-from .rim_csv_text import _CR as _CR
-from .rim_csv_text import _NEWLINE as _NEWLINE
-from .rim_csv_text import _SEMICOLON as _SEMICOLON
-from .rim_csv_text import MAGIC as MAGIC
-from .rim_csv_text import (
-    NAN_TOKENS,
-    _body_stream,
-    _check_body,
-    _Context,
-    _diagnose_non_numeric,
-    _read_options,
-)
-from .rim_csv_text import _decode as _decode
-from .rim_csv_text import _first as _first
-from .rim_csv_text import _line_at as _line_at
-from .rim_csv_text import _lines as _lines
-from .rim_csv_text import _semicolons_per_line as _semicolons_per_line
+from brake_campaign import schema
+from brake_campaign.channel_map import ChannelMap
+from brake_campaign.errors import InputFileError, SignalError
+from brake_campaign.inspect import ChannelRow, InspectionReport
+from brake_campaign.masks import runs_of
+from brake_campaign.recording import Channel, Recording
+from brake_campaign.ingest.rim_csv_header import HEADER_KEYS as HEADER_KEYS
+from brake_campaign.ingest.rim_csv_header import TIME_COLUMN, _column_plan, _parse_header, _split_preamble
+from brake_campaign.ingest.rim_csv_header import TIME_UNIT as TIME_UNIT
+from brake_campaign.ingest.rim_csv_header import _is_number as _is_number
+from brake_campaign.ingest.rim_csv_text import _CR as _CR
+from brake_campaign.ingest.rim_csv_text import _NEWLINE as _NEWLINE
+from brake_campaign.ingest.rim_csv_text import _SEMICOLON as _SEMICOLON
+from brake_campaign.ingest.rim_csv_text import MAGIC as MAGIC
+from brake_campaign.ingest.rim_csv_text import NAN_TOKENS, _body_stream, _check_body, _Context, _diagnose_non_numeric, _read_options
+from brake_campaign.ingest.rim_csv_text import _decode as _decode
+from brake_campaign.ingest.rim_csv_text import _first as _first
+from brake_campaign.ingest.rim_csv_text import _line_at as _line_at
+from brake_campaign.ingest.rim_csv_text import _lines as _lines
+from brake_campaign.ingest.rim_csv_text import _semicolons_per_line as _semicolons_per_line
 
 SOURCE_FORMAT = "kistler_roadyn_csv"
 INSTRUMENT = "rim"
@@ -125,7 +118,7 @@ def read_rim_csv(
 
     registry = schema.channels()
     dtypes = _parse_dtypes(plan, registry)
-    from . import rim_csv_numbers  # numba: loaded when a rim export is first read
+    from brake_campaign.ingest import rim_csv_numbers  # numba: loaded when a rim export is first read
 
     parsed = rim_csv_numbers.parse_block(raw, body_start, dtypes, len(names))
     n_fields_warnings: list[str] = []
@@ -185,7 +178,7 @@ def _parse_checked(raw: bytes, start: int, row_offsets: np.ndarray, names: list[
     """The rows :func:`~.rim_csv_text._check_body` kept (without a last row cut short or
     trailing empty lines): the compiled pass on exactly those, else pandas' parser, chunk by
     chunk, which names the line of a field that is not a number (or is infinite)."""
-    from . import rim_csv_numbers
+    from brake_campaign.ingest import rim_csv_numbers
 
     n_rows = row_offsets.size
     stop = raw.find(b"\n", start + int(row_offsets[-1]))

@@ -11,10 +11,10 @@ from datetime import UTC, datetime
 
 import numpy as np
 
-from ..channel_map import ChannelMap, ChannelMapping
-from ..errors import ConfigError, InputFileError, MissingChannelError
-from ..units import LinearConversion, conversion, normalise_unit
-from .rim_csv_text import MAGIC, _Context, _first, _lines
+from brake_campaign.channel_map import ChannelMap, ChannelMapping
+from brake_campaign.errors import ConfigError, InputFileError, MissingChannelError
+from brake_campaign.units import LinearConversion, conversion, normalise_unit
+from brake_campaign.ingest.rim_csv_text import MAGIC, _Context, _first, _lines
 
 #: header key in the file -> metadata key in the Recording; all are required
 HEADER_KEYS = {

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputFileError, describe
+from brake_campaign.errors import InputFileError, describe
 
 MAGIC = "Kistler RoaDyn export"
 #: tokens the export writes for a missing sample

@@ -37,8 +37,8 @@ from typing import Any
 
 import pandas as pd
 
-from ..errors import InputFileError, describe
-from .campaign_config import CATEGORICAL_VALUES, CampaignConfig, did_you_mean, id_problem
+from brake_campaign.errors import InputFileError, describe
+from brake_campaign.ingest.campaign_config import CATEGORICAL_VALUES, CampaignConfig, did_you_mean, id_problem
 
 #: Column -> how its cells are read, in the contract's order.
 COLUMN_KINDS: dict[str, str] = {

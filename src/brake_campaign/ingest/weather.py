@@ -26,9 +26,9 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from ..air import air_density_kgpm3, wind_along_track_mps
-from ..errors import InputFileError, describe
-from .runsheet import check_header, read_text_file
+from brake_campaign.air import air_density_kgpm3, wind_along_track_mps
+from brake_campaign.errors import InputFileError, describe
+from brake_campaign.ingest.runsheet import check_header, read_text_file
 
 TIME_COLUMN = "time_utc"
 #: Numeric column -> physically possible range (inclusive) [column unit].

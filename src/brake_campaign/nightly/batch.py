@@ -25,24 +25,16 @@ from os import PathLike
 from pathlib import Path
 from typing import Any
 
-from ..errors import BrakeCampaignError, describe
-from ..layout import discover_campaigns
-from ..pipeline_config import PipelineConfig, load_pipeline
-from ..warehouse import WarehouseWriter, check_id
-from .failpoints import failpoint
-from .finish import CampaignSteps
-from .lock import WarehouseLock
-from .plan import CampaignPlan, plan_campaign
-from .result import CampaignRecord, NightlyResult, RunRecord
-from .state import (
-    RunState,
-    append_log,
-    control_dir,
-    log_row,
-    write_file_memo,
-    write_json,
-    write_run_states,
-)
+from brake_campaign.errors import BrakeCampaignError, describe
+from brake_campaign.layout import discover_campaigns
+from brake_campaign.pipeline_config import PipelineConfig, load_pipeline
+from brake_campaign.warehouse import WarehouseWriter, check_id
+from brake_campaign.nightly.failpoints import failpoint
+from brake_campaign.nightly.finish import CampaignSteps
+from brake_campaign.nightly.lock import WarehouseLock
+from brake_campaign.nightly.plan import CampaignPlan, plan_campaign
+from brake_campaign.nightly.result import CampaignRecord, NightlyResult, RunRecord
+from brake_campaign.nightly.state import RunState, append_log, control_dir, log_row, write_file_memo, write_json, write_run_states
 
 #: A temporary file of an atomic write older than this [s] was left by a killed writer.
 TEMP_STALE_S = 60.0
@@ -148,7 +140,7 @@ class _Night:
 
     def _decide_invalid(self, plan: CampaignPlan) -> None:
         """Runs whose id cannot be used: their outcome is the layout's verdict."""
-        from .codec import dumps_record
+        from brake_campaign.nightly.codec import dumps_record
 
         for run_id, message in plan.invalid.items():
             prev = plan.states.get(run_id)
@@ -167,8 +159,8 @@ class _Night:
     # running ------------------------------------------------------------------------------
     def _prepare(self, plan: CampaignPlan) -> list[Any]:
         """Load what the driver needs of a campaign with work; the tasks of its runs."""
-        from ..pipeline.context import load_context
-        from .worker import RunTask
+        from brake_campaign.pipeline.context import load_context
+        from brake_campaign.nightly.worker import RunTask
 
         plan.ctx = load_context(plan.folder)
         options = self._process_options(plan)
@@ -183,7 +175,7 @@ class _Night:
         chosen = plan.pipeline.step_config("process")
         if not plan.process or not chosen:
             return None
-        from ..process.options import ProcessOptions
+        from brake_campaign.process.options import ProcessOptions
 
         changed = {k: v for k, v in chosen.items() if getattr(ProcessOptions(), k) != v}
         if not changed:
@@ -215,8 +207,8 @@ class _Night:
 
     def _execute(self, tasks: list[Any], idle: list[CampaignPlan]) -> None:
         """Run the tasks; campaigns without runs to redo are finished while they run."""
-        from .executor import make_executor
-        from .worker import RunReport, error_report, run_task
+        from brake_campaign.nightly.executor import make_executor
+        from brake_campaign.nightly.worker import RunReport, error_report, run_task
 
         executor = make_executor(self.jobs, self.scheduler)
         self.result.executor = executor.description
@@ -248,7 +240,7 @@ class _Night:
             executor.close()
 
     def _record(self, plan: CampaignPlan, report: Any) -> None:
-        from .tables import state_of
+        from brake_campaign.nightly.tables import state_of
 
         key = plan.keys[report.run_id]
         produced = report.outcome.fields

@@ -28,10 +28,10 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
-from ..hashing import sha256_file
-from ..layout import RUN_FILES, CampaignLayout
-from ..resources import resource_dir
+from brake_campaign import __version__
+from brake_campaign.hashing import sha256_file
+from brake_campaign.layout import RUN_FILES, CampaignLayout
+from brake_campaign.resources import resource_dir
 
 #: Version of the key layout itself: changing how keys are formed redoes everything.
 KEY_FORMAT = "nightly-key-1"

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import WarehouseError, describe
+from brake_campaign.errors import WarehouseError, describe
 
 _NP_KINDS = ("float64", "float32", "float16", "int64", "int32", "int16", "int8", "uint64",
              "uint32", "uint16", "uint8", "bool")

@@ -27,7 +27,7 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
-from ..errors import BrakeCampaignError, describe
+from brake_campaign.errors import BrakeCampaignError, describe
 
 T = TypeVar("T")
 Outcome = tuple[Any, Any]  # (task, result or the exception it raised)

@@ -12,19 +12,12 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from ..warehouse import WarehouseWriter
-from .cache import code_version, sha256_json
-from .failpoints import failpoint
-from .plan import CampaignPlan, step_key, tables_key
-from .result import CampaignRecord
-from .state import (
-    StepState,
-    control_dir,
-    read_json,
-    read_step_states,
-    write_json,
-    write_step_states,
-)
+from brake_campaign.warehouse import WarehouseWriter
+from brake_campaign.nightly.cache import code_version, sha256_json
+from brake_campaign.nightly.failpoints import failpoint
+from brake_campaign.nightly.plan import CampaignPlan, step_key, tables_key
+from brake_campaign.nightly.result import CampaignRecord
+from brake_campaign.nightly.state import StepState, control_dir, read_json, read_step_states, write_json, write_step_states
 
 
 class CampaignSteps:
@@ -76,8 +69,8 @@ class CampaignSteps:
             failpoint(step)
 
     def _write_tables(self, plan: CampaignPlan) -> None:
-        from ..pipeline.context import load_context
-        from .tables import outcome_of, write_tables
+        from brake_campaign.pipeline.context import load_context
+        from brake_campaign.nightly.tables import outcome_of, write_tables
 
         plan.load_full_states(self.warehouse)
         if plan.ctx is None:
@@ -87,14 +80,14 @@ class CampaignSteps:
 
     def _run_step(self, step: str, plan: CampaignPlan) -> Any:
         """Run a campaign step; its warnings become notes, its exceptions a failed status."""
-        from . import steps as campaign_steps
+        from brake_campaign.nightly import steps as campaign_steps
 
         cid = plan.campaign_id
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
                 if step == "stats":
-                    from ..warehouse import open_warehouse
+                    from brake_campaign.warehouse import open_warehouse
 
                     runs = open_warehouse(self.warehouse).runs_of(cid)
                     res = campaign_steps.run_stats(self.warehouse, cid, runs,
@@ -115,7 +108,7 @@ class CampaignSteps:
 
     def _remove_step_output(self, step: str, cid: str) -> None:
         if step == "stats":
-            from .steps import remove_stats
+            from brake_campaign.nightly.steps import remove_stats
 
             remove_stats(self.warehouse, cid)
         else:
@@ -139,7 +132,7 @@ class CampaignSteps:
         if saved is not None and saved.get("key") == key:
             return
         failpoint("index")
-        from .steps import run_index
+        from brake_campaign.nightly.steps import run_index
 
         try:
             res = run_index(self.warehouse, self.reports_dir,

@@ -20,7 +20,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
 
-from ..errors import WarehouseError, describe
+from brake_campaign.errors import WarehouseError, describe
 
 LOCK_NAME = "lock"
 UNREADABLE_STALE_S = 30.0

@@ -29,10 +29,10 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..atomic import atomic_write_text
-from ..errors import WarehouseError, describe
-from ..warehouse import atomic_write_parquet, check_id, parquet_options
-from .cache import FileMemo
+from brake_campaign.atomic import atomic_write_text
+from brake_campaign.errors import WarehouseError, describe
+from brake_campaign.warehouse import atomic_write_parquet, check_id, parquet_options
+from brake_campaign.nightly.cache import FileMemo
 
 STATE_TABLE = "nightly_state"
 FILES_TABLE = "nightly_files"

@@ -28,9 +28,9 @@ from typing import Any
 
 import pyarrow as pa
 
-from ..warehouse import atomic_write_parquet, parquet_options
-from .cache import ENTRY_POINTS
-from .tables import table_path
+from brake_campaign.warehouse import atomic_write_parquet, parquet_options
+from brake_campaign.nightly.cache import ENTRY_POINTS
+from brake_campaign.nightly.tables import table_path
 
 COMPARISONS_TABLE = "comparisons"
 
@@ -69,7 +69,7 @@ def run_stats(root: Path, campaign_id: str, runs: Any, options: Mapping[str, Any
         return StepResult("skipped", missing_note("stats"))
     import pandas as pd
 
-    from ..stats import StatisticsError
+    from brake_campaign.stats import StatisticsError
 
     frames, notes, done = [], [], {}
     for response in options["responses"]:
@@ -114,7 +114,7 @@ def run_index(root: Path, reports_dir: Path, details: list[str]) -> StepResult:
     build = entry_point("index")
     if build is None:
         return StepResult("skipped", missing_note("index"))
-    from ..report import ReportInfo
+    from brake_campaign.report import ReportInfo
 
     infos = []
     for text in details:

@@ -20,12 +20,12 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
 
-from ..errors import BrakeCampaignError
-from ..pipeline.campaign import RunOutcome, do_run
-from ..pipeline.context import CampaignContext, load_context
-from ..warehouse import WarehouseWriter
-from .cache import code_version
-from .failpoints import failpoint
+from brake_campaign.errors import BrakeCampaignError
+from brake_campaign.pipeline.campaign import RunOutcome, do_run
+from brake_campaign.pipeline.context import CampaignContext, load_context
+from brake_campaign.warehouse import WarehouseWriter
+from brake_campaign.nightly.cache import code_version
+from brake_campaign.nightly.failpoints import failpoint
 
 
 @dataclass(frozen=True)
@@ -101,7 +101,7 @@ def _failure_of(outcome: RunOutcome) -> tuple[str, str, str]:
 
 def qc_failure(outcome: RunOutcome) -> str:
     """The reason of a run whose QC failed: its failing flags."""
-    from ..process.qc import QC_CODES, flag_code
+    from brake_campaign.process.qc import QC_CODES, flag_code
 
     flags = str(outcome.fields.get("qc_flags") or "").splitlines()
     failing = [f for f in flags if QC_CODES.get(flag_code(f), ("warn",))[0] == "fail"]
@@ -131,7 +131,7 @@ def run_task(task: RunTask) -> RunReport:
         writer.derived_path(task.campaign_id, task.run_id).unlink(missing_ok=True)
     options = None
     if task.process_options:
-        from ..process.options import ProcessOptions
+        from brake_campaign.process.options import ProcessOptions
 
         options = ProcessOptions(**task.process_options)
     try:

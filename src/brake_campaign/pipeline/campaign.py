@@ -29,15 +29,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from ..errors import BrakeCampaignError
-from ..ingest.campaign_config import CampaignConfig
-from ..ingest.weather import WeatherCoverageWarning, run_weather
-from ..warehouse import WarehouseWriter
-from .context import CampaignContext, load_context
-from .ingest_run import RunFailure, ingest_run, input_hashes
+from brake_campaign.errors import BrakeCampaignError
+from brake_campaign.ingest.campaign_config import CampaignConfig
+from brake_campaign.ingest.weather import WeatherCoverageWarning, run_weather
+from brake_campaign.warehouse import WarehouseWriter
+from brake_campaign.pipeline.context import CampaignContext, load_context
+from brake_campaign.pipeline.ingest_run import RunFailure, ingest_run, input_hashes
 
 if TYPE_CHECKING:
-    from ..process.options import ProcessOptions
+    from brake_campaign.process.options import ProcessOptions
 
 ProgressCallback = Callable[[str, str, int, int], None]  # (run_id, status, done, total)
 
@@ -131,7 +131,7 @@ def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter,
     fields.update(ingest_status="ok", ingest_error="", ingest_warnings="\n".join(sig.warnings))
     outcome = RunOutcome(run_id, "ok", fields, log=[])
     if process:
-        from .process_step import process_signals
+        from brake_campaign.pipeline.process_step import process_signals
 
         process_signals(ctx, run_id, sig, writer, outcome, options=process_options)
     return RunInFlight(cid, outcome, hashes, stored, t0)

@@ -10,12 +10,12 @@ from pathlib import Path
 import cantools
 import pandas as pd
 
-from ..channel_map import ChannelMap, load_channel_map
-from ..errors import ConfigError, InputFileError, describe
-from ..ingest.campaign_config import CampaignConfig
-from ..ingest.weather import read_weather
-from ..layout import CampaignLayout, discover_campaign
-from ..rim_transfer import DEFAULT_MODEL, MeasuredFrf, RimTransferModel, read_frf_csv
+from brake_campaign.channel_map import ChannelMap, load_channel_map
+from brake_campaign.errors import ConfigError, InputFileError, describe
+from brake_campaign.ingest.campaign_config import CampaignConfig
+from brake_campaign.ingest.weather import read_weather
+from brake_campaign.layout import CampaignLayout, discover_campaign
+from brake_campaign.rim_transfer import DEFAULT_MODEL, MeasuredFrf, RimTransferModel, read_frf_csv
 
 
 @dataclass

@@ -13,16 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import schema
-from ..align import align_rim, start_offset_s
-from ..errors import BrakeCampaignError, SignalError, describe
-from ..hashing import sha256_file
-from ..ingest.can_frames import read_can_log
-from ..ingest.mdf4 import read_mdf4
-from ..ingest.rim_csv import read_rim_csv
-from ..layout import RUN_FILES
-from ..recording import Recording
-from .context import CampaignContext
+from brake_campaign import schema
+from brake_campaign.align import align_rim, start_offset_s
+from brake_campaign.errors import BrakeCampaignError, SignalError, describe
+from brake_campaign.hashing import sha256_file
+from brake_campaign.ingest.can_frames import read_can_log
+from brake_campaign.ingest.mdf4 import read_mdf4
+from brake_campaign.ingest.rim_csv import read_rim_csv
+from brake_campaign.layout import RUN_FILES
+from brake_campaign.recording import Recording
+from brake_campaign.pipeline.context import CampaignContext
 
 #: The run grid's sample rate [Hz] (campaign-folder spec: one 2,000 Hz raster).
 GRID_RATE_HZ = 2000.0

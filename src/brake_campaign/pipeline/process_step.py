@@ -10,18 +10,18 @@ from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
-from ..errors import BrakeCampaignError
-from ..ingest.campaign_config import NumericWindow
-from ..ingest.weather import WEATHER_COLUMNS, WeatherCoverageWarning, weather_at
-from ..process.columns import PASSTHROUGH_COLUMNS
-from ..process.options import ProcessOptions
-from ..process.run import process_run
-from ..warehouse import WarehouseWriter
-from .context import CampaignContext
-from .ingest_run import RunSignals
+from brake_campaign.errors import BrakeCampaignError
+from brake_campaign.ingest.campaign_config import NumericWindow
+from brake_campaign.ingest.weather import WEATHER_COLUMNS, WeatherCoverageWarning, weather_at
+from brake_campaign.process.columns import PASSTHROUGH_COLUMNS
+from brake_campaign.process.options import ProcessOptions
+from brake_campaign.process.run import process_run
+from brake_campaign.warehouse import WarehouseWriter
+from brake_campaign.pipeline.context import CampaignContext
+from brake_campaign.pipeline.ingest_run import RunSignals
 
 if TYPE_CHECKING:
-    from .campaign import RunOutcome
+    from brake_campaign.pipeline.campaign import RunOutcome
 
 
 def held_constant_windows(ctx: CampaignContext) -> dict[str, Any]:

@@ -19,10 +19,10 @@ Pure functions of arrays, one idea per module:
 
 from __future__ import annotations
 
-from .columns import EVENT_KINDS, RUN_COLUMNS, columns_toml
-from .options import ProcessOptions
-from .qc import QC_CODES
-from .run import RunResult, process_run
+from brake_campaign.process.columns import EVENT_KINDS, RUN_COLUMNS, columns_toml
+from brake_campaign.process.options import ProcessOptions
+from brake_campaign.process.qc import QC_CODES
+from brake_campaign.process.run import RunResult, process_run
 
 __all__ = ["EVENT_KINDS", "QC_CODES", "RUN_COLUMNS", "ProcessOptions", "RunResult",
            "columns_toml", "process_run"]

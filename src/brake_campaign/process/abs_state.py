@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._signal import runs_of
+from brake_campaign.process._signal import runs_of
 
 
 def abs_state(inlet: np.ndarray, outlet: np.ndarray) -> np.ndarray:

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import qc
-from ._signal import PiecewiseLinear, linear_fit, runs_of
-from .options import ProcessOptions
+from brake_campaign.process import qc
+from brake_campaign.process._signal import PiecewiseLinear, linear_fit, runs_of
+from brake_campaign.process.options import ProcessOptions
 
 
 @dataclass(frozen=True)

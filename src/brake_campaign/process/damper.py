@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import qc
-from ._signal import derivative, lowpass
-from .options import ProcessOptions
+from brake_campaign.process import qc
+from brake_campaign.process._signal import derivative, lowpass
+from brake_campaign.process.options import ProcessOptions
 
 #: damper_mode code -> strategy name of the campaign
 STRATEGY_BY_MODE: dict[int, str] = {0: "hard", 1: "soft", 2: "wlc"}

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import qc
-from ._signal import runs_of
-from .options import ProcessOptions
+from brake_campaign.process import qc
+from brake_campaign.process._signal import runs_of
+from brake_campaign.process.options import ProcessOptions
 
 
 @dataclass(frozen=True)

@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import qc
-from ._signal import PiecewiseLinear, crossing_time, first_index_below, linear_fit, lowpass, window
-from .options import ProcessOptions
+from brake_campaign.process import qc
+from brake_campaign.process._signal import PiecewiseLinear, crossing_time, first_index_below, linear_fit, lowpass, window
+from brake_campaign.process.options import ProcessOptions
 
 
 def corrected_distance(distance_m: float, initial_speed_mps: float, nominal_speed_mps: float

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from numbers import Real
 from typing import Any
 
-from .. import air, schema
-from ..errors import ConfigError, describe, did_you_mean
-from . import qc
+from brake_campaign import air, schema
+from brake_campaign.errors import ConfigError, describe, did_you_mean
+from brake_campaign.process import qc
 
 WEATHER_KEYS = ("wind_speed_mps", "wind_dir_deg", "air_temp_degc", "air_pressure_hpa",
                 "rel_humidity_pct")

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._signal import crossing_time, window
-from .options import ProcessOptions
+from brake_campaign.process._signal import crossing_time, window
+from brake_campaign.process.options import ProcessOptions
 
 
 @dataclass(frozen=True)

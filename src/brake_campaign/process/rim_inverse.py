@@ -59,8 +59,8 @@ import numpy as np
 from scipy import fft
 from scipy.interpolate import make_smoothing_spline
 
-from ..errors import ConfigError, describe
-from ..rim_transfer import DEFAULT_MODEL, MeasuredFrf, RimTransferModel, read_frf_csv
+from brake_campaign.errors import ConfigError, describe
+from brake_campaign.rim_transfer import DEFAULT_MODEL, MeasuredFrf, RimTransferModel, read_frf_csv
 
 
 class FrequencyResponse(Protocol):

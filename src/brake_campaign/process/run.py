@@ -16,28 +16,23 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import ProcessingError, describe
-from . import qc
-from ._signal import derivative, lowpass, window
-from .abort import abort_reason
-from .abs_state import AbsCycles, abs_cycles
-from .calibration import Dropout, calibrate
-from .columns import WHEELS, empty_metrics
-from .damper import check_strategy, damper_velocity, rms
-from .events import Pulse, check_pulse_count, find_pulses
-from .metrics import (
-    BrakingKinematics,
-    braking_kinematics,
-    corrected_distance,
-    corrected_distance_with_delay,
-)
-from .nuisance import NuisanceValue, assemble_nuisance, check_held_constant, weather_values
-from .options import ProcessOptions
-from .pressure import PressureFeatures, pressure_features
-from .rim_inverse import RimFrfArg, contact_patch_fx, contact_patch_fz, transfer_function
-from .slip import braking_slip, friction_use
-from .uncertainty import braking_distance_uncertainty
-from .wheel_load import wheel_load_stats
+from brake_campaign.errors import ProcessingError, describe
+from brake_campaign.process import qc
+from brake_campaign.process._signal import derivative, lowpass, window
+from brake_campaign.process.abort import abort_reason
+from brake_campaign.process.abs_state import AbsCycles, abs_cycles
+from brake_campaign.process.calibration import Dropout, calibrate
+from brake_campaign.process.columns import WHEELS, empty_metrics
+from brake_campaign.process.damper import check_strategy, damper_velocity, rms
+from brake_campaign.process.events import Pulse, check_pulse_count, find_pulses
+from brake_campaign.process.metrics import BrakingKinematics, braking_kinematics, corrected_distance, corrected_distance_with_delay
+from brake_campaign.process.nuisance import NuisanceValue, assemble_nuisance, check_held_constant, weather_values
+from brake_campaign.process.options import ProcessOptions
+from brake_campaign.process.pressure import PressureFeatures, pressure_features
+from brake_campaign.process.rim_inverse import RimFrfArg, contact_patch_fx, contact_patch_fz, transfer_function
+from brake_campaign.process.slip import braking_slip, friction_use
+from brake_campaign.process.uncertainty import braking_distance_uncertainty
+from brake_campaign.process.wheel_load import wheel_load_stats
 
 Metrics = dict[str, float | int | str | None]
 

@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 from scipy import signal
 
-from ..rim_transfer import DEFAULT_MODEL
-from .columns import WHEELS
+from brake_campaign.rim_transfer import DEFAULT_MODEL
+from brake_campaign.process.columns import WHEELS
 
 _K_10_90 = 2.0 * math.atanh(0.8)
 

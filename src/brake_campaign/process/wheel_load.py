@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._signal import window
+from brake_campaign.process._signal import window
 
 
 @dataclass(frozen=True)

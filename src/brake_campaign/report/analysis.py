@@ -14,13 +14,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import BrakeCampaignError
-from ..stats import DEFAULT_RESPONSES
-from ..stats.compare import Comparison, compare_strategies
-from ..stats.design import DesignCheck, check_design
-from ..stats.planning import planning_table
-from ..stats.robust import robustness_table
-from ..stats.variance import scatter_advice, variance_decomposition
+from brake_campaign.errors import BrakeCampaignError
+from brake_campaign.stats import DEFAULT_RESPONSES
+from brake_campaign.stats.compare import Comparison, compare_strategies
+from brake_campaign.stats.design import DesignCheck, check_design
+from brake_campaign.stats.planning import planning_table
+from brake_campaign.stats.robust import robustness_table
+from brake_campaign.stats.variance import scatter_advice, variance_decomposition
 
 # numerical failures of a fit that the report shows as the reason a table is missing
 _FIT_ERRORS: tuple[type[Exception], ...] = (BrakeCampaignError, np.linalg.LinAlgError,

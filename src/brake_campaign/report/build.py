@@ -19,19 +19,19 @@ from typing import Any
 
 import pandas as pd
 
-from .. import __version__
-from ..errors import WarehouseError, describe, did_you_mean
-from ..stats import DEFAULT_RESPONSES
-from ..stats.compare import Comparison
-from ..warehouse import Warehouse, open_warehouse
-from .analysis import analyse, config_value
-from .downsample import RUN_TRACE_POINTS
-from .report import Report, render_template, static_text, write_text_atomic
-from .run_figures import DERIVED_PATTERNS, WHEELS, RunFigure, find_derived, run_figure_spec
-from .sections import add_comparison, add_nuisance, add_overview, colors_for, headline_rows
-from .sections import run_counts as count_runs
-from .sections_qc import add_diagnostics, add_qc, add_run_detail
-from .status import driving_order
+from brake_campaign import __version__
+from brake_campaign.errors import WarehouseError, describe, did_you_mean
+from brake_campaign.stats import DEFAULT_RESPONSES
+from brake_campaign.stats.compare import Comparison
+from brake_campaign.warehouse import Warehouse, open_warehouse
+from brake_campaign.report.analysis import analyse, config_value
+from brake_campaign.report.downsample import RUN_TRACE_POINTS
+from brake_campaign.report.report import Report, render_template, static_text, write_text_atomic
+from brake_campaign.report.run_figures import DERIVED_PATTERNS, WHEELS, RunFigure, find_derived, run_figure_spec
+from brake_campaign.report.sections import add_comparison, add_nuisance, add_overview, colors_for, headline_rows
+from brake_campaign.report.sections import run_counts as count_runs
+from brake_campaign.report.sections_qc import add_diagnostics, add_qc, add_run_detail
+from brake_campaign.report.status import driving_order
 
 # canonical channels a run's figure draws from the signals table
 RUN_SIGNALS: tuple[str, ...] = ("speed_correvit_mps", "fz_rim_fl_n",

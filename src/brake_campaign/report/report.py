@@ -30,13 +30,13 @@ import plotly.offline
 from jinja2.utils import htmlsafe_json_dumps
 from markupsafe import Markup
 
-from .. import __version__
-from ..atomic import atomic_write_text
-from ..errors import BrakeCampaignError, describe
-from ..resources import resource_dir
-from .figures import TEMPLATE
-from .run_figures import RunFigure, run_layout
-from .tables import TableData, table_from_frame, table_from_mapping
+from brake_campaign import __version__
+from brake_campaign.atomic import atomic_write_text
+from brake_campaign.errors import BrakeCampaignError, describe
+from brake_campaign.resources import resource_dir
+from brake_campaign.report.figures import TEMPLATE
+from brake_campaign.report.run_figures import RunFigure, run_layout
+from brake_campaign.report.tables import TableData, table_from_frame, table_from_mapping
 
 SECTIONS: dict[str, str] = {
     "overview": "Overview",

@@ -26,8 +26,8 @@ import numpy as np
 import pandas as pd
 from plotly.subplots import make_subplots
 
-from .downsample import RUN_TRACE_POINTS, downsample, pack16, step_points
-from .figures import COLORWAY, text
+from brake_campaign.report.downsample import RUN_TRACE_POINTS, downsample, pack16, step_points
+from brake_campaign.report.figures import COLORWAY, text
 
 WHEELS: tuple[str, ...] = ("fl", "fr", "rl", "rr")
 WHEEL_COLORS = dict(zip(WHEELS, COLORWAY[:4], strict=True))

@@ -13,13 +13,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .. import schema
-from ..stats import column_label, column_unit
-from ..stats.compare import Comparison
-from . import figures as F
-from .analysis import Analysis, config_value
-from .report import Report
-from .status import classify_runs, driving_order, is_empty
+from brake_campaign import schema
+from brake_campaign.stats import column_label, column_unit
+from brake_campaign.stats.compare import Comparison
+from brake_campaign.report import figures as F
+from brake_campaign.report.analysis import Analysis, config_value
+from brake_campaign.report.report import Report
+from brake_campaign.report.status import classify_runs, driving_order, is_empty
 
 # axis labels where the registry's label is too long for an axis
 SHORT_LABELS: dict[str, str] = {

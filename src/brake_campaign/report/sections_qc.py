@@ -13,12 +13,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..stats import column_label, column_unit
-from . import figures_qc as FQ
-from .analysis import Analysis
-from .report import Report
-from .run_figures import RunFigure
-from .status import classify_runs, driving_order, flag_table, is_empty, qc_flags, run_status
+from brake_campaign.stats import column_label, column_unit
+from brake_campaign.report import figures_qc as FQ
+from brake_campaign.report.analysis import Analysis
+from brake_campaign.report.report import Report
+from brake_campaign.report.run_figures import RunFigure
+from brake_campaign.report.status import classify_runs, driving_order, flag_table, is_empty, qc_flags, run_status
 
 K_BOUND_FRACTION = 0.03
 

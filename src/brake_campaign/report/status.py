@@ -13,7 +13,7 @@ import re
 import numpy as np
 import pandas as pd
 
-from ..process.qc import QC_CODES
+from brake_campaign.process.qc import QC_CODES
 
 STATUS_ORDER: tuple[str, ...] = ("failed", "discarded", "aborted", "qc-fail", "warn", "ok")
 _FLAG_SPLIT = re.compile(r"\s*\n\s*|;\s*(?=[a-z][a-z0-9_]*:\s)")

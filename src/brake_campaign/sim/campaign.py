@@ -55,20 +55,20 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..atomic import atomic_path
-from ..channel_map import ChannelMap, load_channel_map
-from ..errors import ConfigError, describe
-from ..ingest.campaign_config import id_problem, parse_campaign_config
-from ..resources import resource_dir
-from ..rim_transfer import write_frf_csv
-from ..writers.campaign_files import write_campaign_toml, write_runsheet, write_weather
-from ..writers.can_asc import frames_from_canonical, write_asc
-from ..writers.mdf4 import write_autobox_mdf4
-from ..writers.rim_csv import write_rim_from_canonical
-from . import sensors
-from .nuisance import CampaignDraws, NuisanceConfig, draw_campaign, run_conditions_kwargs
-from .physics import PhysicsRun, RunConditions, simulate_run
-from .rim_dynamics import draw_rim_dynamics, rig_measurement
+from brake_campaign.atomic import atomic_path
+from brake_campaign.channel_map import ChannelMap, load_channel_map
+from brake_campaign.errors import ConfigError, describe
+from brake_campaign.ingest.campaign_config import id_problem, parse_campaign_config
+from brake_campaign.resources import resource_dir
+from brake_campaign.rim_transfer import write_frf_csv
+from brake_campaign.writers.campaign_files import write_campaign_toml, write_runsheet, write_weather
+from brake_campaign.writers.can_asc import frames_from_canonical, write_asc
+from brake_campaign.writers.mdf4 import write_autobox_mdf4
+from brake_campaign.writers.rim_csv import write_rim_from_canonical
+from brake_campaign.sim import sensors
+from brake_campaign.sim.nuisance import CampaignDraws, NuisanceConfig, draw_campaign, run_conditions_kwargs
+from brake_campaign.sim.physics import PhysicsRun, RunConditions, simulate_run
+from brake_campaign.sim.rim_dynamics import draw_rim_dynamics, rig_measurement
 
 if TYPE_CHECKING:
     from cantools.database.can import Database

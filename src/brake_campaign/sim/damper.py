@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from ..errors import ConfigError, describe
+from brake_campaign.errors import ConfigError, describe
 
 #: Strategy name -> damper_mode code (the DBC's DamperMode values).
 STRATEGY_CODES: dict[str, int] = {"hard": 0, "soft": 1, "wlc": 2}

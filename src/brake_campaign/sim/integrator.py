@@ -32,20 +32,10 @@ import inspect
 import numpy as np
 from numba import njit
 
-from . import abs_controller
-from .abs_controller import (
-    FOLLOW,
-    INCREASE,
-    OFF,
-    RELEASE,
-    STEP,
-    next_phase,
-    pressure_rate_barps,
-    reference_speed,
-    valve_bits,
-)
-from .damper import damper_force_n, line_force_n, wlc_current_a
-from .tire import load_degression_factor, mu_burckhardt
+from brake_campaign.sim import abs_controller
+from brake_campaign.sim.abs_controller import FOLLOW, INCREASE, OFF, RELEASE, STEP, next_phase, pressure_rate_barps, reference_speed, valve_bits
+from brake_campaign.sim.damper import damper_force_n, line_force_n, wlc_current_a
+from brake_campaign.sim.tire import load_degression_factor, mu_burckhardt
 
 #: The compiled functions of other modules that the kernel calls.
 _KERNEL_CALLEES = (next_phase, pressure_rate_barps, reference_speed, valve_bits, damper_force_n,

@@ -43,8 +43,8 @@ import numpy as np
 import pandas as pd
 from scipy import special
 
-from ..air import air_density_kgpm3, wind_along_track_mps
-from ..errors import ConfigError, describe
+from brake_campaign.air import air_density_kgpm3, wind_along_track_mps
+from brake_campaign.errors import ConfigError, describe
 
 ORDERS = ("interleaved", "blocked")
 ROAD_CONDITIONS = ("dry", "wet")

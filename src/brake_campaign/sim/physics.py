@@ -29,12 +29,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError, describe
-from . import integrator as ig
-from .damper import strategy_code
-from .road import ISO8608_GD0_M3, make_track
-from .tire import BURCKHARDT_COEFFS, burckhardt_coeffs, optimum_slip
-from .vehicle import STANDARD_GRAVITY_MPS2, WHEELS, VehicleParams
+from brake_campaign.errors import ConfigError, describe
+from brake_campaign.sim import integrator as ig
+from brake_campaign.sim.damper import strategy_code
+from brake_campaign.sim.road import ISO8608_GD0_M3, make_track
+from brake_campaign.sim.tire import BURCKHARDT_COEFFS, burckhardt_coeffs, optimum_slip
+from brake_campaign.sim.vehicle import STANDARD_GRAVITY_MPS2, WHEELS, VehicleParams
 
 #: Target substep rate of the integrator [Hz]: the wheel–tire dynamics need >= 10 kHz.
 SUBSTEP_RATE_HZ = 20_000.0

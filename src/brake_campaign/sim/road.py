@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError, describe
+from brake_campaign.errors import ConfigError, describe
 
 #: ISO 8608 geometric-mean displacement PSD G_d(n0) per road class [m³].
 ISO8608_GD0_M3: dict[str, float] = {

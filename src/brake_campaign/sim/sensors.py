@@ -40,7 +40,7 @@ from typing import Protocol
 import numpy as np
 from scipy import signal as sps
 
-from .rim_dynamics import TwoMassRimDynamics
+from brake_campaign.sim.rim_dynamics import TwoMassRimDynamics
 
 WHEELS = ("fl", "fr", "rl", "rr")
 GRAVITY_MPS2 = 9.80665

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..errors import ConfigError, describe
+from brake_campaign.errors import ConfigError, describe
 
 #: Burckhardt coefficients (c1 [-], c2 [-], c3 [-]) per road condition, from Kiencke & Nielsen
 #: (2000), after Burckhardt (1993).

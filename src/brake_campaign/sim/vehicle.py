@@ -23,10 +23,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ConfigError, describe
-from .abs_controller import AbsParams
-from .damper import DamperParams
-from .tire import TireParams
+from brake_campaign.errors import ConfigError, describe
+from brake_campaign.sim.abs_controller import AbsParams
+from brake_campaign.sim.damper import DamperParams
+from brake_campaign.sim.tire import TireParams
 
 STANDARD_GRAVITY_MPS2 = 9.80665
 

@@ -23,15 +23,15 @@ Example::
     result.contrasts        # strategy, estimate, ci_low, ci_high, p_value, p_adjusted, ...
 """
 
-from ._runs import DEFAULT_RESPONSES, StatisticsError, column_label, column_unit
-from .compare import Comparison, compare_strategies
-from .covariates import CovariateSelection, select_covariates
-from .descriptive import describe_strategies, excluded_runs
-from .design import DesignCheck, check_design
-from .planning import equivalence_test, planning_table, power_of_contrast, runs_needed
-from .robust import bootstrap_contrasts, permutation_test, rank_tests, robustness_table
-from .synthetic import SyntheticCampaign, synthetic_campaign
-from .variance import scatter_advice, variance_decomposition
+from brake_campaign.stats._runs import DEFAULT_RESPONSES, StatisticsError, column_label, column_unit
+from brake_campaign.stats.compare import Comparison, compare_strategies
+from brake_campaign.stats.covariates import CovariateSelection, select_covariates
+from brake_campaign.stats.descriptive import describe_strategies, excluded_runs
+from brake_campaign.stats.design import DesignCheck, check_design
+from brake_campaign.stats.planning import equivalence_test, planning_table, power_of_contrast, runs_needed
+from brake_campaign.stats.robust import bootstrap_contrasts, permutation_test, rank_tests, robustness_table
+from brake_campaign.stats.synthetic import SyntheticCampaign, synthetic_campaign
+from brake_campaign.stats.variance import scatter_advice, variance_decomposition
 
 __all__ = [
     "DEFAULT_RESPONSES",

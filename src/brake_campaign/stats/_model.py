@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 import statsmodels.api as sm
 
-from ..errors import describe
-from ._runs import StatisticsError
+from brake_campaign.errors import describe
+from brake_campaign.stats._runs import StatisticsError
 
 HC2_LABEL = "HC2 robust errors, Satterthwaite df"
 

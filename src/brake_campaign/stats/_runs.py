@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .. import schema
-from ..errors import BrakeCampaignError, describe, did_you_mean
+from brake_campaign import schema
+from brake_campaign.errors import BrakeCampaignError, describe, did_you_mean
 
 DEFAULT_RESPONSES: tuple[str, ...] = (
     "braking_distance_corrected_m",

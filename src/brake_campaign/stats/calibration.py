@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 import statsmodels.api as sm
 
-from .compare import compare_strategies
-from .synthetic import synthetic_campaign
+from brake_campaign.stats.compare import compare_strategies
+from brake_campaign.stats.synthetic import synthetic_campaign
 
 RECORD_COLUMNS: tuple[str, ...] = (
     "scenario", "rep", "strategy", "true_effect_m", "estimate", "ci_low", "ci_high", "p_value",

@@ -37,21 +37,13 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from ..errors import describe
-from ._model import LinearFit, ModelDesign, build_design, day_dummies, fit_ols
-from ._runs import (
-    DEFAULT_RESPONSES,
-    RunSelection,
-    StatisticsError,
-    choose_baseline,
-    column_label,
-    column_unit,
-    select_runs,
-)
-from .covariates import select_covariates
-from .descriptive import describe_selection
-from .diagnostics import model_checks, residual_table
-from .mixed import fit_mixed
+from brake_campaign.errors import describe
+from brake_campaign.stats._model import LinearFit, ModelDesign, build_design, day_dummies, fit_ols
+from brake_campaign.stats._runs import DEFAULT_RESPONSES, RunSelection, StatisticsError, choose_baseline, column_label, column_unit, select_runs
+from brake_campaign.stats.covariates import select_covariates
+from brake_campaign.stats.descriptive import describe_selection
+from brake_campaign.stats.diagnostics import model_checks, residual_table
+from brake_campaign.stats.mixed import fit_mixed
 
 CONFIDENCE = 0.95
 PCT_METHOD = "delta method"
@@ -168,7 +160,7 @@ class Comparison:
 
     def summary(self) -> str:
         """A plain-text account of the comparison a person can read."""
-        from .summary import comparison_summary
+        from brake_campaign.stats.summary import comparison_summary
 
         return comparison_summary(self)
 

@@ -37,9 +37,9 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 
-from .. import schema
-from ..errors import describe
-from ._runs import StatisticsError, column_label, column_unit, did_you_mean
+from brake_campaign import schema
+from brake_campaign.errors import describe
+from brake_campaign.stats._runs import StatisticsError, column_label, column_unit, did_you_mean
 
 Kind = Literal["numeric", "categorical"]
 

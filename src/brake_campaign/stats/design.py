@@ -29,8 +29,8 @@ import pandas as pd
 import statsmodels.api as sm
 from scipy import stats as sps
 
-from ._runs import DEFAULT_RESPONSES, choose_baseline, column_label, column_unit, select_runs
-from .covariates import candidate_covariates, covariate_kind
+from brake_campaign.stats._runs import DEFAULT_RESPONSES, choose_baseline, column_label, column_unit, select_runs
+from brake_campaign.stats.covariates import candidate_covariates, covariate_kind
 
 DRIFT_COLUMNS: tuple[str, ...] = ("disc_temp_start_degc", "tire_temp_degc")
 SMD_NOTABLE = 0.5

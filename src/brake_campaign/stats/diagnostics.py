@@ -25,7 +25,7 @@ from scipy import stats as sps
 from statsmodels.stats.diagnostic import het_breuschpagan
 from statsmodels.stats.outliers_influence import OLSInfluence
 
-from ._model import LinearFit, ModelDesign, day_dummies
+from brake_campaign.stats._model import LinearFit, ModelDesign, day_dummies
 
 RESIDUAL_COLUMNS: tuple[str, ...] = (
     "run_id", "strategy", "test_day", "run_order", "observed", "fitted", "residual",

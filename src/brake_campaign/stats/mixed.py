@@ -37,7 +37,7 @@ import pandas as pd
 import statsmodels.api as sm
 from statsmodels.tools.sm_exceptions import ConvergenceWarning
 
-from ._model import LinearFit, ModelDesign, day_dummies, fit_ols
+from brake_campaign.stats._model import LinearFit, ModelDesign, day_dummies, fit_ols
 
 MIXED_MODEL_NAME = "MixedLM (random intercept per test_day, REML, Kenward-Roger)"
 FALLBACK_MODEL_NAME = "OLS with fixed test_day effects (HC2 robust errors, Satterthwaite df)"

@@ -22,9 +22,9 @@ import pandas as pd
 from scipy import stats as sps
 from statsmodels.stats.power import TTestIndPower
 
-from ..errors import describe
-from ._runs import StatisticsError
-from .compare import Comparison
+from brake_campaign.errors import describe
+from brake_campaign.stats._runs import StatisticsError
+from brake_campaign.stats.compare import Comparison
 
 
 def runs_needed(

@@ -29,8 +29,8 @@ import pandas as pd
 import statsmodels.api as sm
 from scipy import stats as sps
 
-from ._model import day_dummies, fit_ols
-from .compare import Comparison, holm
+from brake_campaign.stats._model import day_dummies, fit_ols
+from brake_campaign.stats.compare import Comparison, holm
 
 ROBUSTNESS_COLUMNS: tuple[str, ...] = (
     "method", "strategy", "estimate", "ci_low", "ci_high", "p_value", "unit", "detail",

@@ -6,10 +6,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._runs import column_label
+from brake_campaign.stats._runs import column_label
 
 if TYPE_CHECKING:
-    from .compare import Comparison
+    from brake_campaign.stats.compare import Comparison
 
 
 def _p(p: float) -> str:

@@ -28,8 +28,8 @@ import pandas as pd
 import statsmodels.formula.api as smf
 from statsmodels.stats.anova import anova_lm
 
-from ._runs import column_label, column_unit
-from .compare import Comparison
+from brake_campaign.stats._runs import column_label, column_unit
+from brake_campaign.stats.compare import Comparison
 
 VARIANCE_COLUMNS: tuple[str, ...] = (
     "term", "column", "kind", "label", "unit", "df", "sum_sq", "share_of_total", "partial_r2",

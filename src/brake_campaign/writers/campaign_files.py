@@ -19,11 +19,11 @@ from typing import Any
 
 import pandas as pd
 
-from ..atomic import atomic_write_text
-from ..errors import CampaignLayoutError, describe
-from ..ingest.campaign_config import AllowedValues, CampaignConfig, NumericWindow
-from ..ingest.runsheet import COLUMN_KINDS, RUNSHEET_COLUMNS
-from ..ingest.weather import TIME_COLUMN, WEATHER_COLUMNS
+from brake_campaign.atomic import atomic_write_text
+from brake_campaign.errors import CampaignLayoutError, describe
+from brake_campaign.ingest.campaign_config import AllowedValues, CampaignConfig, NumericWindow
+from brake_campaign.ingest.runsheet import COLUMN_KINDS, RUNSHEET_COLUMNS
+from brake_campaign.ingest.weather import TIME_COLUMN, WEATHER_COLUMNS
 
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 

@@ -29,21 +29,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import schema
-from ..atomic import atomic_write_bytes
-from ..errors import ConfigError, SignalError, describe
-from ..ingest.can_frames import (
-    INSTRUMENT,
-    MAX_CLASSIC_LENGTH,
-    CanFrames,
-    encode_payload,
-    signal_layout,
-)
+from brake_campaign import schema
+from brake_campaign.atomic import atomic_write_bytes
+from brake_campaign.errors import ConfigError, SignalError, describe
+from brake_campaign.ingest.can_frames import INSTRUMENT, MAX_CLASSIC_LENGTH, CanFrames, encode_payload, signal_layout
 
 if TYPE_CHECKING:
     from cantools.database.can import Database
 
-    from ..channel_map import ChannelMap
+    from brake_campaign.channel_map import ChannelMap
 
 _DAYS = ("Mon", "Tue", "Wed", "Thu", "Fri", "Sat", "Sun")
 _MONTHS = ("Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec")

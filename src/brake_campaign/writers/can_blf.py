@@ -11,8 +11,8 @@ from datetime import datetime
 from os import PathLike
 from pathlib import Path
 
-from ..atomic import atomic_path
-from ..ingest.can_frames import CanFrames
+from brake_campaign.atomic import atomic_path
+from brake_campaign.ingest.can_frames import CanFrames
 
 
 def write_blf(path: str | PathLike[str], frames: CanFrames, *, start_time_utc: datetime) -> Path:

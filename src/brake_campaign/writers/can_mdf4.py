@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_path
-from ..ingest.can_frames import MAX_CLASSIC_LENGTH, CanFrames
+from brake_campaign.atomic import atomic_path
+from brake_campaign.ingest.can_frames import MAX_CLASSIC_LENGTH, CanFrames
 
 _PREFIX = "CAN_DataFrame"
 _EPOCH = datetime(1970, 1, 1, tzinfo=UTC)

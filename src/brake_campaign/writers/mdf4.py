@@ -21,11 +21,11 @@ import numpy.typing as npt
 from asammdf import MDF, Signal
 from asammdf.blocks.v4_blocks import FileHistory
 
-from .. import __version__, schema
-from ..atomic import atomic_path
-from ..channel_map import ChannelMap
-from ..errors import ConfigError, SignalError, describe
-from ..ingest.mdf4 import to_registry_dtype
+from brake_campaign import __version__, schema
+from brake_campaign.atomic import atomic_path
+from brake_campaign.channel_map import ChannelMap
+from brake_campaign.errors import ConfigError, SignalError, describe
+from brake_campaign.ingest.mdf4 import to_registry_dtype
 
 MDF_VERSION = "4.10"
 

@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from ..atomic import atomic_write_bytes
-from ..channel_map import ChannelMap
-from ..errors import ConfigError, SignalError, describe
-from ..units import normalise_unit
+from brake_campaign.atomic import atomic_write_bytes
+from brake_campaign.channel_map import ChannelMap
+from brake_campaign.errors import ConfigError, SignalError, describe
+from brake_campaign.units import normalise_unit
 
 # the format's fixed strings, as brake_campaign.ingest.rim_csv reads them (not imported from
 # there: importing the ingest package would load every reader's libraries)
