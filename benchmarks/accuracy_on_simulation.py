@@ -24,14 +24,14 @@ from pathlib import Path
 import numpy as np
 
 from brake_campaign.pipeline.campaign import run_campaign
-from brake_campaign.process.truth import ACCURACY_TARGETS
-from brake_campaign.sim.campaign import simulate_campaign
-from brake_campaign.validation import (
+from brake_campaign.synthetic.accuracy import (
     FZ_ERROR_RATIO_TARGET,
     RIM_OFFSET_TARGET_S,
     TruthComparison,
     compare_with_truth,
 )
+from brake_campaign.synthetic.physical.campaign import simulate_campaign
+from brake_campaign.synthetic.truth import ACCURACY_TARGETS
 
 
 def _case(out: Path, runs: int, seed: int, write_frf: bool) -> tuple[TruthComparison, str]:

@@ -1,7 +1,7 @@
 """Speed of the CAN layer against its references, measured in the same run.
 
 1. DBC decoding of the two campaign messages (ABS_WheelSpeeds, CDC_DamperCurrents): the
-   vectorised :func:`brake_campaign.ingest.can_frames.decode` on 2 million frames against
+   vectorised :func:`brake_campaign.ingest.can.frames.decode` on 2 million frames against
    cantools' ``decode_message`` frame by frame on a subset.
 2. ASC parsing of a 20 s campaign log (4,000 frames): :func:`read_asc_frames` against
    python-can's ``ASCReader``.
@@ -21,11 +21,11 @@ import can
 import cantools
 import numpy as np
 
-from brake_campaign.channel_map import load_channel_map
-from brake_campaign.ingest.can_asc import read_asc_frames
-from brake_campaign.ingest.can_frames import CanFrames, decode
-from brake_campaign.resources import resource_dir
-from brake_campaign.writers.can_asc import frames_from_canonical, write_asc
+from brake_campaign.core.channel_map import load_channel_map
+from brake_campaign.core.resources import resource_dir
+from brake_campaign.ingest.can.asc import read_asc_frames
+from brake_campaign.ingest.can.frames import CanFrames, decode
+from brake_campaign.synthetic.writers.can_asc import frames_from_canonical, write_asc
 
 MESSAGES = ("ABS_WheelSpeeds", "CDC_DamperCurrents")
 

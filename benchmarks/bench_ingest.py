@@ -36,7 +36,7 @@ grows within one, above two baselines:
   after their tables are loaded, so that theirs is the write's own memory;
 * warm: after the child has also run the method once on a one-run, 4 s campaign. That first
   use loads what stays whatever the data: numba and the compiled parse of the rim export
-  (about 100 MiB, :mod:`brake_campaign.ingest.rim_csv_numbers`), code pages of shared
+  (about 100 MiB, :mod:`brake_campaign.ingest.rim_csv.numbers`), code pages of shared
   libraries touched for the first time (pyarrow's string kernels behind pandas' ``str``
   columns of the run sheet, the Parquet writer, zstd), the DBC and channel maps, allocator
   arenas; the 4 s run's own data is a small part of it. The goal "3 x the largest raw run" is
@@ -71,7 +71,7 @@ FIXED_MMAP_THRESHOLD = "131072"
 
 
 def _campaign(workdir: Path, runs: int, duration: float, campaign_id: str) -> Path:
-    from brake_campaign.synthetic import write_example_campaign
+    from brake_campaign.synthetic.example_campaign import write_example_campaign
 
     root, _ = write_example_campaign(workdir, n_runs=runs, duration_s=duration, seed=1,
                                      campaign_id=campaign_id, sensor_noise=True)
@@ -84,10 +84,10 @@ def _runs(root: Path) -> list[Path]:
 
 def _raw_samples(root: Path) -> dict[str, int]:
     """Samples of the mapped channels in each instrument's files (what the ingest reads)."""
-    from brake_campaign.channel_map import load_channel_map
-    from brake_campaign.ingest.can_frames import read_can_log
-    from brake_campaign.ingest.mdf4 import read_mdf4
-    from brake_campaign.ingest.rim_csv import read_rim_csv
+    from brake_campaign.core.channel_map import load_channel_map
+    from brake_campaign.ingest.can.frames import read_can_log
+    from brake_campaign.ingest.mdf.reader import read_mdf4
+    from brake_campaign.ingest.rim_csv.reader import read_rim_csv
     from brake_campaign.pipeline.context import load_context
 
     ctx = load_context(root)
@@ -110,8 +110,8 @@ def method_full(root: Path, out: Path) -> None:
 
 
 def method_autobox(root: Path, out: Path) -> None:
-    from brake_campaign.channel_map import load_channel_map
-    from brake_campaign.ingest.mdf4 import read_mdf4
+    from brake_campaign.core.channel_map import load_channel_map
+    from brake_campaign.ingest.mdf.reader import read_mdf4
     from brake_campaign.warehouse import WarehouseWriter
 
     cmap = load_channel_map("default")

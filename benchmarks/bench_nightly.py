@@ -1,16 +1,16 @@
 """The nightly batch: end-to-end throughput with 1 and 2 workers, and a night with nothing new.
 
 Throughput: a campaign of ``--runs`` runs (default 100) from the physical simulator
-(``brake_campaign.sim``; ``--source analytic`` uses the fast analytic campaign instead) goes
-through ``run_nightly`` into a fresh warehouse, ingest, process, statistics and report, once
-with ``--jobs 1`` and once with ``--jobs 2``. Figures: wall time, raw samples per second
-(every value of the three raw files: Autobox channels, rim columns, decoded CAN signals) and
-the scaling from 1 to 2 workers. Beside it, in the same process and on the same files, the
-naive baseline: asammdf's ``MDF.export("parquet")`` of each Autobox file and a pandas script
-that computes the braking metrics from the export (reflector edges, 5 m calibration,
-braking distance and its correction, MFDD, VI). The baseline reads only the Autobox file and
-computes only those metrics: no rim alignment, CAN, ABS, slip, wheel load, nuisance
-parameters, QC, statistics or report; its samples per second count the Autobox values only.
+(``brake_campaign.synthetic.physical``; ``--source analytic`` uses the fast analytic campaign
+instead) goes through ``run_nightly`` into a fresh warehouse, ingest, process, statistics and
+report, once with ``--jobs 1`` and once with ``--jobs 2``. Figures: wall time, raw samples per
+second (every value of the three raw files: Autobox channels, rim columns, decoded CAN signals) and
+the scaling from 1 to 2 workers. Beside it, in the same process and on the same files, the naive
+baseline: asammdf's ``MDF.export("parquet")`` of each Autobox file and a pandas script that computes
+the braking metrics from the export (reflector edges, 5 m calibration, braking distance and its
+correction, MFDD, VI). The baseline reads only the Autobox file and computes only those metrics: no
+rim alignment, CAN, ABS, slip, wheel load, nuisance parameters, QC, statistics or report; its
+samples per second count the Autobox values only.
 
 No-op night: ``--noop-runs`` runs (default 500, five analytic campaigns) are processed once
 (without the report step, which has nothing to do with the no-op path), then the second
@@ -39,15 +39,16 @@ import pandas as pd
 
 
 def _simulated(out: Path, runs: int) -> tuple[Path, str]:
-    from brake_campaign.sim.campaign import simulate_campaign
+    from brake_campaign.synthetic.physical.campaign import simulate_campaign
 
     truth = simulate_campaign(out, n_runs=runs, strategies=("hard", "soft", "wlc"), seed=7)
-    return Path(truth.campaign_dir), "physical simulator (brake_campaign.sim), 3 strategies"
+    return (Path(truth.campaign_dir),
+            "physical simulator (brake_campaign.synthetic.physical), 3 strategies")
 
 
 def _analytic(out: Path, runs: int, campaign_id: str = "bench_campaign",
               duration_s: float = 7.0) -> tuple[Path, str]:
-    from brake_campaign.synthetic import write_example_campaign
+    from brake_campaign.synthetic.example_campaign import write_example_campaign
 
     root, _ = write_example_campaign(out, n_runs=runs, duration_s=duration_s, seed=1,
                                      campaign_id=campaign_id)
@@ -56,10 +57,10 @@ def _analytic(out: Path, runs: int, campaign_id: str = "bench_campaign",
 
 def raw_samples(campaign: Path) -> dict[str, int]:
     """Values in the raw files of every run, counted with the project's readers."""
-    from brake_campaign.channel_map import load_channel_map
-    from brake_campaign.ingest.can_frames import read_can_log
-    from brake_campaign.ingest.mdf4 import read_mdf4
-    from brake_campaign.ingest.rim_csv import read_rim_csv
+    from brake_campaign.core.channel_map import load_channel_map
+    from brake_campaign.ingest.can.frames import read_can_log
+    from brake_campaign.ingest.mdf.reader import read_mdf4
+    from brake_campaign.ingest.rim_csv.reader import read_rim_csv
     from brake_campaign.pipeline.context import load_context
 
     ctx = load_context(campaign)
@@ -135,8 +136,8 @@ def naive_baseline(campaign: Path, out: Path) -> tuple[float, pd.DataFrame]:
     """Export every Autobox file with asammdf and compute the metrics with pandas."""
     from asammdf import MDF
 
-    from brake_campaign.channel_map import load_channel_map
-    from brake_campaign.layout import discover_campaign
+    from brake_campaign.campaign.layout import discover_campaign
+    from brake_campaign.core.channel_map import load_channel_map
 
     layout = discover_campaign(campaign)
     raw = {c: m.raw_name for c, m in load_channel_map("default").by_canonical("autobox").items()}

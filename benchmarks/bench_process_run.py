@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 from scipy import fft, signal  # noqa: E402
 
 from brake_campaign.process import process_run  # noqa: E402
-from brake_campaign.process.synthetic import AnalyticRunSpec, analytic_run  # noqa: E402
+from brake_campaign.synthetic.analytic_run import AnalyticRunSpec, analytic_run  # noqa: E402
 
 ROW = {"run_id": "bench", "strategy": "wlc", "gear": "N", "tire_pressure_bar": "2.3",
        "tire_temp_degc": "30", "road_condition": "dry", "road_type": "asphalt",

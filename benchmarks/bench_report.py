@@ -46,7 +46,7 @@ def make_warehouse(root: Path, n_runs: int, source: str, seed: int) -> str:
         return write_fake_campaign(root, f"fake-{n_runs}", n_runs=n_runs, seed=seed,
                                    duration_s=12.0).campaign_id
     from brake_campaign.pipeline.campaign import run_campaign
-    from brake_campaign.sim.campaign import simulate_campaign
+    from brake_campaign.synthetic.physical.campaign import simulate_campaign
 
     truth = simulate_campaign(root.parent / f"campaigns-{n_runs}", n_runs=n_runs, seed=seed,
                               bad_run_share=0.05, days=2 if n_runs > 100 else 1)

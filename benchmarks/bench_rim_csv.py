@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from brake_campaign.align import align_rim
-from brake_campaign.channel_map import load_channel_map
-from brake_campaign.ingest.rim_csv import read_rim_csv
-from brake_campaign.writers.rim_csv import write_rim_from_canonical
+from brake_campaign.align.sync import align_rim
+from brake_campaign.core.channel_map import load_channel_map
+from brake_campaign.ingest.rim_csv.reader import read_rim_csv
+from brake_campaign.synthetic.writers.rim_csv import write_rim_from_canonical
 
 N_SAMPLES = 50_000  # 20 s at 2.5 kHz
 REPEAT = 15

@@ -3,9 +3,10 @@
 The wheel–tire dynamics are stiff, so a run of about 8.5 s takes some 170,000 fixed substeps
 at 20 kHz. Two ways to make that fast were measured, in this run:
 
-1. **numba** (what :func:`brake_campaign.sim.physics.simulate_run` does): one run at a time,
-   the whole substep loop compiled. Reported: the first call in a fresh process with an empty
-   cache (compilation), the first call with a warm cache (loading), and warm runs.
+1. **numba** (what :func:`brake_campaign.synthetic.physical.physics.simulate_run` does): one
+   run at a time, the whole substep loop compiled. Reported: the first call in a fresh process
+   with an empty cache (compilation), the first call with a warm cache (loading), and warm
+   runs.
 2. **numpy across runs**: the state of R runs in arrays, a Python loop over the substeps,
    every substep as numpy operations on (R, 4) arrays. Timed on a reduced substep (wheels,
    tires, suspension, body; no ABS, no damper controller, no bookkeeping), which bounds the
@@ -28,14 +29,14 @@ import time
 
 import numpy as np
 
-from brake_campaign.sim.physics import SUBSTEP_RATE_HZ, RunConditions, simulate_run
+from brake_campaign.synthetic.physical.physics import SUBSTEP_RATE_HZ, RunConditions, simulate_run
 
 STRATEGIES = ("hard", "soft", "wlc")
 
 _FIRST_CALL = """
 import time
 t0 = time.perf_counter()
-from brake_campaign.sim.physics import RunConditions, simulate_run
+from brake_campaign.synthetic.physical.physics import RunConditions, simulate_run
 simulate_run(RunConditions(strategy="wlc", initial_speed_mps=27.78))
 print(time.perf_counter() - t0)
 """

@@ -46,7 +46,7 @@ def main() -> int:
                              "(numba) are not counted")
     args = parser.parse_args()
     where = _pin_one_core()
-    from brake_campaign.sim.campaign import simulate_campaign
+    from brake_campaign.synthetic.physical.campaign import simulate_campaign
 
     print(f"pinned to {where}; budgets {BUDGET_S}")
     failed = False

@@ -2,7 +2,7 @@
 
 Draws many run-level synthetic campaigns with a known truth
 (:func:`brake_campaign.stats.synthetic_campaign`, scenarios in
-:data:`brake_campaign.stats.calibration.SCENARIOS`), compares the strategies in each, and
+:data:`brake_campaign.synthetic.stats_calibration.SCENARIOS`), compares the strategies in each, and
 checks the criteria of the statistics issue:
 
 1. the 95 % intervals of the adjusted contrast cover the true effect 93-97 % of the time
@@ -38,8 +38,12 @@ import pandas as pd
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from brake_campaign.atomic import atomic_write_text
-from brake_campaign.stats.calibration import SCENARIOS, run_calibration, summarise_calibration
+from brake_campaign.core.atomic import atomic_write_text
+from brake_campaign.synthetic.stats_calibration import (
+    SCENARIOS,
+    run_calibration,
+    summarise_calibration,
+)
 
 SINGLE_DAY = ("confounded", "null_confounded", "scatter", "heteroscedastic")
 MULTI_DAY = ("multi_day", "multi_day_null")

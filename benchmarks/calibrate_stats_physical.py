@@ -1,8 +1,9 @@
 """Do the statistics recover the strategy differences of full physical simulations?
 
-For each of ``--campaigns`` simulated campaigns (the physical model of :mod:`brake_campaign.sim`,
-every file of the campaign-folder contract, ingested and processed by the real pipeline into
-a warehouse), :func:`brake_campaign.stats.compare_strategies` compares the strategies on the
+For each of ``--campaigns`` simulated campaigns (the physical model of
+:mod:`brake_campaign.synthetic.physical`, every file of the campaign-folder contract, ingested
+and processed by the real pipeline into a warehouse),
+:func:`brake_campaign.stats.compare_strategies` compares the strategies on the
 corrected braking distance. The true difference is known by simulating every compared run
 again under each strategy with everything else identical (same conditions, same road profile
 and local friction seed): the campaign's average effect of strategy ``s`` is
@@ -36,12 +37,12 @@ import pandas as pd
 import plotly.graph_objects as go
 
 from brake_campaign import open_warehouse
-from brake_campaign.atomic import atomic_write_text
+from brake_campaign.core.atomic import atomic_write_text
 from brake_campaign.pipeline.campaign import run_campaign
-from brake_campaign.sim.campaign import read_truth, simulate_campaign
-from brake_campaign.sim.nuisance import run_conditions_kwargs
-from brake_campaign.sim.physics import RunConditions, simulate_run
 from brake_campaign.stats import compare_strategies
+from brake_campaign.synthetic.physical.campaign import read_truth, simulate_campaign
+from brake_campaign.synthetic.physical.nuisance import run_conditions_kwargs
+from brake_campaign.synthetic.physical.physics import RunConditions, simulate_run
 
 NOMINAL_SPEED_MPS = 100.0 / 3.6
 STRATEGIES = ("hard", "soft", "wlc")

@@ -12,10 +12,10 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from brake_campaign.channel_map import load_channel_map
+from brake_campaign.core.channel_map import load_channel_map
 from brake_campaign.nightly.state import VOLATILE_COLUMNS
-from brake_campaign.synthetic import autobox_signals, write_example_campaign
-from brake_campaign.writers.mdf4 import write_autobox_mdf4
+from brake_campaign.synthetic.example_campaign import autobox_signals, write_example_campaign
+from brake_campaign.synthetic.writers.mdf4 import write_autobox_mdf4
 
 #: Tables compared file by file; the logs are compared by each run's last attempt.
 SNAPSHOT_TABLES = ("signals", "derived", "runs", "events", "comparisons", "nightly_state",

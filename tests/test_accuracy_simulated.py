@@ -9,9 +9,9 @@ runs table, and is only measured, not held to the target.
 import pytest
 
 from brake_campaign.pipeline.campaign import run_campaign
-from brake_campaign.rim_transfer import DEFAULT_MODEL
-from brake_campaign.sim.campaign import simulate_campaign
-from brake_campaign.validation import compare_with_truth
+from brake_campaign.process.rim_transfer import DEFAULT_MODEL
+from brake_campaign.synthetic.accuracy import compare_with_truth
+from brake_campaign.synthetic.physical.campaign import simulate_campaign
 
 
 def _compare(out, *, n_runs, write_frf):

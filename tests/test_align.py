@@ -9,20 +9,13 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from brake_campaign.align import (
-    ClockFit,
-    align_rim,
-    antialias_filter,
-    fit_clock,
-    pulse_edges,
-    sosfiltfilt_rows,
-    start_offset_s,
-)
-from brake_campaign.channel_map import load_channel_map
+from brake_campaign.align.antialias import antialias_filter, sosfiltfilt_rows
+from brake_campaign.align.sync import ClockFit, align_rim, fit_clock, pulse_edges, start_offset_s
+from brake_campaign.core.channel_map import load_channel_map
+from brake_campaign.core.recording import Channel, Recording
 from brake_campaign.errors import AlignmentError, MissingChannelError
-from brake_campaign.ingest.rim_csv import read_rim_csv
-from brake_campaign.recording import Channel, Recording
-from brake_campaign.writers.rim_csv import write_rim_from_canonical
+from brake_campaign.ingest.rim_csv.reader import read_rim_csv
+from brake_campaign.synthetic.writers.rim_csv import write_rim_from_canonical
 
 AUTOBOX_HZ, RIM_HZ = 2000.0, 2500.0
 DURATION_S = 20.0
@@ -433,7 +426,7 @@ def _subnormal_count(y):
 
 
 def test_zero_runs_up_to_the_limit_cannot_make_subnormal_numbers():
-    from brake_campaign.antialias import zero_run_limit
+    from brake_campaign.align.antialias import zero_run_limit
 
     limit = zero_run_limit(ANTIALIAS_SOS)
     assert 300 < limit < 5000

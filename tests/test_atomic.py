@@ -1,6 +1,6 @@
 import pytest
 
-from brake_campaign.atomic import atomic_path, atomic_write_bytes, atomic_write_text
+from brake_campaign.core.atomic import atomic_path, atomic_write_bytes, atomic_write_text
 
 
 def test_write_replaces_the_file_with_ordinary_permissions(tmp_path):

@@ -2,8 +2,7 @@ import textwrap
 
 import pytest
 
-from brake_campaign.errors import ConfigError
-from brake_campaign.ingest.campaign_config import (
+from brake_campaign.campaign.config import (
     AllowedValues,
     CampaignConfig,
     NumericWindow,
@@ -11,7 +10,8 @@ from brake_campaign.ingest.campaign_config import (
     load_campaign_config,
     windowable_parameters,
 )
-from brake_campaign.writers.campaign_files import campaign_toml_text, write_campaign_toml
+from brake_campaign.errors import ConfigError
+from brake_campaign.synthetic.writers.campaign_files import campaign_toml_text, write_campaign_toml
 
 # the example of the campaign-folder contract, verbatim
 SPEC_EXAMPLE = '''\

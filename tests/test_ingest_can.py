@@ -11,11 +11,12 @@ import cantools
 import numpy as np
 import pytest
 
-from brake_campaign.channel_map import ChannelMap, load_channel_map
+from brake_campaign.core.channel_map import ChannelMap, load_channel_map
+from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import InputFileError, MissingChannelError, SignalError
-from brake_campaign.ingest.can_asc import parse_asc_date, read_asc_frames
-from brake_campaign.ingest.can_blf import read_blf_frames
-from brake_campaign.ingest.can_frames import (
+from brake_campaign.ingest.can.asc import parse_asc_date, read_asc_frames
+from brake_campaign.ingest.can.blf import read_blf_frames
+from brake_campaign.ingest.can.frames import (
     CanFrames,
     can_log_format,
     decode,
@@ -25,11 +26,10 @@ from brake_campaign.ingest.can_frames import (
     read_can_frames,
     read_can_log,
 )
-from brake_campaign.ingest.can_mdf4 import read_mdf4_bus_frames
-from brake_campaign.resources import resource_dir
-from brake_campaign.writers.can_asc import frames_from_canonical, write_asc
-from brake_campaign.writers.can_blf import write_blf
-from brake_campaign.writers.can_mdf4 import write_mdf4_bus_log
+from brake_campaign.ingest.can.mdf4 import read_mdf4_bus_frames
+from brake_campaign.synthetic.writers.can_asc import frames_from_canonical, write_asc
+from brake_campaign.synthetic.writers.can_blf import write_blf
+from brake_campaign.synthetic.writers.can_mdf4 import write_mdf4_bus_log
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 START = datetime(2026, 6, 3, 9, 14, 2, 125000, tzinfo=UTC)
@@ -393,7 +393,7 @@ def test_truncated_blf_and_mdf4_are_errors(tmp_path, spec_db, default_map):
 
 
 def test_inspectors_list_ids_per_bus_channel(tmp_path, spec_db, default_map):
-    from brake_campaign.inspect import detect_format, inspect_file
+    from brake_campaign.ingest.inspection import detect_format, inspect_file
 
     _, frames = _simulated(spec_db, default_map, seconds=1.0)
     frames.channel[frames.arbitration_id == 0x2C0] = 2

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from asammdf import MDF, Signal
 
-from brake_campaign.channel_map import ChannelMap, ChannelMapping, load_channel_map
+from brake_campaign.core.channel_map import ChannelMap, ChannelMapping, load_channel_map
+from brake_campaign.core.units import LinearConversion
 from brake_campaign.errors import ConfigError, InputFileError, MissingChannelError, SignalError
 from brake_campaign.ingest import READERS
-from brake_campaign.ingest.mdf4 import (
+from brake_campaign.ingest.mdf.reader import (
     check_structure,
     match_raw_name,
     nan_bursts,
@@ -20,8 +21,7 @@ from brake_campaign.ingest.mdf4 import (
     read_mdf4,
     to_registry_dtype,
 )
-from brake_campaign.units import LinearConversion
-from brake_campaign.writers.mdf4 import write_mdf4
+from brake_campaign.synthetic.writers.mdf4 import write_mdf4
 
 START = datetime(2026, 6, 3, 9, 14, 2, 125000, tzinfo=UTC)
 
@@ -217,7 +217,7 @@ def test_ambiguous_model_path_match_names_both(tmp_path):
 
 
 def test_match_raw_name_needs_whole_path_components():
-    from brake_campaign.ingest.mdf4 import MdfChannel
+    from brake_campaign.ingest.mdf.reader import MdfChannel
 
     chans = [MdfChannel(0, 1, "A/xp_bmc", "", ""), MdfChannel(0, 2, "A/B/p_bmc", "", "")]
     assert [c.name for c in match_raw_name("p_bmc", chans)] == ["A/B/p_bmc"]
@@ -417,7 +417,7 @@ def test_to_registry_dtype_refuses_lossy_casts():
 @pytest.mark.parametrize("fragment_bytes", [64, 1000, 4096])
 def test_a_read_in_fragments_is_the_read_of_the_whole_block(tmp_path, mdf4_dir, monkeypatch,
                                                             fragment_bytes):
-    from brake_campaign.ingest import mdf4 as mdf4_module
+    from brake_campaign.ingest.mdf import reader as mdf4_module
 
     rng = np.random.default_rng(5)
     ours = _write(tmp_path / "a.mf4", {"p_bmc": rng.normal(size=5001),

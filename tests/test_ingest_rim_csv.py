@@ -7,15 +7,15 @@ from datetime import UTC, datetime
 import numpy as np
 import pytest
 
-from brake_campaign.channel_map import load_channel_map
+from brake_campaign.core.channel_map import load_channel_map
 from brake_campaign.errors import (
     ConfigError,
     InputFileError,
     MissingChannelError,
     SignalError,
 )
-from brake_campaign.ingest import rim_csv
-from brake_campaign.ingest.rim_csv import inspect_rim_csv, read_rim_csv
+from brake_campaign.ingest.rim_csv import reader as rim_csv
+from brake_campaign.ingest.rim_csv.reader import inspect_rim_csv, read_rim_csv
 
 HEADER = [
     "# Kistler RoaDyn export",
@@ -446,10 +446,10 @@ def test_inspector_reports_a_broken_time_base_as_a_note(tmp_path):
 
 
 def test_inspect_file_detects_the_format(tmp_path):
-    from brake_campaign import inspect
+    from brake_campaign.ingest import inspection as inspect
 
     if "rim_csv" not in inspect.INSPECTORS:  # pragma: no cover - registry not wired yet
-        pytest.skip("rim_csv not registered in brake_campaign.inspect")
+        pytest.skip("rim_csv not registered in brake_campaign.ingest.inspection")
     path = rim_file(tmp_path)
     assert inspect.detect_format(path) == "rim_csv"
     assert inspect.inspect_file(path).format == "rim_csv"

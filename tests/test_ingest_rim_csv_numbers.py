@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brake_campaign.channel_map import load_channel_map
-from brake_campaign.ingest import rim_csv, rim_csv_numbers
-from brake_campaign.ingest.rim_csv import read_rim_csv
-from brake_campaign.ingest.rim_csv_numbers import parse_block
+from brake_campaign.core.channel_map import load_channel_map
+from brake_campaign.ingest.rim_csv import numbers as rim_csv_numbers
+from brake_campaign.ingest.rim_csv import reader as rim_csv
+from brake_campaign.ingest.rim_csv.numbers import parse_block
+from brake_campaign.ingest.rim_csv.reader import read_rim_csv
 
 F64, F32 = np.dtype(np.float64), np.dtype(np.float32)
 

@@ -11,7 +11,7 @@ import pytest
 
 from brake_campaign.cli import main
 from brake_campaign.errors import InputFileError
-from brake_campaign.inspect import (
+from brake_campaign.ingest.inspection import (
     INSPECTORS,
     ChannelRow,
     InspectionReport,
@@ -19,7 +19,7 @@ from brake_campaign.inspect import (
     inspect_file,
     inspect_mdf4,
 )
-from brake_campaign.writers.mdf4 import write_mdf4
+from brake_campaign.synthetic.writers.mdf4 import write_mdf4
 
 
 @pytest.fixture(scope="module")

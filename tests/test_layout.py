@@ -5,10 +5,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from brake_campaign.campaign.config import CampaignConfig
+from brake_campaign.campaign.layout import default_dbc_path, discover_campaign, discover_campaigns
 from brake_campaign.errors import CampaignLayoutError, ConfigError, InputFileError
-from brake_campaign.ingest.campaign_config import CampaignConfig
-from brake_campaign.layout import default_dbc_path, discover_campaign, discover_campaigns
-from brake_campaign.writers.campaign_files import (
+from brake_campaign.synthetic.writers.campaign_files import (
     write_campaign_toml,
     write_runsheet,
     write_weather,

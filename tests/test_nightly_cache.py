@@ -10,8 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from brake_campaign.campaign.layout import discover_campaign
 from brake_campaign.errors import WarehouseError
-from brake_campaign.layout import discover_campaign
 from brake_campaign.nightly import cache, codec, failpoints
 from brake_campaign.nightly.state import read_file_memo, write_file_memo
 from nightly_helpers import example_root
@@ -122,6 +122,7 @@ def test_the_ingest_code_version_covers_every_module_the_ingest_path_loads():
                             text=True).stdout.split()
     covered = STEP_CODE["ingest"][0]
     packages = {"brake_campaign", "brake_campaign.pipeline", "brake_campaign.nightly",
+                "brake_campaign.process",
                 "brake_campaign.nightly.cache"}  # package inits and the cache itself
     missing = [m for m in loaded if m not in packages
                and not any(m == c or m.startswith(c + ".") for c in covered)]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from brake_campaign.errors import ConfigError
-from brake_campaign.pipeline_config import (
+from brake_campaign.pipeline.config import (
     STEP_NAMES,
     campaign_pipeline,
     load_pipeline,

@@ -5,7 +5,7 @@ import pytest
 
 from brake_campaign import open_warehouse
 from brake_campaign.cli import main
-from brake_campaign.synthetic import write_example_campaign
+from brake_campaign.synthetic.example_campaign import write_example_campaign
 
 
 @pytest.fixture(scope="module")

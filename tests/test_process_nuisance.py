@@ -6,13 +6,13 @@ import math
 
 import pytest
 
+from brake_campaign.core.schema import nuisance_parameters
 from brake_campaign.errors import ConfigError
 from brake_campaign.process.nuisance import (
     assemble_nuisance,
     check_held_constant,
     weather_values,
 )
-from brake_campaign.schema import nuisance_parameters
 
 ROW = {"run_id": "r007", "strategy": "wlc", "gear": "N", "tire_pressure_bar": "2.31",
        "tire_temp_degc": "31.5", "road_condition": "dry", "road_type": "asphalt",

@@ -15,9 +15,13 @@ from brake_campaign.process.rim_inverse import (
     smoothed_frf,
     transfer_function,
 )
-from brake_campaign.process.truth import band_rms_error
-from brake_campaign.rim_transfer import DEFAULT_MODEL, MeasuredFrf, write_frf_csv
-from brake_campaign.sim.rim_dynamics import TwoMassRimDynamics, draw_rim_dynamics, rig_measurement
+from brake_campaign.process.rim_transfer import DEFAULT_MODEL, MeasuredFrf, write_frf_csv
+from brake_campaign.synthetic.physical.rim_dynamics import (
+    TwoMassRimDynamics,
+    draw_rim_dynamics,
+    rig_measurement,
+)
+from brake_campaign.synthetic.truth import band_rms_error
 
 FS = 2000.0
 N = 20000

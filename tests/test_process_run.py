@@ -13,14 +13,14 @@ from brake_campaign.errors import ProcessingError
 from brake_campaign.process import EVENT_KINDS, RUN_COLUMNS, ProcessOptions, process_run
 from brake_campaign.process.columns import PASSTHROUGH_COLUMNS, columns_toml
 from brake_campaign.process.qc import QC_CODES
-from brake_campaign.process.synthetic import AnalyticRunSpec, analytic_run
-from brake_campaign.process.truth import (
+from brake_campaign.process.rim_transfer import DEFAULT_MODEL, write_frf_csv
+from brake_campaign.synthetic.analytic_run import AnalyticRunSpec, analytic_run
+from brake_campaign.synthetic.truth import (
     accuracy_failures,
     accuracy_summary,
     band_rms_error,
     metric_errors,
 )
-from brake_campaign.rim_transfer import DEFAULT_MODEL, write_frf_csv
 
 ROW = {"run_id": "r001", "strategy": "hard", "gear": "N", "tire_pressure_bar": "2.30",
        "tire_temp_degc": "30", "road_condition": "dry", "road_type": "asphalt",

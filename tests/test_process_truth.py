@@ -1,4 +1,4 @@
-"""Comparison with simulated ground truth (brake_campaign.process.truth)."""
+"""Comparison with simulated ground truth (brake_campaign.synthetic.truth)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from brake_campaign.process.truth import (
+from brake_campaign.synthetic.truth import (
     accuracy_failures,
     accuracy_summary,
     band_rms_error,

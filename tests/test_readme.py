@@ -5,7 +5,7 @@ import re
 import duckdb
 
 from brake_campaign.pipeline.campaign import run_campaign
-from brake_campaign.synthetic import write_example_campaign
+from brake_campaign.synthetic.example_campaign import write_example_campaign
 from conftest import REPO_ROOT
 
 README = (REPO_ROOT / "README.md").read_text(encoding="utf-8")

@@ -7,7 +7,7 @@ The two simulations go to different folders, so no absolute path may leak into t
 import hashlib
 
 from brake_campaign.pipeline.campaign import run_campaign
-from brake_campaign.sim.campaign import simulate_campaign
+from brake_campaign.synthetic.physical.campaign import simulate_campaign
 
 
 def _parquet_hashes(root):

@@ -3,10 +3,10 @@ import re
 import pandas as pd
 import pytest
 
+from brake_campaign.campaign.config import CampaignConfig
+from brake_campaign.campaign.runsheet import RUNSHEET_COLUMNS, read_runsheet
 from brake_campaign.errors import CampaignLayoutError, InputFileError
-from brake_campaign.ingest.campaign_config import CampaignConfig
-from brake_campaign.ingest.runsheet import RUNSHEET_COLUMNS, read_runsheet
-from brake_campaign.writers.campaign_files import write_runsheet
+from brake_campaign.synthetic.writers.campaign_files import write_runsheet
 
 CONFIG = CampaignConfig.model_validate({
     "campaign_id": "c1", "site": "s", "vehicle": "v", "track_heading_deg": 72.0,

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from brake_campaign import channel_map, schema
+from brake_campaign.core import channel_map, schema
+from brake_campaign.core.units import conversion
 from brake_campaign.errors import ConfigError
-from brake_campaign.units import conversion
 
 
 def test_every_channel_name_carries_a_known_dtype_and_range():
@@ -53,7 +53,7 @@ def test_unknown_unit_conversion_is_an_error():
 
 
 def test_resample_onto_the_own_time_base_returns_the_values_unchanged():
-    from brake_campaign.recording import Channel, Recording
+    from brake_campaign.core.recording import Channel, Recording
 
     t = np.arange(5) / 2000.0
     v = np.array([1, 2, 3, 4, 5], dtype=np.float32)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brake_campaign.sim.abs_controller import (
+from brake_campaign.synthetic.physical.abs_controller import (
     FOLLOW,
     HOLD_A,
     HOLD_B,
@@ -20,7 +20,7 @@ from brake_campaign.sim.abs_controller import (
     pressure_rate_barps,
     valve_bits,
 )
-from brake_campaign.sim.physics import PhysicsRun, RunConditions, simulate_run
+from brake_campaign.synthetic.physical.physics import PhysicsRun, RunConditions, simulate_run
 
 P = AbsParams()
 A_DEC, A_ACC, A_HIGH, LAM1 = (P.decel_threshold_mps2, P.accel_threshold_mps2,

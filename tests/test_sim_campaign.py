@@ -6,14 +6,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from brake_campaign.channel_map import load_channel_map
+from brake_campaign.campaign.runsheet import RUNSHEET_COLUMNS
+from brake_campaign.campaign.validate import validate_campaign
+from brake_campaign.campaign.weather import WEATHER_COLUMNS
+from brake_campaign.core.channel_map import load_channel_map
 from brake_campaign.errors import ConfigError
-from brake_campaign.ingest.mdf4 import read_mdf4
-from brake_campaign.ingest.rim_csv import read_rim_csv
-from brake_campaign.ingest.runsheet import RUNSHEET_COLUMNS
-from brake_campaign.ingest.weather import WEATHER_COLUMNS
-from brake_campaign.rim_transfer import DEFAULT_MODEL, read_frf_csv
-from brake_campaign.sim.campaign import (
+from brake_campaign.ingest.mdf.reader import read_mdf4
+from brake_campaign.ingest.rim_csv.reader import read_rim_csv
+from brake_campaign.process.rim_transfer import DEFAULT_MODEL, read_frf_csv
+from brake_campaign.synthetic.physical.campaign import (
     BAD_KINDS,
     SCRIPT_REMARK,
     UNKNOWN_STRATEGY,
@@ -21,8 +22,7 @@ from brake_campaign.sim.campaign import (
     read_truth,
     simulate_campaign,
 )
-from brake_campaign.sim.rim_dynamics import TwoMassRimDynamics
-from brake_campaign.validate import validate_campaign
+from brake_campaign.synthetic.physical.rim_dynamics import TwoMassRimDynamics
 
 CMAP = load_channel_map("default")
 RUN_FILES = {"autobox.mf4", "rim.csv", "can.asc"}

@@ -2,9 +2,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from brake_campaign.air import air_density_kgpm3
 from brake_campaign.errors import ConfigError
-from brake_campaign.sim import nuisance as nz
+from brake_campaign.process.air import air_density_kgpm3
+from brake_campaign.synthetic.physical import nuisance as nz
 
 
 def _draw(seed: int = 1, **kw) -> nz.CampaignDraws:

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from brake_campaign.errors import ConfigError
-from brake_campaign.sim import integrator
-from brake_campaign.sim.physics import PhysicsRun, RunConditions, simulate_run
-from brake_campaign.sim.tire import optimum_slip
-from brake_campaign.sim.vehicle import (
+from brake_campaign.synthetic.physical import integrator
+from brake_campaign.synthetic.physical.physics import PhysicsRun, RunConditions, simulate_run
+from brake_campaign.synthetic.physical.tire import optimum_slip
+from brake_campaign.synthetic.physical.vehicle import (
     STANDARD_GRAVITY_MPS2,
     WHEELS,
     VehicleParams,

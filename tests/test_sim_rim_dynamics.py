@@ -5,8 +5,8 @@ import itertools
 import numpy as np
 import pytest
 
-from brake_campaign.rim_transfer import DEFAULT_MODEL
-from brake_campaign.sim.rim_dynamics import (
+from brake_campaign.process.rim_transfer import DEFAULT_MODEL
+from brake_campaign.synthetic.physical.rim_dynamics import (
     RIM_DYNAMICS_RANGES,
     RigMeasurement,
     TwoMassRimDynamics,

@@ -7,7 +7,7 @@ import pytest
 from scipy import signal
 
 from brake_campaign.errors import ConfigError
-from brake_campaign.sim.road import (
+from brake_campaign.synthetic.physical.road import (
     FRICTION_CORRELATION_LENGTH_M,
     friction_field,
     iso8608_profile,

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from scipy import signal as sps
 
-from brake_campaign.rim_transfer import DEFAULT_MODEL
-from brake_campaign.sim import sensors
-from brake_campaign.sim.rim_dynamics import TwoMassRimDynamics
+from brake_campaign.process.rim_transfer import DEFAULT_MODEL
+from brake_campaign.synthetic.physical import sensors
+from brake_campaign.synthetic.physical.rim_dynamics import TwoMassRimDynamics
 
 FS = 2000.0
 

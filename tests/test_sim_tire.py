@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from brake_campaign.errors import ConfigError
-from brake_campaign.sim.tire import (
+from brake_campaign.synthetic.physical.tire import (
     TireParams,
     load_degression_factor,
     mu_burckhardt,

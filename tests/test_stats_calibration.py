@@ -10,8 +10,12 @@ figures) is ``benchmarks/calibrate_stats.py``.
 
 import pytest
 
-from brake_campaign.stats.calibration import SCENARIOS, run_calibration, summarise_calibration
 from brake_campaign.stats.mixed import MIXED_MODEL_NAME
+from brake_campaign.synthetic.stats_calibration import (
+    SCENARIOS,
+    run_calibration,
+    summarise_calibration,
+)
 
 N_REPS = 200
 

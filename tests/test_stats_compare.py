@@ -7,10 +7,11 @@ import statsmodels.api as sm
 from scipy import stats as sps
 from statsmodels.stats.multitest import multipletests
 
-from brake_campaign.stats import StatisticsError, compare_strategies, synthetic_campaign
+from brake_campaign.stats import StatisticsError, compare_strategies
 from brake_campaign.stats._model import build_design, fit_ols
 from brake_campaign.stats.compare import CONTRAST_COLUMNS, holm
 from brake_campaign.stats.mixed import MIXED_MODEL_NAME, kenward_roger
+from brake_campaign.synthetic.stats_campaign import synthetic_campaign
 
 
 def _two_groups(a, b, **extra) -> pd.DataFrame:

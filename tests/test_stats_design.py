@@ -2,8 +2,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from brake_campaign.stats import check_design, synthetic_campaign
+from brake_campaign.stats import check_design
 from brake_campaign.stats.design import balance_table, held_constant_table
+from brake_campaign.synthetic.stats_campaign import synthetic_campaign
 
 HELD = {"tire_pressure_bar": [2.25, 2.35], "disc_temp_start_degc": [60.0, 120.0],
         "gear": ["N"], "initial_speed_kmh": [98.0, 104.0]}

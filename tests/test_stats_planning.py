@@ -11,8 +11,8 @@ from brake_campaign.stats import (
     planning_table,
     power_of_contrast,
     runs_needed,
-    synthetic_campaign,
 )
+from brake_campaign.synthetic.stats_campaign import synthetic_campaign
 
 
 def test_runs_needed_matches_the_textbook_value():

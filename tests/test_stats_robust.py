@@ -11,9 +11,9 @@ from brake_campaign.stats import (
     permutation_test,
     rank_tests,
     robustness_table,
-    synthetic_campaign,
 )
 from brake_campaign.stats.robust import ROBUSTNESS_COLUMNS
+from brake_campaign.synthetic.stats_campaign import synthetic_campaign
 
 
 def _groups(seed: int, shift: float, n: int = 10) -> pd.DataFrame:

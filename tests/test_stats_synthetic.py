@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from brake_campaign import schema
-from brake_campaign.stats import synthetic_campaign
+from brake_campaign.core import schema
+from brake_campaign.synthetic.stats_campaign import synthetic_campaign
 
 
 def test_campaign_has_the_runs_table_columns_and_is_reproducible():

@@ -5,9 +5,9 @@ import pytest
 from brake_campaign.stats import (
     compare_strategies,
     scatter_advice,
-    synthetic_campaign,
     variance_decomposition,
 )
+from brake_campaign.synthetic.stats_campaign import synthetic_campaign
 
 
 def _rss(X: np.ndarray, y: np.ndarray) -> float:

@@ -2,9 +2,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from brake_campaign.air import air_density_kgpm3
-from brake_campaign.errors import InputFileError
-from brake_campaign.ingest.weather import (
+from brake_campaign.campaign.weather import (
     WEATHER_COLUMNS,
     WeatherCoverageWarning,
     read_weather,
@@ -12,7 +10,9 @@ from brake_campaign.ingest.weather import (
     uncovered,
     weather_at,
 )
-from brake_campaign.writers.campaign_files import write_weather
+from brake_campaign.errors import InputFileError
+from brake_campaign.process.air import air_density_kgpm3
+from brake_campaign.synthetic.writers.campaign_files import write_weather
 
 HEADER = ",".join(WEATHER_COLUMNS)
 

@@ -11,12 +11,12 @@ import cantools
 import numpy as np
 import pytest
 
-from brake_campaign.channel_map import load_channel_map
+from brake_campaign.core.channel_map import load_channel_map
+from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import ConfigError, SignalError
-from brake_campaign.ingest.can_asc import read_asc_frames
-from brake_campaign.ingest.can_frames import CanFrames, decode, decode_payload, encode
-from brake_campaign.resources import resource_dir
-from brake_campaign.writers.can_asc import asc_date, frames_from_canonical, write_asc
+from brake_campaign.ingest.can.asc import read_asc_frames
+from brake_campaign.ingest.can.frames import CanFrames, decode, decode_payload, encode
+from brake_campaign.synthetic.writers.can_asc import asc_date, frames_from_canonical, write_asc
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 START = datetime(2026, 6, 3, 9, 14, 2, 125000, tzinfo=UTC)

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from asammdf import MDF
 
-from brake_campaign import schema
-from brake_campaign.channel_map import load_channel_map
+from brake_campaign.core import schema
+from brake_campaign.core.channel_map import load_channel_map
 from brake_campaign.errors import ConfigError, SignalError
-from brake_campaign.ingest.mdf4 import read_mdf4
-from brake_campaign.writers.mdf4 import write_autobox_mdf4, write_mdf4
+from brake_campaign.ingest.mdf.reader import read_mdf4
+from brake_campaign.synthetic.writers.mdf4 import write_autobox_mdf4, write_mdf4
 
 START = datetime(2026, 6, 3, 9, 14, 2, 125000, tzinfo=UTC)
 FS_HZ = 2000.0
@@ -151,7 +151,7 @@ def test_the_same_data_gives_the_same_bytes_whatever_the_wall_clock(tmp_path, mo
 
     import numpy as np
 
-    from brake_campaign.writers.mdf4 import write_mdf4
+    from brake_campaign.synthetic.writers.mdf4 import write_mdf4
 
     t = np.arange(100) / 2000.0
     start = datetime(2026, 6, 3, 9, 0, tzinfo=UTC)

@@ -7,12 +7,14 @@ from datetime import UTC, datetime, timedelta, timezone
 import numpy as np
 import pytest
 
-from brake_campaign.channel_map import load_channel_map
+from brake_campaign.core.channel_map import load_channel_map
 from brake_campaign.errors import ConfigError, SignalError
-from brake_campaign.ingest import rim_csv as reader
-from brake_campaign.ingest.rim_csv import read_rim_csv
-from brake_campaign.writers import rim_csv as writer
-from brake_campaign.writers.rim_csv import (
+from brake_campaign.ingest.rim_csv import header as rim_header
+from brake_campaign.ingest.rim_csv import reader
+from brake_campaign.ingest.rim_csv import text as rim_text
+from brake_campaign.ingest.rim_csv.reader import read_rim_csv
+from brake_campaign.synthetic.writers import rim_csv as writer
+from brake_campaign.synthetic.writers.rim_csv import (
     format_rim_csv,
     format_rows,
     write_rim_csv,
@@ -51,7 +53,7 @@ def test_writes_the_spec_example_byte_for_byte(tmp_path):
 
 def test_format_constants_agree_with_the_reader():
     assert (writer.MAGIC, writer.TIME_COLUMN, writer.TIME_UNIT, writer.INSTRUMENT) == (
-        reader.MAGIC, reader.TIME_COLUMN, reader.TIME_UNIT, reader.INSTRUMENT)
+        rim_text.MAGIC, rim_header.TIME_COLUMN, rim_header.TIME_UNIT, reader.INSTRUMENT)
 
 
 @pytest.mark.parametrize(("values", "decimals", "text"), [

@@ -30,8 +30,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from brake_campaign import schema
-from brake_campaign.atomic import atomic_path
+from brake_campaign.core import schema
+from brake_campaign.core.atomic import atomic_path
 from brake_campaign.errors import WarehouseError, describe
 
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
@@ -49,7 +49,7 @@ def check_id(value: str, what: str) -> str:
 
 
 def atomic_write_parquet(table: pa.Table, path: str | PathLike[str], **options) -> Path:
-    """Write ``table`` to ``path`` atomically (see :mod:`brake_campaign.atomic`)."""
+    """Write ``table`` to ``path`` atomically (see :mod:`brake_campaign.core.atomic`)."""
     path = Path(path)
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp, **options)

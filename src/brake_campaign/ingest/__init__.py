@@ -13,7 +13,7 @@ import importlib
 from collections.abc import Callable
 from typing import Any
 
-from brake_campaign.recording import Recording
+from brake_campaign.core.recording import Recording
 
 
 class LazyReader:
@@ -36,6 +36,6 @@ class LazyReader:
 
 # format name -> reader; one line per format
 READERS: dict[str, LazyReader] = {
-    "mdf4": LazyReader("brake_campaign.ingest.mdf4:read_mdf4"),
-    "rim_csv": LazyReader("brake_campaign.ingest.rim_csv:read_rim_csv"),
+    "mdf4": LazyReader("brake_campaign.ingest.mdf.reader:read_mdf4"),
+    "rim_csv": LazyReader("brake_campaign.ingest.rim_csv.reader:read_rim_csv"),
 }

@@ -3,11 +3,15 @@
 ``brake-campaign nightly ROOT --warehouse DIR [--jobs N] [--scheduler ADDRESS]`` calls
 :func:`brake_campaign.nightly.batch.run_nightly`. The modules:
 
-* :mod:`.plan` and :mod:`.cache` decide what to redo (cache keys, file-hash memo),
-* :mod:`.state` keeps the nightly's own tables in the warehouse, :mod:`.lock` the lock,
-* :mod:`.executor` runs :func:`.worker.run_task` on a process pool or a Dask cluster,
-* :mod:`.tables` and :mod:`.steps` rebuild a campaign's tables, statistics and report,
-* :mod:`.failpoints` lets tests kill the nightly at named points.
+* :mod:`brake_campaign.nightly.plan` and :mod:`brake_campaign.nightly.cache` decide what to
+  redo (cache keys, file-hash memo),
+* :mod:`brake_campaign.nightly.state` keeps the nightly's own tables in the warehouse,
+  :mod:`brake_campaign.nightly.lock` the lock,
+* :mod:`brake_campaign.nightly.executor` runs :func:`brake_campaign.nightly.worker.run_task` on
+  a process pool or a Dask cluster,
+* :mod:`brake_campaign.nightly.tables` and :mod:`brake_campaign.nightly.steps` rebuild a
+  campaign's tables, statistics and report,
+* :mod:`brake_campaign.nightly.failpoints` lets tests kill the nightly at named points.
 
 Columns that hold wall-clock facts, and so differ between two runs of the same work, are
 listed in :data:`brake_campaign.nightly.state.VOLATILE_COLUMNS`; everything else in the

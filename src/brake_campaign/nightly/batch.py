@@ -1,9 +1,10 @@
 """The nightly batch: every campaign under a root, incrementally, into one warehouse.
 
-:func:`run_nightly` takes the warehouse lock, discovers the campaigns, decides per run what
-to redo (:mod:`.plan`), runs those runs on the executor (:mod:`.executor`), and, as each
-campaign's last run comes back, rebuilds its tables and redoes its statistics and report if
-their keys changed. It ends with the index page and a JSON summary.
+:func:`run_nightly` takes the warehouse lock, discovers the campaigns, decides per run what to redo
+(:mod:`brake_campaign.nightly.plan`), runs those runs on the executor
+(:mod:`brake_campaign.nightly.executor`), and, as each campaign's last run comes back, rebuilds its
+tables and redoes its statistics and report if their keys changed. It ends with the index page and a
+JSON summary.
 
 Order of writes, so that a kill at any moment is harmless (the next night completes the same
 warehouse as an uninterrupted run): a run's signals (by the worker) -> the run's state
@@ -25,16 +26,24 @@ from os import PathLike
 from pathlib import Path
 from typing import Any
 
+from brake_campaign.campaign.layout import discover_campaigns
 from brake_campaign.errors import BrakeCampaignError, describe
-from brake_campaign.layout import discover_campaigns
-from brake_campaign.pipeline_config import PipelineConfig, load_pipeline
-from brake_campaign.warehouse import WarehouseWriter, check_id
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.finish import CampaignSteps
 from brake_campaign.nightly.lock import WarehouseLock
 from brake_campaign.nightly.plan import CampaignPlan, plan_campaign
 from brake_campaign.nightly.result import CampaignRecord, NightlyResult, RunRecord
-from brake_campaign.nightly.state import RunState, append_log, control_dir, log_row, write_file_memo, write_json, write_run_states
+from brake_campaign.nightly.state import (
+    RunState,
+    append_log,
+    control_dir,
+    log_row,
+    write_file_memo,
+    write_json,
+    write_run_states,
+)
+from brake_campaign.pipeline.config import PipelineConfig, load_pipeline
+from brake_campaign.warehouse import WarehouseWriter, check_id
 
 #: A temporary file of an atomic write older than this [s] was left by a killed writer.
 TEMP_STALE_S = 60.0
@@ -159,8 +168,8 @@ class _Night:
     # running ------------------------------------------------------------------------------
     def _prepare(self, plan: CampaignPlan) -> list[Any]:
         """Load what the driver needs of a campaign with work; the tasks of its runs."""
-        from brake_campaign.pipeline.context import load_context
         from brake_campaign.nightly.worker import RunTask
+        from brake_campaign.pipeline.context import load_context
 
         plan.ctx = load_context(plan.folder)
         options = self._process_options(plan)

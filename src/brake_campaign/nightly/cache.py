@@ -29,9 +29,9 @@ from pathlib import Path
 from typing import Any
 
 from brake_campaign import __version__
-from brake_campaign.hashing import sha256_file
-from brake_campaign.layout import RUN_FILES, CampaignLayout
-from brake_campaign.resources import resource_dir
+from brake_campaign.campaign.layout import RUN_FILES, CampaignLayout
+from brake_campaign.core.hashing import sha256_file
+from brake_campaign.core.resources import resource_dir
 
 #: Version of the key layout itself: changing how keys are formed redoes everything.
 KEY_FORMAT = "nightly-key-1"
@@ -41,16 +41,13 @@ KEY_FORMAT = "nightly-key-1"
 STEP_CODE: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "ingest": (("brake_campaign.ingest", "brake_campaign.pipeline.ingest_run",
                 "brake_campaign.pipeline.context", "brake_campaign.pipeline.campaign",
-                "brake_campaign.align", "brake_campaign.antialias", "brake_campaign.channel_map",
-                "brake_campaign.recording", "brake_campaign.rim_transfer",
-                "brake_campaign.units", "brake_campaign.schema", "brake_campaign.layout",
-                "brake_campaign.air", "brake_campaign.warehouse", "brake_campaign.atomic",
-                "brake_campaign.errors", "brake_campaign.inspect", "brake_campaign.resources",
-                "brake_campaign.hashing", "brake_campaign.masks",
+                "brake_campaign.campaign", "brake_campaign.align", "brake_campaign.core",
+                "brake_campaign.process.rim_transfer", "brake_campaign.process.air",
+                "brake_campaign.warehouse", "brake_campaign.errors",
                 "brake_campaign.nightly.worker"),
                ("data_schema",)),
     "process": (("brake_campaign.process", "brake_campaign.pipeline.process_step",
-                 "brake_campaign.masks"), ()),
+                 "brake_campaign.core.masks"), ()),
     "tables": (("brake_campaign.pipeline.campaign", "brake_campaign.warehouse",
                 "brake_campaign.nightly.tables", "brake_campaign.nightly.codec"),
                ("data_schema/tables.toml",)),

@@ -1,8 +1,8 @@
 """A campaign's steps after its runs: tables, statistics, report; and the index page.
 
-Each step is keyed on what it reads (:func:`.plan.tables_key`, :func:`.plan.step_key`) and
-recorded in ``nightly_steps`` once done, so a step is redone exactly when its key changed,
-or when a killed nightly left it undone.
+Each step is keyed on what it reads (:func:`brake_campaign.nightly.plan.tables_key`,
+:func:`brake_campaign.nightly.plan.step_key`) and recorded in ``nightly_steps`` once done, so a step
+is redone exactly when its key changed, or when a killed nightly left it undone.
 """
 
 from __future__ import annotations
@@ -12,12 +12,19 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from brake_campaign.warehouse import WarehouseWriter
 from brake_campaign.nightly.cache import code_version, sha256_json
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.plan import CampaignPlan, step_key, tables_key
 from brake_campaign.nightly.result import CampaignRecord
-from brake_campaign.nightly.state import StepState, control_dir, read_json, read_step_states, write_json, write_step_states
+from brake_campaign.nightly.state import (
+    StepState,
+    control_dir,
+    read_json,
+    read_step_states,
+    write_json,
+    write_step_states,
+)
+from brake_campaign.warehouse import WarehouseWriter
 
 
 class CampaignSteps:
@@ -69,8 +76,8 @@ class CampaignSteps:
             failpoint(step)
 
     def _write_tables(self, plan: CampaignPlan) -> None:
-        from brake_campaign.pipeline.context import load_context
         from brake_campaign.nightly.tables import outcome_of, write_tables
+        from brake_campaign.pipeline.context import load_context
 
         plan.load_full_states(self.warehouse)
         if plan.ctx is None:

@@ -11,11 +11,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from brake_campaign.layout import CampaignLayout, discover_campaign
-from brake_campaign.pipeline_config import PipelineConfig, campaign_pipeline
-from brake_campaign.warehouse import check_id
-from brake_campaign.nightly.cache import ENTRY_POINTS, FileMemo, campaign_inputs, code_version, module_available, run_file_hashes, run_key, sha256_json, sheet_rows
+from brake_campaign.campaign.layout import CampaignLayout, discover_campaign
+from brake_campaign.nightly.cache import (
+    ENTRY_POINTS,
+    FileMemo,
+    campaign_inputs,
+    code_version,
+    module_available,
+    run_file_hashes,
+    run_key,
+    sha256_json,
+    sheet_rows,
+)
 from brake_campaign.nightly.state import RunState, read_file_memo, read_run_states
+from brake_campaign.pipeline.config import PipelineConfig, campaign_pipeline
+from brake_campaign.warehouse import check_id
 
 
 @dataclass

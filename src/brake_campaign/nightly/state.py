@@ -9,7 +9,7 @@ Below the warehouse root::
                                                     report): cache key, status, note, output
     nightly_log/campaign_id=<id>/part-<night>-<n>.parquet
                                                     one row per run attempt of each night
-    _nightly/lock                                    the lock (:mod:`.lock`)
+    _nightly/lock                                    the lock (:mod:`brake_campaign.nightly.lock`)
     _nightly/summaries/<night>.json, _nightly/last-summary.json
 
 Because the state lives in the warehouse, a nightly started on another machine against the
@@ -29,10 +29,10 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from brake_campaign.atomic import atomic_write_text
+from brake_campaign.core.atomic import atomic_write_text
 from brake_campaign.errors import WarehouseError, describe
-from brake_campaign.warehouse import atomic_write_parquet, check_id, parquet_options
 from brake_campaign.nightly.cache import FileMemo
+from brake_campaign.warehouse import atomic_write_parquet, check_id, parquet_options
 
 STATE_TABLE = "nightly_state"
 FILES_TABLE = "nightly_files"

@@ -28,9 +28,9 @@ from typing import Any
 
 import pyarrow as pa
 
-from brake_campaign.warehouse import atomic_write_parquet, parquet_options
 from brake_campaign.nightly.cache import ENTRY_POINTS
 from brake_campaign.nightly.tables import table_path
+from brake_campaign.warehouse import atomic_write_parquet, parquet_options
 
 COMPARISONS_TABLE = "comparisons"
 

@@ -12,13 +12,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from brake_campaign.pipeline.campaign import RunOutcome, assemble_runs, runsheet_fields
-from brake_campaign.pipeline.context import CampaignContext
-from brake_campaign.warehouse import WarehouseWriter, check_id
 from brake_campaign.nightly.codec import dumps_record, dumps_records, loads_record, loads_records
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.state import RunState
 from brake_campaign.nightly.worker import RunReport
+from brake_campaign.pipeline.campaign import RunOutcome, assemble_runs, runsheet_fields
+from brake_campaign.pipeline.context import CampaignContext
+from brake_campaign.warehouse import WarehouseWriter, check_id
 
 
 def state_of(report: RunReport, *, cache_key: str, nightly_id: str) -> RunState:

@@ -21,11 +21,11 @@ from functools import lru_cache
 from typing import Any
 
 from brake_campaign.errors import BrakeCampaignError
+from brake_campaign.nightly.cache import code_version
+from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.pipeline.campaign import RunOutcome, do_run
 from brake_campaign.pipeline.context import CampaignContext, load_context
 from brake_campaign.warehouse import WarehouseWriter
-from brake_campaign.nightly.cache import code_version
-from brake_campaign.nightly.failpoints import failpoint
 
 
 @dataclass(frozen=True)

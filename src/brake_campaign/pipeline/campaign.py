@@ -29,12 +29,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
+from brake_campaign.campaign.config import CampaignConfig
+from brake_campaign.campaign.weather import WeatherCoverageWarning, run_weather
 from brake_campaign.errors import BrakeCampaignError
-from brake_campaign.ingest.campaign_config import CampaignConfig
-from brake_campaign.ingest.weather import WeatherCoverageWarning, run_weather
-from brake_campaign.warehouse import WarehouseWriter
 from brake_campaign.pipeline.context import CampaignContext, load_context
 from brake_campaign.pipeline.ingest_run import RunFailure, ingest_run, input_hashes
+from brake_campaign.warehouse import WarehouseWriter
 
 if TYPE_CHECKING:
     from brake_campaign.process.options import ProcessOptions

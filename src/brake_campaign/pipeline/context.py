@@ -10,12 +10,17 @@ from pathlib import Path
 import cantools
 import pandas as pd
 
-from brake_campaign.channel_map import ChannelMap, load_channel_map
+from brake_campaign.campaign.config import CampaignConfig
+from brake_campaign.campaign.layout import CampaignLayout, discover_campaign
+from brake_campaign.campaign.weather import read_weather
+from brake_campaign.core.channel_map import ChannelMap, load_channel_map
 from brake_campaign.errors import ConfigError, InputFileError, describe
-from brake_campaign.ingest.campaign_config import CampaignConfig
-from brake_campaign.ingest.weather import read_weather
-from brake_campaign.layout import CampaignLayout, discover_campaign
-from brake_campaign.rim_transfer import DEFAULT_MODEL, MeasuredFrf, RimTransferModel, read_frf_csv
+from brake_campaign.process.rim_transfer import (
+    DEFAULT_MODEL,
+    MeasuredFrf,
+    RimTransferModel,
+    read_frf_csv,
+)
 
 
 @dataclass
@@ -43,7 +48,7 @@ class CampaignContext:
 def load_context(campaign_dir: str | PathLike[str]) -> CampaignContext:
     """Discover a campaign and load what its runs share.
 
-    Raises what :func:`~brake_campaign.layout.discover_campaign` raises for a campaign that
+    Raises what :func:`~brake_campaign.campaign.layout.discover_campaign` raises for a campaign that
     cannot be used at all; a weather log that cannot be read is not fatal (the runs get no
     weather values and a note says why).
     """

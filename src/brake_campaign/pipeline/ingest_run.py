@@ -1,7 +1,7 @@
 """One run's raw files to canonical signals on the run's 2 kHz Autobox grid.
 
 The Autobox recording defines the grid (its raster, seconds since the MDF start). The rim is
-aligned to it through the sync pulses (:func:`brake_campaign.align.align_rim`); the CAN
+aligned to it through the sync pulses (:func:`brake_campaign.align.sync.align_rim`); the CAN
 channels, shifted by the campaign's ``can_time_offset_s``, are held onto it. Nothing is
 written here: the caller stores the result.
 """
@@ -13,15 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from brake_campaign import schema
-from brake_campaign.align import align_rim, start_offset_s
+from brake_campaign.align.sync import align_rim, start_offset_s
+from brake_campaign.campaign.layout import RUN_FILES
+from brake_campaign.core import schema
+from brake_campaign.core.hashing import sha256_file
+from brake_campaign.core.recording import Recording
 from brake_campaign.errors import BrakeCampaignError, SignalError, describe
-from brake_campaign.hashing import sha256_file
-from brake_campaign.ingest.can_frames import read_can_log
-from brake_campaign.ingest.mdf4 import read_mdf4
-from brake_campaign.ingest.rim_csv import read_rim_csv
-from brake_campaign.layout import RUN_FILES
-from brake_campaign.recording import Recording
+from brake_campaign.ingest.can.frames import read_can_log
+from brake_campaign.ingest.mdf.reader import read_mdf4
+from brake_campaign.ingest.rim_csv.reader import read_rim_csv
 from brake_campaign.pipeline.context import CampaignContext
 
 #: The run grid's sample rate [Hz] (campaign-folder spec: one 2,000 Hz raster).

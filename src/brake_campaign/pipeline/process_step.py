@@ -10,15 +10,15 @@ from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
+from brake_campaign.campaign.config import NumericWindow
+from brake_campaign.campaign.weather import WEATHER_COLUMNS, WeatherCoverageWarning, weather_at
 from brake_campaign.errors import BrakeCampaignError
-from brake_campaign.ingest.campaign_config import NumericWindow
-from brake_campaign.ingest.weather import WEATHER_COLUMNS, WeatherCoverageWarning, weather_at
+from brake_campaign.pipeline.context import CampaignContext
+from brake_campaign.pipeline.ingest_run import RunSignals
 from brake_campaign.process.columns import PASSTHROUGH_COLUMNS
 from brake_campaign.process.options import ProcessOptions
 from brake_campaign.process.run import process_run
 from brake_campaign.warehouse import WarehouseWriter
-from brake_campaign.pipeline.context import CampaignContext
-from brake_campaign.pipeline.ingest_run import RunSignals
 
 if TYPE_CHECKING:
     from brake_campaign.pipeline.campaign import RunOutcome

@@ -13,7 +13,7 @@ from functools import lru_cache
 import numpy as np
 from scipy import signal
 
-from brake_campaign.masks import runs_of as runs_of  # shared with the ingestors
+from brake_campaign.core.masks import runs_of as runs_of  # shared with the ingestors
 
 
 def sample_rate_hz(time_s: np.ndarray) -> float:

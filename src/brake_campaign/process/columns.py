@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from brake_campaign import schema
+from brake_campaign.core import schema
 
 WHEELS: tuple[str, ...] = ("fl", "fr", "rl", "rr")
 

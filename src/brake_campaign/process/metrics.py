@@ -20,7 +20,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from brake_campaign.process import qc
-from brake_campaign.process._signal import PiecewiseLinear, crossing_time, first_index_below, linear_fit, lowpass, window
+from brake_campaign.process._signal import (
+    PiecewiseLinear,
+    crossing_time,
+    first_index_below,
+    linear_fit,
+    lowpass,
+    window,
+)
 from brake_campaign.process.options import ProcessOptions
 
 

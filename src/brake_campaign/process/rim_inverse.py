@@ -7,7 +7,7 @@ the rim's ``F_z,rim`` follows the contact-patch ``F_z`` only at low frequency.
 
 Vertical: the transfer function ``H = F_z,rim / F_z`` (the campaign's measured
 ``transfer/rim_fz_frf.csv`` where it exists, else
-:data:`brake_campaign.rim_transfer.DEFAULT_MODEL`) is measured on the 4-post rig between the
+:data:`brake_campaign.process.rim_transfer.DEFAULT_MODEL`) is measured on the 4-post rig between the
 contact-patch force and the rim's, so it already holds the outboard mass's inertia: its
 45 Hz resonance *is* the tire and that mass. The estimate is therefore
 
@@ -60,7 +60,12 @@ from scipy import fft
 from scipy.interpolate import make_smoothing_spline
 
 from brake_campaign.errors import ConfigError, describe
-from brake_campaign.rim_transfer import DEFAULT_MODEL, MeasuredFrf, RimTransferModel, read_frf_csv
+from brake_campaign.process.rim_transfer import (
+    DEFAULT_MODEL,
+    MeasuredFrf,
+    RimTransferModel,
+    read_frf_csv,
+)
 
 
 class FrequencyResponse(Protocol):
@@ -79,7 +84,7 @@ def transfer_function(rim_frf: RimFrfArg) -> tuple[FrequencyResponse, str]:
     """The transfer function to invert and how to name it in the report.
 
     ``None`` gives the default model; a path is read with
-    :func:`brake_campaign.rim_transfer.read_frf_csv`; a response object is used as it is.
+    :func:`brake_campaign.process.rim_transfer.read_frf_csv`; a response object is used as it is.
     """
     if rim_frf is None:
         return DEFAULT_MODEL, DEFAULT_MODEL.name

@@ -25,11 +25,26 @@ from brake_campaign.process.calibration import Dropout, calibrate
 from brake_campaign.process.columns import WHEELS, empty_metrics
 from brake_campaign.process.damper import check_strategy, damper_velocity, rms
 from brake_campaign.process.events import Pulse, check_pulse_count, find_pulses
-from brake_campaign.process.metrics import BrakingKinematics, braking_kinematics, corrected_distance, corrected_distance_with_delay
-from brake_campaign.process.nuisance import NuisanceValue, assemble_nuisance, check_held_constant, weather_values
+from brake_campaign.process.metrics import (
+    BrakingKinematics,
+    braking_kinematics,
+    corrected_distance,
+    corrected_distance_with_delay,
+)
+from brake_campaign.process.nuisance import (
+    NuisanceValue,
+    assemble_nuisance,
+    check_held_constant,
+    weather_values,
+)
 from brake_campaign.process.options import ProcessOptions
 from brake_campaign.process.pressure import PressureFeatures, pressure_features
-from brake_campaign.process.rim_inverse import RimFrfArg, contact_patch_fx, contact_patch_fz, transfer_function
+from brake_campaign.process.rim_inverse import (
+    RimFrfArg,
+    contact_patch_fx,
+    contact_patch_fz,
+    transfer_function,
+)
 from brake_campaign.process.slip import braking_slip, friction_use
 from brake_campaign.process.uncertainty import braking_distance_uncertainty
 from brake_campaign.process.wheel_load import wheel_load_stats

@@ -1,10 +1,10 @@
 """Build a campaign's report from the warehouse, and the nightly index of reports.
 
-:func:`build_campaign_report` reads the campaign's runs, events and ingest log, runs the
-statistics (:mod:`.analysis`), fills a :class:`~.report.Report` section by section and writes
-one self-contained HTML file. Per-run signals are read channel by channel as each run's
-figure is made, so memory stays that of one run. :func:`build_index` writes the page that
-lists every report of the night with its headline.
+:func:`build_campaign_report` reads the campaign's runs, events and ingest log, runs the statistics
+(:mod:`brake_campaign.report.analysis`), fills a :class:`~brake_campaign.report.report.Report`
+section by section and writes one self-contained HTML file. Per-run signals are read channel by
+channel as each run's figure is made, so memory stays that of one run. :func:`build_index` writes
+the page that lists every report of the night with its headline.
 """
 
 from __future__ import annotations
@@ -21,17 +21,29 @@ import pandas as pd
 
 from brake_campaign import __version__
 from brake_campaign.errors import WarehouseError, describe, did_you_mean
-from brake_campaign.stats import DEFAULT_RESPONSES
-from brake_campaign.stats.compare import Comparison
-from brake_campaign.warehouse import Warehouse, open_warehouse
 from brake_campaign.report.analysis import analyse, config_value
 from brake_campaign.report.downsample import RUN_TRACE_POINTS
 from brake_campaign.report.report import Report, render_template, static_text, write_text_atomic
-from brake_campaign.report.run_figures import DERIVED_PATTERNS, WHEELS, RunFigure, find_derived, run_figure_spec
-from brake_campaign.report.sections import add_comparison, add_nuisance, add_overview, colors_for, headline_rows
+from brake_campaign.report.run_figures import (
+    DERIVED_PATTERNS,
+    WHEELS,
+    RunFigure,
+    find_derived,
+    run_figure_spec,
+)
+from brake_campaign.report.sections import (
+    add_comparison,
+    add_nuisance,
+    add_overview,
+    colors_for,
+    headline_rows,
+)
 from brake_campaign.report.sections import run_counts as count_runs
 from brake_campaign.report.sections_qc import add_diagnostics, add_qc, add_run_detail
 from brake_campaign.report.status import driving_order
+from brake_campaign.stats import DEFAULT_RESPONSES
+from brake_campaign.stats.compare import Comparison
+from brake_campaign.warehouse import Warehouse, open_warehouse
 
 # canonical channels a run's figure draws from the signals table
 RUN_SIGNALS: tuple[str, ...] = ("speed_correvit_mps", "fz_rim_fl_n",

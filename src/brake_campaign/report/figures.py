@@ -5,8 +5,8 @@ input file (strategy names, run ids, test days) are HTML-escaped before plotly s
 plotly renders a subset of HTML in labels and hover text and decodes entities, so an escaped
 ``<script>`` shows as the characters it is made of.
 
-The QC and diagnostics figures are in :mod:`.figures_qc`; the per-run signal figures in
-:mod:`.run_figures`.
+The QC and diagnostics figures are in :mod:`brake_campaign.report.figures_qc`; the per-run signal
+figures in :mod:`brake_campaign.report.run_figures`.
 """
 
 from __future__ import annotations

@@ -10,7 +10,14 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 from scipy import stats as sps
 
-from brake_campaign.report.figures import FLAG_COLOR, MUTED_COLOR, _hover_ids, _new, axis_title, text
+from brake_campaign.report.figures import (
+    FLAG_COLOR,
+    MUTED_COLOR,
+    _hover_ids,
+    _new,
+    axis_title,
+    text,
+)
 
 
 def _by_strategy(fig: go.Figure, runs: pd.DataFrame, x: np.ndarray, y: np.ndarray,

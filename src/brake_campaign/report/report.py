@@ -31,9 +31,9 @@ from jinja2.utils import htmlsafe_json_dumps
 from markupsafe import Markup
 
 from brake_campaign import __version__
-from brake_campaign.atomic import atomic_write_text
+from brake_campaign.core.atomic import atomic_write_text
+from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import BrakeCampaignError, describe
-from brake_campaign.resources import resource_dir
 from brake_campaign.report.figures import TEMPLATE
 from brake_campaign.report.run_figures import RunFigure, run_layout
 from brake_campaign.report.tables import TableData, table_from_frame, table_from_mapping
@@ -131,7 +131,7 @@ def plotly_js() -> Markup:
 
 
 def write_text_atomic(text: str, path: str | PathLike[str]) -> Path:
-    """Write ``text`` to ``path`` atomically (:mod:`brake_campaign.atomic`)."""
+    """Write ``text`` to ``path`` atomically (:mod:`brake_campaign.core.atomic`)."""
     path = Path(path)
     try:
         return atomic_write_text(path, text)

@@ -1,12 +1,12 @@
 """The per-run figure: one stacked chart of a run's braking, packed for lazy drawing.
 
-Six panels share the time axis: calibrated and raw speed with the detected events (both
-reflector edges), deceleration, slip per wheel, ABS state per wheel, wheel load at the rim
-and at the contact patch (front left), damper currents. A run's figure is not drawn when the
-page opens: :func:`run_figure_spec` returns a JSON-able spec whose traces are packed 16-bit
-series (:func:`.downsample.pack16`), and ``reports/static/report.js`` unpacks and draws it
-the first time its ``<details>`` is opened. A channel the warehouse does not have leaves its
-panel with a "not available" note.
+Six panels share the time axis: calibrated and raw speed with the detected events (both reflector
+edges), deceleration, slip per wheel, ABS state per wheel, wheel load at the rim and at the contact
+patch (front left), damper currents. A run's figure is not drawn when the page opens:
+:func:`run_figure_spec` returns a JSON-able spec whose traces are packed 16-bit series
+(:func:`brake_campaign.report.downsample.pack16`), and ``reports/static/report.js`` unpacks and
+draws it the first time its ``<details>`` is opened. A channel the warehouse does not have leaves
+its panel with a "not available" note.
 
 Processed channels are found in the run's ``derived`` table by name patterns
 (:data:`DERIVED_PATTERNS`), so that the processing can name them as its module decides

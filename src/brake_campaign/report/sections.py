@@ -1,8 +1,10 @@
-"""Fill the overview, comparison and nuisance sections of a :class:`~.report.Report`.
+"""Fill the overview, comparison and nuisance sections of a
+:class:`~brake_campaign.report.report.Report`.
 
-Each function takes the campaign's runs table and the :class:`~.analysis.Analysis` and adds
-figures, tables and notes; what cannot be shown is added as a "not available" notice with
-its reason. QC, diagnostics and per-run detail are in :mod:`.sections_qc`.
+Each function takes the campaign's runs table and the
+:class:`~brake_campaign.report.analysis.Analysis` and adds figures, tables and notes; what cannot be
+shown is added as a "not available" notice with its reason. QC, diagnostics and per-run detail are
+in :mod:`brake_campaign.report.sections_qc`.
 """
 
 from __future__ import annotations
@@ -13,13 +15,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from brake_campaign import schema
-from brake_campaign.stats import column_label, column_unit
-from brake_campaign.stats.compare import Comparison
+from brake_campaign.core import schema
 from brake_campaign.report import figures as F
 from brake_campaign.report.analysis import Analysis, config_value
 from brake_campaign.report.report import Report
 from brake_campaign.report.status import classify_runs, driving_order, is_empty
+from brake_campaign.stats import column_label, column_unit
+from brake_campaign.stats.compare import Comparison
 
 # axis labels where the registry's label is too long for an axis
 SHORT_LABELS: dict[str, str] = {

@@ -1,4 +1,5 @@
-"""Fill the quality-control, diagnostics and per-run sections of a :class:`~.report.Report`.
+"""Fill the quality-control, diagnostics and per-run sections of a
+:class:`~brake_campaign.report.report.Report`.
 
 Nothing that went wrong is hidden: every run that is not ``ok`` is listed with its reason,
 every QC flag is shown, and every failed or quarantined file of the ingest log (and of the
@@ -13,12 +14,19 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from brake_campaign.stats import column_label, column_unit
 from brake_campaign.report import figures_qc as FQ
 from brake_campaign.report.analysis import Analysis
 from brake_campaign.report.report import Report
 from brake_campaign.report.run_figures import RunFigure
-from brake_campaign.report.status import classify_runs, driving_order, flag_table, is_empty, qc_flags, run_status
+from brake_campaign.report.status import (
+    classify_runs,
+    driving_order,
+    flag_table,
+    is_empty,
+    qc_flags,
+    run_status,
+)
+from brake_campaign.stats import column_label, column_unit
 
 K_BOUND_FRACTION = 0.03
 

@@ -13,7 +13,10 @@ certainty, once the Table 2.1 nuisance parameters are accounted for?
 - :func:`check_design`: balance, drift over the run order, order confounding, advice;
 - :func:`planning_table`, :func:`runs_needed`, :func:`equivalence_test`: planning and TOST;
 - :func:`variance_decomposition`, :func:`scatter_advice`: what the scatter is made of;
-- :func:`synthetic_campaign` and :mod:`.calibration`: synthetic campaigns with a known truth.
+
+Synthetic runs tables with a known truth, to calibrate these methods, are in
+:mod:`brake_campaign.synthetic.stats_campaign` and
+:mod:`brake_campaign.synthetic.stats_calibration`.
 
 Example::
 
@@ -28,9 +31,18 @@ from brake_campaign.stats.compare import Comparison, compare_strategies
 from brake_campaign.stats.covariates import CovariateSelection, select_covariates
 from brake_campaign.stats.descriptive import describe_strategies, excluded_runs
 from brake_campaign.stats.design import DesignCheck, check_design
-from brake_campaign.stats.planning import equivalence_test, planning_table, power_of_contrast, runs_needed
-from brake_campaign.stats.robust import bootstrap_contrasts, permutation_test, rank_tests, robustness_table
-from brake_campaign.stats.synthetic import SyntheticCampaign, synthetic_campaign
+from brake_campaign.stats.planning import (
+    equivalence_test,
+    planning_table,
+    power_of_contrast,
+    runs_needed,
+)
+from brake_campaign.stats.robust import (
+    bootstrap_contrasts,
+    permutation_test,
+    rank_tests,
+    robustness_table,
+)
 from brake_campaign.stats.variance import scatter_advice, variance_decomposition
 
 __all__ = [
@@ -39,7 +51,6 @@ __all__ = [
     "CovariateSelection",
     "DesignCheck",
     "StatisticsError",
-    "SyntheticCampaign",
     "bootstrap_contrasts",
     "check_design",
     "column_label",
@@ -56,6 +67,5 @@ __all__ = [
     "runs_needed",
     "scatter_advice",
     "select_covariates",
-    "synthetic_campaign",
     "variance_decomposition",
 ]

@@ -185,7 +185,7 @@ class LinearFit:
         each strategy has its own scatter (the Bell-McCaffrey form with the scatter of each
         strategy estimated from its residuals; for two strategies without covariates this is
         exactly Welch's df). MixedLM: Satterthwaite's df from the REML information
-        (:mod:`.mixed`). Otherwise :attr:`df_resid`.
+        (:mod:`brake_campaign.stats.mixed`). Otherwise :attr:`df_resid`.
         """
         c = np.asarray(c, dtype=float)
         if self.df_function is not None:

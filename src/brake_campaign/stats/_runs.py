@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from brake_campaign import schema
+from brake_campaign.core import schema
 from brake_campaign.errors import BrakeCampaignError, describe, did_you_mean
 
 DEFAULT_RESPONSES: tuple[str, ...] = (

@@ -1,14 +1,15 @@
 """Covariate-adjusted comparison of damper strategies: :func:`compare_strategies`.
 
 The model is ``response ~ strategy + nuisance parameters`` (the Table 2.1 parameters that were
-measured and varied, chosen by :mod:`.covariates`):
+measured and varied, chosen by :mod:`brake_campaign.stats.covariates`):
 
 - one test day: OLS with heteroscedasticity-robust errors (the scatter of one strategy can
   differ from another's): HC2 with Satterthwaite degrees of freedom per contrast (Welch's
   test generalised to the regression), the small-sample choice that the calibration in
   ``benchmarks/calibrate_stats.py`` shows near 95 % coverage where HC3 over-covers (see
-  :func:`._model.fit_ols`);
-- several test days: a random intercept per day (statsmodels MixedLM, see :mod:`.mixed`).
+  :func:`brake_campaign.stats._model.fit_ols`);
+- several test days: a random intercept per day (statsmodels MixedLM, see
+  :mod:`brake_campaign.stats.mixed`).
 
 Contrasts are each strategy's adjusted mean minus the baseline's, in the response's unit and
 in per cent of the baseline's adjusted mean; the per-cent interval comes from the delta method
@@ -23,8 +24,8 @@ Choices a reader should know:
   ``"hard"`` if present, else the first strategy in alphabetical order.
 - A strategy with fewer than two compared runs is left out of the model, with a note; the
   baseline with fewer than two runs, or fewer than two strategies, is an error.
-- A covariate missing for a few runs keeps the covariate and leaves those runs out of the
-  model (see :mod:`.covariates` for the limits); descriptive statistics keep all runs.
+- A covariate missing for a few runs keeps the covariate and leaves those runs out of the model (see
+  :mod:`brake_campaign.stats.covariates` for the limits); descriptive statistics keep all runs.
 """
 
 from __future__ import annotations
@@ -39,7 +40,15 @@ from scipy import stats as sps
 
 from brake_campaign.errors import describe
 from brake_campaign.stats._model import LinearFit, ModelDesign, build_design, day_dummies, fit_ols
-from brake_campaign.stats._runs import DEFAULT_RESPONSES, RunSelection, StatisticsError, choose_baseline, column_label, column_unit, select_runs
+from brake_campaign.stats._runs import (
+    DEFAULT_RESPONSES,
+    RunSelection,
+    StatisticsError,
+    choose_baseline,
+    column_label,
+    column_unit,
+    select_runs,
+)
 from brake_campaign.stats.covariates import select_covariates
 from brake_campaign.stats.descriptive import describe_selection
 from brake_campaign.stats.diagnostics import model_checks, residual_table
@@ -79,7 +88,8 @@ class Comparison:
         Which model was fitted (e.g. ``"OLS (HC2 robust errors, Satterthwaite df)"``) and
         why.
     descriptive : DataFrame
-        Per-strategy statistics of the compared runs (:func:`.describe_strategies`).
+        Per-strategy statistics of the compared runs
+        (:func:`brake_campaign.stats.describe_strategies`).
     contrasts : DataFrame
         One row per non-baseline strategy (columns :data:`CONTRAST_COLUMNS`).
     adjusted_means : DataFrame
@@ -96,7 +106,8 @@ class Comparison:
     notes : list of str
         Dropped covariates, left-out runs and strategies, model choice, fitting warnings.
     design, fit
-        The model's design and fit, for :mod:`.robust`, :mod:`.planning`, :mod:`.variance`.
+        The model's design and fit, for :mod:`brake_campaign.stats.robust`,
+        :mod:`brake_campaign.stats.planning`, :mod:`brake_campaign.stats.variance`.
     selection
         The compared and excluded runs.
     """
@@ -122,7 +133,8 @@ class Comparison:
 
     @cached_property
     def descriptive(self) -> pd.DataFrame:
-        """Per-strategy statistics of the compared runs (:func:`.describe_strategies`)."""
+        """Per-strategy statistics of the compared runs
+        (:func:`brake_campaign.stats.describe_strategies`)."""
         return describe_selection(self.selection)
 
     @cached_property

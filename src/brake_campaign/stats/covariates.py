@@ -37,7 +37,7 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 
-from brake_campaign import schema
+from brake_campaign.core import schema
 from brake_campaign.errors import describe
 from brake_campaign.stats._runs import StatisticsError, column_label, column_unit, did_you_mean
 

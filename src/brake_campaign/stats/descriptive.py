@@ -14,7 +14,15 @@ import pandas as pd
 from scipy import stats as sps
 
 from brake_campaign.errors import describe
-from brake_campaign.stats._runs import DEFAULT_RESPONSES, RunSelection, StatisticsError, column_label, column_unit, require_columns, select_runs
+from brake_campaign.stats._runs import (
+    DEFAULT_RESPONSES,
+    RunSelection,
+    StatisticsError,
+    column_label,
+    column_unit,
+    require_columns,
+    select_runs,
+)
 
 DESCRIPTIVE_COLUMNS: tuple[str, ...] = (
     "response", "label", "unit", "strategy", "n", "mean", "sd", "sem", "ci_low", "ci_high",

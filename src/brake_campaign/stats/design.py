@@ -29,7 +29,13 @@ import pandas as pd
 import statsmodels.api as sm
 from scipy import stats as sps
 
-from brake_campaign.stats._runs import DEFAULT_RESPONSES, choose_baseline, column_label, column_unit, select_runs
+from brake_campaign.stats._runs import (
+    DEFAULT_RESPONSES,
+    choose_baseline,
+    column_label,
+    column_unit,
+    select_runs,
+)
 from brake_campaign.stats.covariates import candidate_covariates, covariate_kind
 
 DRIFT_COLUMNS: tuple[str, ...] = ("disc_temp_start_degc", "tire_temp_degc")
@@ -302,12 +308,12 @@ def check_design(
     Parameters
     ----------
     runs : DataFrame
-        Runs table; the compared runs (as for :func:`.compare_strategies`) are checked.
-        ``run_order`` is needed for the drift and order checks (skipped without it).
+        Runs table; the compared runs (as for :func:`brake_campaign.stats.compare_strategies`) are
+        checked. ``run_order`` is needed for the drift and order checks (skipped without it).
     response : str
         Response whose drift is checked, e.g. ``braking_distance_corrected_m`` [m].
     baseline : str, optional
-        As for :func:`.compare_strategies`.
+        As for :func:`brake_campaign.stats.compare_strategies`.
     parameters : "auto" or sequence of str
         Nuisance parameters to balance (default: registry covariates in the table).
     drift_columns : sequence of str

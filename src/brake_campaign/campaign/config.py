@@ -1,0 +1,262 @@
+"""Read ``campaign.toml``: the campaign's metadata, strategies and held-constant windows.
+
+The file is validated strictly: every key of the contract, nothing else. Unknown keys, missing
+keys and wrong types become one :class:`~brake_campaign.errors.ConfigError` that names the file,
+each offending key path (``held_constant.tire_presure_bar``) and, for a misspelled key, the key
+that was probably meant.
+
+This module also holds the two rules the other campaign-level readers share: what a valid
+campaign or run id looks like (:func:`id_problem`) and the fixed value sets of the categorical
+run-sheet columns (:data:`CATEGORICAL_VALUES`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from collections.abc import Iterable
+from os import PathLike
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from brake_campaign.core import schema
+from brake_campaign.errors import ConfigError, describe, did_you_mean
+
+#: A campaign id, run id or strategy name: what may name a folder of the campaign.
+ID_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"
+_ID_RE = re.compile(ID_PATTERN)
+
+#: The fixed value sets of the categorical run-sheet columns (spec: runsheet.csv).
+CATEGORICAL_VALUES: dict[str, tuple[str, ...]] = {
+    "road_condition": ("dry", "wet"),
+    "road_type": ("asphalt", "concrete", "cobblestone"),
+}
+
+
+def id_problem(text: str) -> str | None:
+    """Why ``text`` is not a valid id (``None`` if it is one).
+
+    A valid id matches ``[A-Za-z0-9][A-Za-z0-9_.-]{0,63}`` and holds no ``..``, so it can name
+    a folder without leaving its parent.
+    """
+    if not _ID_RE.fullmatch(text):
+        return f"{text!r} does not match {ID_PATTERN}"
+    if ".." in text:
+        return f"{text!r} contains '..'"
+    return None
+
+
+def _check_id(text: str) -> str:
+    problem = id_problem(text)
+    if problem is not None:
+        raise PydanticCustomError("bad_id", "{detail}", {"detail": f"not a valid id: {problem}"})
+    return text
+
+
+Identifier = Annotated[str, AfterValidator(_check_id)]
+
+
+def windowable_parameters() -> dict[str, schema.NuisanceSpec]:
+    """``[held_constant]`` key -> its Table 2.1 parameter (from ``data_schema/nuisance.toml``)."""
+    return {p.held_constant: p for p in schema.nuisance_parameters().values() if p.held_constant}
+
+
+def _check_held_key(key: str) -> str:
+    known = windowable_parameters()
+    if key not in known:
+        raise PydanticCustomError(
+            "unknown_parameter",
+            "{detail}",
+            {"detail": "not a windowable parameter of data_schema/nuisance.toml"
+                       + did_you_mean(key, known)},
+        )
+    return key
+
+
+HeldKey = Annotated[str, AfterValidator(_check_held_key)]
+
+
+class NumericWindow(BaseModel):
+    """Allowed range ``lo <= value <= hi`` of a numeric parameter, in the parameter's unit."""
+
+    model_config = ConfigDict(frozen=True, strict=True, extra="forbid")
+    lo: float
+    hi: float
+
+    def contains(self, value: float) -> bool:
+        return self.lo <= value <= self.hi
+
+
+class AllowedValues(BaseModel):
+    """Allowed values of a categorical parameter (``gear = ["N"]``)."""
+
+    model_config = ConfigDict(frozen=True, strict=True, extra="forbid")
+    values: tuple[str, ...]
+
+    def contains(self, value: str) -> bool:
+        return value in self.values
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def _parse_window(raw: Any) -> NumericWindow | AllowedValues:
+    """``[lo, hi]`` -> :class:`NumericWindow`; a list of strings -> :class:`AllowedValues`."""
+    if isinstance(raw, NumericWindow | AllowedValues):
+        return raw
+    if isinstance(raw, list | tuple) and raw and all(isinstance(x, str) for x in raw):
+        if len(set(raw)) != len(raw):
+            raise PydanticCustomError("window", "allowed values repeat: {found}",
+                                      {"found": repr(list(raw))})
+        return AllowedValues(values=tuple(raw))
+    if isinstance(raw, list | tuple) and len(raw) == 2 and all(_is_number(x) for x in raw):
+        lo, hi = float(raw[0]), float(raw[1])
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise PydanticCustomError("window", "window bounds must be finite, found {found}",
+                                      {"found": repr(list(raw))})
+        if lo > hi:
+            raise PydanticCustomError("window", "window [lo, hi] needs lo <= hi, found {found}",
+                                      {"found": repr(list(raw))})
+        return NumericWindow(lo=lo, hi=hi)
+    raise PydanticCustomError(
+        "window",
+        "expected [lo, hi] (two numbers) or a list of allowed values (strings), found {found}",
+        {"found": repr(raw)},
+    )
+
+
+Window = Annotated[NumericWindow | AllowedValues, BeforeValidator(_parse_window)]
+
+
+class Strategy(BaseModel):
+    """One damper strategy of the campaign (``[strategies.<name>]``)."""
+
+    model_config = ConfigDict(frozen=True, strict=True, extra="forbid")
+    description: str
+
+
+def _fail(path: str, detail: str) -> PydanticCustomError:
+    return PydanticCustomError("campaign", "{detail}", {"detail": detail, "path": path})
+
+
+class CampaignConfig(BaseModel):
+    """The contents of ``campaign.toml`` (see the campaign-folder contract).
+
+    Units are those of the key names: degrees from north, km/h, metres, seconds.
+    """
+
+    model_config = ConfigDict(frozen=True, strict=True, extra="forbid", allow_inf_nan=False)
+
+    campaign_id: Identifier
+    site: str
+    vehicle: str
+    track_heading_deg: float = Field(ge=0.0, lt=360.0)
+    nominal_speed_kmh: float = Field(gt=0.0)
+    reflector_gap_m: float = Field(gt=0.0)
+    baseline_strategy: str
+    can_time_offset_s: float
+    channel_map: str = Field(default="default", min_length=1)
+    strategies: dict[Identifier, Strategy] = Field(min_length=1)
+    held_constant: dict[HeldKey, Window] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> CampaignConfig:
+        if self.baseline_strategy not in self.strategies:
+            raise _fail("baseline_strategy",
+                        f"{self.baseline_strategy!r} is not one of the strategies "
+                        f"{sorted(self.strategies)}"
+                        + did_you_mean(self.baseline_strategy, self.strategies))
+        params = windowable_parameters()
+        for key, window in self.held_constant.items():
+            kind = params[key].kind
+            if kind == "numeric" and not isinstance(window, NumericWindow):
+                raise _fail(f"held_constant.{key}",
+                            f"a numeric parameter needs [lo, hi], found {list(window.values)!r}")
+            if kind == "categorical" and not isinstance(window, AllowedValues):
+                raise _fail(f"held_constant.{key}",
+                            "a categorical parameter needs a list of allowed values, "
+                            f"found [{window.lo!r}, {window.hi!r}]")
+            allowed = CATEGORICAL_VALUES.get(key)
+            if allowed is not None and isinstance(window, AllowedValues):
+                bad = [v for v in window.values if v not in allowed]
+                if bad:
+                    raise _fail(f"held_constant.{key}",
+                                f"values {bad!r} are not among {list(allowed)!r}")
+        return self
+
+    @property
+    def nominal_speed_mps(self) -> float:
+        """``nominal_speed_kmh`` in [m/s]."""
+        return self.nominal_speed_kmh / 3.6
+
+
+def _known_keys(loc: list[str]) -> Iterable[str]:
+    """The keys allowed beside the last key of ``loc`` (for "did you mean ...?")."""
+    if len(loc) == 1:
+        return CampaignConfig.model_fields
+    if len(loc) == 3 and loc[0] == "strategies":
+        return Strategy.model_fields
+    return ()
+
+
+def _error_line(err: Any) -> str:
+    ctx = err.get("ctx") or {}
+    loc = [str(part) for part in err["loc"] if part != "[key]"]
+    path = ctx.get("path") or ".".join(loc) or "(top level)"
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        return f"{path}: unknown key{did_you_mean(loc[-1], _known_keys(loc))}"
+    if kind == "missing":
+        return f"{path}: missing required key"
+    msg = err["msg"]
+    if kind not in {"campaign", "bad_id", "unknown_parameter", "window"}:
+        msg += f", found {err['input']!r}"
+    return f"{path}: {msg}"
+
+
+def config_error(err: ValidationError, *, file: str | PathLike[str]) -> ConfigError:
+    """Translate pydantic's errors into one :class:`ConfigError`, a line per problem."""
+    lines = [describe(_error_line(e), file=file) for e in err.errors()]
+    return ConfigError("\n".join(lines))
+
+
+def parse_campaign_config(data: dict[str, Any], *, file: str | PathLike[str]) -> CampaignConfig:
+    """Validate parsed TOML; ``file`` names the source in error messages."""
+    try:
+        return CampaignConfig.model_validate(data)
+    except ValidationError as err:
+        raise config_error(err, file=file) from err
+
+
+def load_campaign_config(path: str | PathLike[str]) -> CampaignConfig:
+    """Read and validate a ``campaign.toml``.
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read, is not TOML, or breaks the contract: every problem on its own
+        line, with the key path and a "did you mean ...?" hint for misspelled keys.
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as err:
+        raise ConfigError(describe(f"cannot read campaign config: {err.strerror}",
+                                   file=path)) from err
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ConfigError(describe(f"not valid TOML: {err}", file=path)) from err
+    return parse_campaign_config(data, file=path)

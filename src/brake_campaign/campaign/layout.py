@@ -1,0 +1,236 @@
+"""Find everything in a campaign folder and cross-check the run sheet against the run folders.
+
+:func:`discover_campaign` reads ``campaign.toml`` and ``runsheet.csv`` (a broken one of those
+stops the campaign: :class:`~brake_campaign.errors.ConfigError`,
+:class:`~brake_campaign.errors.InputFileError`) and then looks at ``runs/``. Everything wrong
+with a single run becomes a message in :attr:`CampaignLayout.problems` under its run id, and
+the other runs go on: a run sheet row without a folder, a folder without a row, a folder name
+that is not a valid run id, a missing file. Files are not opened here.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from os import PathLike
+from pathlib import Path
+
+from brake_campaign.campaign.config import (
+    CampaignConfig,
+    did_you_mean,
+    id_problem,
+    load_campaign_config,
+)
+from brake_campaign.campaign.runsheet import RunSheet, read_runsheet
+from brake_campaign.core.resources import resource_dir
+from brake_campaign.errors import CampaignLayoutError, describe
+
+CONFIG_FILE = "campaign.toml"
+RUNSHEET_FILE = "runsheet.csv"
+WEATHER_FILE = "weather.csv"
+DBC_FILE = "can/vehicle.dbc"
+TRANSFER_FILE = "transfer/rim_fz_frf.csv"
+RUNS_DIR = "runs"
+#: Instrument -> file name inside ``runs/<run_id>/``.
+RUN_FILES: dict[str, str] = {"autobox": "autobox.mf4", "rim": "rim.csv", "can": "can.asc"}
+
+
+def default_dbc_path() -> Path:
+    """The DBC shipped with brake_campaign for the testing vehicle (``data_schema/vehicle.dbc``)."""
+    return resource_dir("data_schema") / "vehicle.dbc"
+
+
+@dataclass(frozen=True)
+class RunLayout:
+    """Where one run's files are (or would be): ``runs/<run_id>/``."""
+
+    run_id: str
+    folder: Path
+    missing: tuple[str, ...]  # file names of RUN_FILES that are absent
+
+    def path(self, instrument: str) -> Path:
+        """Path of an instrument's file (``"autobox"``, ``"rim"``, ``"can"``)."""
+        return self.folder / RUN_FILES[instrument]
+
+    @property
+    def autobox_path(self) -> Path:
+        return self.path("autobox")
+
+    @property
+    def rim_path(self) -> Path:
+        return self.path("rim")
+
+    @property
+    def can_path(self) -> Path:
+        return self.path("can")
+
+
+@dataclass(frozen=True)
+class CampaignLayout:
+    """A discovered campaign folder.
+
+    ``runs`` holds every run with a valid id named by the run sheet or by a folder; ``problems``
+    maps run id (or, for an invalid id, the name as written) to what is wrong with that run,
+    the run sheet's own per-run problems included. ``warnings`` are campaign-level notes that
+    stop nothing (a DBC file under another name, a campaign id that differs from the folder).
+    """
+
+    campaign_dir: Path
+    config_path: Path
+    runsheet_path: Path
+    weather_path: Path | None
+    dbc_path: Path
+    dbc_is_default: bool
+    transfer_frf_path: Path | None
+    config: CampaignConfig
+    runsheet: RunSheet
+    runs: dict[str, RunLayout]
+    problems: dict[str, list[str]] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    def clean_run_ids(self) -> list[str]:
+        """Run ids without problems, in run sheet order."""
+        return [r for r in self.runs if r not in self.problems]
+
+
+def required_file(campaign_dir: Path, name: str) -> Path:
+    """``campaign_dir / name``, or :class:`CampaignLayoutError` if it is not a file."""
+    path = campaign_dir / name
+    if not path.is_file():
+        found = sorted(p.name for p in campaign_dir.iterdir()) if campaign_dir.is_dir() else []
+        raise CampaignLayoutError(describe(f"no {name} in the campaign folder"
+                                           + did_you_mean(name, found), file=campaign_dir))
+    return path
+
+
+def _optional_file(campaign_dir: Path, name: str) -> Path | None:
+    path = campaign_dir / name
+    return path if path.is_file() else None
+
+
+def config_notes(campaign_dir: Path, config: CampaignConfig) -> list[str]:
+    """Campaign-level warnings about the config: a campaign id that is not the folder's name."""
+    name = campaign_dir.resolve().name
+    if config.campaign_id == name:
+        return []
+    return [describe(f"campaign_id {config.campaign_id!r} differs from the folder name {name!r}",
+                     file=campaign_dir / CONFIG_FILE)]
+
+
+def dbc_location(campaign_dir: Path) -> tuple[Path, bool, list[str]]:
+    """The campaign's DBC (or the shipped default), whether it is the default, and notes."""
+    own = campaign_dir / DBC_FILE
+    if own.is_file():
+        return own, False, []
+    notes = [describe(f"{p.name} is ignored: only {DBC_FILE} is read; using the default DBC",
+                      file=p) for p in sorted((campaign_dir / "can").glob("*.dbc"))]
+    default = default_dbc_path()
+    if not default.is_file():
+        raise CampaignLayoutError(describe(f"no {DBC_FILE} and the default DBC is missing",
+                                           file=campaign_dir, expected=str(default)))
+    return default, True, notes
+
+
+def _file_hint(name: str, present: set[str]) -> str:
+    by_lower = {p.lower(): p for p in present if p != name}
+    if name.lower() in by_lower:
+        return f"; found {by_lower[name.lower()]!r} (file names are case-sensitive)"
+    return did_you_mean(name, set(by_lower.values()) - set(RUN_FILES.values()))
+
+
+def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | None
+              ) -> tuple[dict[str, RunLayout], dict[str, list[str]]]:
+    """Run folders under ``runs/``, cross-checked against the run sheet's run ids.
+
+    ``sheet_run_ids=None`` (no readable run sheet) only checks the folders themselves.
+    Returns the runs (sheet order, then folders not on the sheet) and the per-run problems.
+    """
+    campaign_dir = Path(campaign_dir)
+    runs_dir = campaign_dir / RUNS_DIR
+    problems: dict[str, list[str]] = {}
+
+    def note(key: str, msg: str, path: Path) -> None:
+        problems.setdefault(key, []).append(describe(msg, file=path, run_id=key))
+
+    folders: dict[str, Path] = {}
+    if runs_dir.is_dir():
+        for entry in sorted(runs_dir.iterdir()):
+            if entry.name.startswith(".") or not entry.is_dir():
+                continue
+            bad = id_problem(entry.name)
+            if bad is not None:
+                note(entry.name, f"run folder name is not a valid run id: {bad}", entry)
+            else:
+                folders[entry.name] = entry
+    sheet = list(sheet_run_ids) if sheet_run_ids is not None else list(folders)
+    on_sheet = set(sheet)
+
+    runs: dict[str, RunLayout] = {}
+    for run_id in sheet + [f for f in folders if f not in on_sheet]:
+        folder = runs_dir / run_id
+        if run_id not in folders:
+            note(run_id, "the run sheet lists this run but there is no run folder", folder)
+            runs[run_id] = RunLayout(run_id, folder, tuple(RUN_FILES.values()))
+            continue
+        if run_id not in on_sheet:
+            note(run_id, f"run folder without a row in {RUNSHEET_FILE}", folder)
+        present = {p.name for p in folder.iterdir()}
+        missing = tuple(name for name in RUN_FILES.values() if not (folder / name).is_file())
+        for name in missing:
+            note(run_id, "missing file" + _file_hint(name, present), folder / name)
+        runs[run_id] = RunLayout(run_id, folder, missing)
+    return runs, problems
+
+
+def discover_campaign(campaign_dir: str | PathLike[str]) -> CampaignLayout:
+    """Read a campaign folder's config and run sheet, and find every run's files.
+
+    Raises
+    ------
+    CampaignLayoutError
+        The folder, its ``campaign.toml`` or its ``runsheet.csv`` is missing.
+    ConfigError, InputFileError
+        ``campaign.toml`` or ``runsheet.csv`` cannot be used at all.
+    """
+    campaign_dir = Path(campaign_dir)
+    if not campaign_dir.is_dir():
+        raise CampaignLayoutError(describe("not a folder", file=campaign_dir))
+    config_path = required_file(campaign_dir, CONFIG_FILE)
+    runsheet_path = required_file(campaign_dir, RUNSHEET_FILE)
+    config = load_campaign_config(config_path)
+    runsheet = read_runsheet(runsheet_path, config)
+    dbc_path, dbc_is_default, dbc_notes = dbc_location(campaign_dir)
+    runs, problems = scan_runs(campaign_dir, runsheet.run_ids)
+    merged = {key: list(msgs) for key, msgs in runsheet.problems.items()}
+    for key, msgs in problems.items():
+        merged.setdefault(key, []).extend(msgs)
+    return CampaignLayout(
+        campaign_dir=campaign_dir,
+        config_path=config_path,
+        runsheet_path=runsheet_path,
+        weather_path=_optional_file(campaign_dir, WEATHER_FILE),
+        dbc_path=dbc_path,
+        dbc_is_default=dbc_is_default,
+        transfer_frf_path=_optional_file(campaign_dir, TRANSFER_FILE),
+        config=config,
+        runsheet=runsheet,
+        runs=runs,
+        problems=merged,
+        warnings=dbc_notes + config_notes(campaign_dir, config),
+    )
+
+
+def discover_campaigns(root: str | PathLike[str]) -> list[Path]:
+    """Every campaign folder (one holding a ``campaign.toml``) at or below ``root``, sorted.
+
+    A campaign folder is not searched further; hidden folders are skipped.
+    """
+    found = []
+    for here, dirs, files in os.walk(root):
+        if CONFIG_FILE in files:
+            found.append(Path(here))
+            dirs.clear()
+        else:
+            dirs[:] = [d for d in dirs if not d.startswith(".")]
+    return sorted(found)

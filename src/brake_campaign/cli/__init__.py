@@ -1,0 +1,53 @@
+"""The ``brake-campaign`` command line: a thin dispatcher over one module per subcommand
+(``brake_campaign.cli.<command>``, each with ``add_arguments`` and ``run``)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from brake_campaign import __version__
+from brake_campaign.errors import BrakeCampaignError
+
+# subcommand -> one-line help; the module brake_campaign.cli.<name> does the work
+COMMANDS: dict[str, str] = {
+    "validate": "check a campaign folder against the contract, writing nothing",
+    "inspect": "list the channels of an instrument file (names, units, rasters, samples)",
+    "simulate": "write a simulated campaign folder with its ground truth beside it",
+    "ingest": "read a campaign folder's raw files into the Parquet warehouse",
+    "process": "ingest and process every run of a campaign (metrics, QC, events)",
+    "nightly": "every new or changed run of every campaign below a root, incrementally",
+    "report": "write a campaign's self-contained HTML report from the warehouse",
+    "demo": "simulate a campaign and run the whole pipeline on it, down to the HTML report",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="brake-campaign",
+        description="Analysis pipeline for ABS full-braking test campaigns.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, help_text in COMMANDS.items():
+        module = importlib.import_module(f"brake_campaign.cli.{name.replace('-', '_')}")
+        p = sub.add_parser(name, help=help_text, description=getattr(module, "HELP", help_text))
+        module.add_arguments(p)
+        p.set_defaults(_module=module)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._module.run(args))
+    except BrakeCampaignError as err:
+        print(f"brake-campaign {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"brake-campaign {args.command}: interrupted", file=sys.stderr)
+        return 130
+

@@ -1,0 +1,7 @@
+"""``python -m brake_campaign.cli``: the ``brake-campaign`` command."""
+
+import sys
+
+from brake_campaign.cli import main
+
+sys.exit(main())

@@ -1,0 +1,21 @@
+"""``brake-campaign ingest CAMPAIGN_DIR --warehouse DIR``: raw files into the warehouse."""
+
+from __future__ import annotations
+
+import argparse
+
+from brake_campaign.cli._campaign_run import add_common_arguments, run_and_report
+
+HELP = (
+    "Read every run of a campaign folder (Autobox MDF4, rim CSV, CAN log, run sheet, weather) "
+    "into the Parquet warehouse: signals on each run's 2 kHz grid, the runs table and the "
+    "ingest log. Bad runs are recorded with their reason; the others go on."
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_common_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    return run_and_report(args, process=False)

@@ -1,0 +1,24 @@
+"""``brake-campaign inspect FILE``: list the channels of an instrument file."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from brake_campaign.ingest.inspection import INSPECTORS, inspect_file
+
+HELP = ("List the channels of an instrument file (MDF 4 ...): names, units, rasters, "
+        "sample counts, channel groups and comments. The format is detected from the file's "
+        "first bytes or its extension.")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", type=Path, help="the file to inspect")
+    parser.add_argument("--format", choices=sorted(INSPECTORS), default=None,
+                        help="read the file as this format instead of detecting it")
+
+
+def run(args: argparse.Namespace) -> int:
+    report = inspect_file(args.file, format=args.format)
+    print(report.to_text())
+    return 0

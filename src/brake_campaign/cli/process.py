@@ -1,0 +1,22 @@
+"""``brake-campaign process CAMPAIGN_DIR --warehouse DIR``: ingest and process every run."""
+
+from __future__ import annotations
+
+import argparse
+
+from brake_campaign.cli._campaign_run import add_common_arguments, run_and_report
+
+HELP = (
+    "Ingest every run of a campaign folder and process it: reflector edges, the 5 m speed "
+    "calibration, braking distance (raw and corrected), MFDD, VI, ABS cycles, slip, damper "
+    "velocity, contact-patch wheel load, nuisance parameters and QC flags, into the runs, "
+    "events and derived tables of the warehouse."
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_common_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    return run_and_report(args, process=True)

@@ -1,0 +1,45 @@
+"""``brake-campaign report CAMPAIGN_ID --warehouse DIR -o FILE``: write a campaign's report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+HELP = """Write the self-contained HTML report of one campaign from the warehouse: headline
+result, comparison of the strategies, nuisance parameters, quality control, model diagnostics
+and every run's signals (drawn when its details are opened). The file needs no network and
+can be mailed or archived as it is. --config adds the campaign.toml's metadata, baseline and
+held-constant windows; --index also writes an index page listing the report."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("campaign_id", metavar="CAMPAIGN_ID", help="the campaign to report")
+    parser.add_argument("--warehouse", type=Path, required=True, metavar="DIR",
+                        help="the Parquet warehouse folder")
+    parser.add_argument("-o", "--output", type=Path, required=True, metavar="FILE",
+                        help="the HTML file to write")
+    parser.add_argument("--config", type=Path, default=None, metavar="CAMPAIGN_TOML",
+                        help="the campaign's campaign.toml (metadata, baseline, windows)")
+    parser.add_argument("--index", type=Path, default=None, metavar="FILE",
+                        help="also write an index page listing this report")
+
+
+def run(args: argparse.Namespace) -> int:
+    from brake_campaign.campaign.config import load_campaign_config
+    from brake_campaign.report.build import build_campaign_report, build_index
+
+    config = load_campaign_config(args.config) if args.config is not None else None
+    info = build_campaign_report(args.warehouse, args.campaign_id, args.output, config=config,
+                                 progress=lambda msg: print(f"  {msg}", file=sys.stderr))
+    print(f"report: {info.path} ({info.size_bytes / 1e6:.1f} MB, {info.figure_count} figures, "
+          f"{info.counts['counted']} runs)")
+    for row in info.headline:
+        if row["primary"]:
+            print(f"  {row['strategy']} vs {row['baseline']}: {row['estimate']} "
+                  f"{row['interval']} ({row['estimate_pct']}): {row['reading']}")
+    for part in info.unavailable:
+        print(f"  not available: {part}")
+    if args.index is not None:
+        print(f"index: {build_index(args.warehouse, args.index, [info])}")
+    return 0

@@ -1,0 +1,90 @@
+"""``brake-campaign simulate OUT``: write a simulated campaign folder and its ground truth."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from brake_campaign.errors import ConfigError, describe
+
+HELP = """Simulate a campaign of ABS full brakings and write it below OUT exactly as the test
+track delivers one (OUT/<campaign_id>/: campaign.toml, runsheet.csv, weather.csv, the DBC, the
+rim transfer function and runs/<run_id>/{autobox.mf4, rim.csv, can.asc}), with the ground
+truth beside it in OUT/_truth/<campaign_id>/ (runs.parquet, signals/<run_id>.parquet), where
+the pipeline does not look. The same seed gives byte-identical files."""
+
+
+def _strategies(text: str) -> tuple[str, ...]:
+    names = tuple(s.strip() for s in text.split(",") if s.strip())
+    if not names:
+        raise argparse.ArgumentTypeError("give at least one strategy, e.g. hard,soft,wlc")
+    return names
+
+
+def _share(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"a share lies in [0, 1], found {text}")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("out", metavar="OUT", help="folder that receives the campaign and _truth/")
+    parser.add_argument("--runs", type=int, required=True, metavar="N", help="number of runs")
+    parser.add_argument("--strategies", type=_strategies, default=("hard", "soft", "wlc"),
+                        metavar="LIST",
+                        help="comma-separated damper strategies, the first is the baseline "
+                             "(default: hard,soft,wlc)")
+    parser.add_argument("--seed", type=int, default=0, metavar="S",
+                        help="seed of every draw (default: 0)")
+    parser.add_argument("--road", default="dry", metavar="dry|wet",
+                        help="road condition, or one per day comma-separated (default: dry)")
+    parser.add_argument("--days", type=int, default=1, metavar="D",
+                        help="test days the runs are spread over (default: 1)")
+    parser.add_argument("--spread", type=float, default=1.0, metavar="X",
+                        help="factor on every nuisance scatter and drift (default: 1; 0 holds "
+                             "everything but the strategy constant)")
+    parser.add_argument("--bad-share", type=_share, default=0.0, metavar="F",
+                        help="share of runs spoiled on purpose (truncated MDF4, garbage rim "
+                             "CSV, missing reflector, unknown strategy, valid = 0, hostile "
+                             "remark; default: 0)")
+    parser.add_argument("--violation-share", type=_share, default=0.05, metavar="F",
+                        help="share of runs with a held-constant value outside its window "
+                             "(default: 0.05)")
+    parser.add_argument("--order", choices=("interleaved", "blocked"), default="interleaved",
+                        help="strategy order: randomised blocks, or one strategy after the "
+                             "other each day (default: interleaved)")
+    parser.add_argument("--campaign-id", default=None, metavar="ID",
+                        help="campaign id (default: <first day>_griesheim-sim<seed>)")
+    parser.add_argument("--no-frf", action="store_true",
+                        help="do not write transfer/rim_fz_frf.csv")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an existing campaign of the same id")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from brake_campaign.synthetic.physical.campaign import simulate_campaign
+
+    if args.runs < 1:
+        raise ConfigError(describe("--runs must be at least 1", found=str(args.runs)))
+    roads = tuple(r.strip() for r in args.road.split(","))
+    road: str | tuple[str, ...] = roads[0] if len(roads) == 1 else roads
+    with tqdm(total=args.runs, unit="run", desc="simulate", file=sys.stderr,
+              disable=not sys.stderr.isatty()) as bar:
+
+        def progress(done: int, total: int, run_id: str) -> None:
+            bar.set_postfix_str(run_id)
+            bar.update(1)
+
+        truth = simulate_campaign(
+            args.out, n_runs=args.runs, strategies=args.strategies, seed=args.seed,
+            road_condition=road, days=args.days, nuisance_spread=args.spread,
+            bad_run_share=args.bad_share, order=args.order, campaign_id=args.campaign_id,
+            violation_share=args.violation_share, write_frf=not args.no_frf,
+            overwrite=args.overwrite,
+            progress=progress)
+    print(f"simulated {args.runs} run(s): campaign {truth.campaign_dir}, "
+          f"truth {truth.truth_dir}")
+    return 0

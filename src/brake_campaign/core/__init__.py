@@ -1,0 +1,2 @@
+"""What every part of brake_campaign stands on: the channel registry (schema, units), channel maps,
+the Recording every reader returns, shipped resources, atomic writes, hashing and mask helpers."""

@@ -1,0 +1,409 @@
+"""Raw CAN frames of any log format, and their vectorised DBC decoding into a Recording.
+
+Every CAN reader (:mod:`brake_campaign.ingest.can.asc`, :mod:`brake_campaign.ingest.can.blf`,
+:mod:`brake_campaign.ingest.can.mdf4`) returns :class:`CanFrames`: one numpy array per frame field.
+:func:`decode` turns them into canonical channels with the campaign DBC and the channel map's
+``[can]`` table (raw names ``"<Message>.<Signal>"``), without a Python loop over frames: each
+message's frames are selected by id with numpy, each signal is cut out of a ``uint64`` view of the
+payload (:mod:`brake_campaign.ingest.can.dbc_bits`).
+
+Rules that the readers and the decoder share:
+
+- ``channel`` is the bus channel as the logger numbers it (1-based, as Vector and ASAM MDF write
+  it; python-can counts from 0).
+- ``dlc`` is the data length in bytes (0 to 8). Frames with more than 8 data bytes (CAN FD),
+  remote frames and error frames are not data frames of a classic bus and are left out.
+- Frames match a DBC message by extended flag and frame id, masked as cantools'
+  ``get_message_by_frame_id`` masks it. Messages of a J1939 DBC (cantools ``protocol ==
+  "j1939"``) match by parameter group number instead, as J1939 receivers and asammdf do:
+  priority and source address (and, for PDU1 groups, the destination address) are ignored.
+- Within one required message timestamps must not decrease (equal is allowed): a step back
+  means two recordings in one file or a logger clock reset, and sorting it away would hide a
+  broken time base, so :func:`decode` raises :class:`~brake_campaign.errors.SignalError`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from datetime import datetime
+from os import PathLike
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from brake_campaign.core import schema
+from brake_campaign.core.recording import Channel, Recording
+from brake_campaign.errors import (
+    ConfigError,
+    InputFileError,
+    MissingChannelError,
+    SignalError,
+    describe,
+)
+from brake_campaign.ingest.can.dbc_bits import (
+    MAX_CLASSIC_LENGTH,
+    SignalLayout,
+    decode_payload,
+    encode_payload,
+    extract_raw,
+    payload_words,
+    raw_to_physical,
+    signal_layout,
+)
+
+if TYPE_CHECKING:
+    from cantools.database.can import Database, Message
+
+    from brake_campaign.core.channel_map import ChannelMap, ChannelMapping
+    from brake_campaign.ingest.inspection import InspectionReport
+
+__all__ = [
+    "EXTENSIONS", "INSTRUMENT", "MAGIC", "MAX_CLASSIC_LENGTH", "READERS", "CanFrames",
+    "SignalLayout", "can_log_format", "decode", "decode_payload", "empty_frames", "encode",
+    "encode_payload", "extract_raw", "inspection_report", "j1939_pgn", "message_frames",
+    "payload_words", "raw_to_physical", "read_can_frames", "read_can_log", "signal_layout",
+]
+
+INSTRUMENT = "can"
+_J1939_PGN_MASK = 0x3FFFF
+_PDU1_LIMIT = 240  # PDU format below this: PDU1, the PS byte is a destination address
+
+
+@dataclass
+class CanFrames:
+    """Classic CAN data frames of one log, one array per field, in file order.
+
+    Parameters
+    ----------
+    timestamps_s : float64 (N,)
+        Time of each frame since the log's zero [s].
+    arbitration_id : uint32 (N,)
+        11- or 29-bit identifier, without any extended flag bit.
+    is_extended : bool (N,)
+        29-bit identifier.
+    dlc : uint8 (N,)
+        Data length [bytes], 0 to 8.
+    data : uint8 (N, 8)
+        Payload, zero-padded beyond ``dlc``.
+    channel : int16 (N,)
+        Bus channel, 1-based as the logger numbers it.
+    source_path, source_format, start_time_utc
+        Where the frames came from and the wall-clock time of the log's zero (if known).
+    """
+
+    timestamps_s: np.ndarray
+    arbitration_id: np.ndarray
+    is_extended: np.ndarray
+    dlc: np.ndarray
+    data: np.ndarray
+    channel: np.ndarray
+    source_path: Path | None = None
+    source_format: str = ""
+    start_time_utc: datetime | None = None
+    metadata: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.timestamps_s = np.ascontiguousarray(self.timestamps_s, dtype=np.float64)
+        self.arbitration_id = np.ascontiguousarray(self.arbitration_id, dtype=np.uint32)
+        self.is_extended = np.ascontiguousarray(self.is_extended, dtype=bool)
+        self.dlc = np.ascontiguousarray(self.dlc, dtype=np.uint8)
+        self.data = np.ascontiguousarray(self.data, dtype=np.uint8)
+        self.channel = np.ascontiguousarray(self.channel, dtype=np.int16)
+        n = self.timestamps_s.shape[0]
+        for name in ("arbitration_id", "is_extended", "dlc", "channel"):
+            if getattr(self, name).shape != (n,):
+                raise InputFileError(describe(
+                    f"CAN frame field {name} has the wrong shape", file=self.source_path,
+                    expected=f"({n},)", found=str(getattr(self, name).shape)))
+        if self.data.shape != (n, MAX_CLASSIC_LENGTH):
+            raise InputFileError(describe(
+                "CAN frame payload has the wrong shape", file=self.source_path,
+                expected=f"({n}, 8)", found=str(self.data.shape)))
+
+    def __len__(self) -> int:
+        return int(self.timestamps_s.shape[0])
+
+    def take(self, index: np.ndarray) -> CanFrames:
+        """The frames at ``index`` (integer or boolean array), same source."""
+        return CanFrames(
+            self.timestamps_s[index], self.arbitration_id[index], self.is_extended[index],
+            self.dlc[index], self.data[index], self.channel[index], self.source_path,
+            self.source_format, self.start_time_utc, dict(self.metadata))
+
+    def id_summary(self, limit: int = 20) -> str:
+        """``"0x1A0 (2000), 0x18FEF1FEx (50)"``: the ids in the log with their frame counts."""
+        if len(self) == 0:
+            return "no frames at all"
+        key = self.arbitration_id.astype(np.uint64) | (self.is_extended.astype(np.uint64) << 32)
+        keys, counts = np.unique(key, return_counts=True)
+        parts = [f"{_format_id(int(k) & 0x1FFFFFFF, bool(int(k) >> 32))} ({c})"
+                 for k, c in zip(keys[:limit], counts[:limit], strict=True)]
+        more = f" and {keys.size - limit} more ids" if keys.size > limit else ""
+        return ", ".join(parts) + more
+
+
+def empty_frames(source_path: str | PathLike[str] | None = None, source_format: str = ""
+                 ) -> CanFrames:
+    """A :class:`CanFrames` with no frame."""
+    return CanFrames(np.empty(0), np.empty(0, np.uint32), np.empty(0, bool), np.empty(0, np.uint8),
+                     np.empty((0, 8), np.uint8), np.empty(0, np.int16),
+                     Path(source_path) if source_path is not None else None, source_format)
+
+
+def _format_id(frame_id: int, extended: bool) -> str:
+    return f"0x{frame_id:08X}x" if extended else f"0x{frame_id:03X}"
+
+
+# --- encoding whole messages ------------------------------------------------------------------
+
+def encode(db: Database, message_name: str, signals: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Encode physical values of one message of ``db`` into payloads ``(N, 8) uint8``.
+
+    See :func:`encode_payload` for the quantisation; checked against cantools'
+    ``encode_message`` in the tests.
+    """
+    return encode_payload(_message(db, message_name), signals)
+
+
+# --- selecting a message's frames -------------------------------------------------------------
+
+def j1939_pgn(frame_id: np.ndarray) -> np.ndarray:
+    """Parameter group numbers of 29-bit J1939 frame ids (pure, as ``cantools.j1939``)."""
+    frame_id = np.asarray(frame_id, dtype=np.uint32)
+    pgn = (frame_id >> np.uint32(8)) & np.uint32(_J1939_PGN_MASK)
+    pdu1 = ((frame_id >> np.uint32(16)) & np.uint32(0xFF)) < _PDU1_LIMIT
+    return np.where(pdu1, pgn & np.uint32(0x3FF00), pgn)
+
+
+def message_frames(frames: CanFrames, message: Message, *, frame_id_mask: int = 0xFFFFFFFF
+                   ) -> np.ndarray:
+    """Indices of the frames that carry ``message`` (see the module notes on matching)."""
+    if message.protocol == "j1939":
+        want = int(j1939_pgn(np.array([message.frame_id]))[0])
+        return np.flatnonzero(frames.is_extended & (j1939_pgn(frames.arbitration_id) == want))
+    mask = np.uint32(frame_id_mask & 0x1FFFFFFF)
+    hit = (frames.arbitration_id & mask) == np.uint32(message.frame_id & int(mask))
+    hit &= frames.is_extended if message.is_extended_frame else ~frames.is_extended
+    return np.flatnonzero(hit)
+
+
+def _message(db: Database, name: str) -> Message:
+    try:
+        return db.get_message_by_name(name)
+    except KeyError:
+        raise ConfigError(f"DBC has no message {name!r}; it has "
+                          f"{sorted(m.name for m in db.messages)}") from None
+
+
+def _split_raw_name(raw_name: str, source: str) -> tuple[str, str]:
+    parts = raw_name.split(".")
+    if len(parts) != 2 or not all(parts):
+        raise ConfigError(f"{source} [can] {raw_name!r}: CAN raw names are "
+                          "\"<Message>.<Signal>\"")
+    return parts[0], parts[1]
+
+
+# --- decoding into a Recording ----------------------------------------------------------------
+
+def decode(frames: CanFrames, db: Database, channel_map: ChannelMap, *,
+           required_messages: Iterable[str] | None = None, time_offset_s: float = 0.0,
+           run_id: str | None = None, bus_channel: int | None = None) -> Recording:
+    """Decode the CAN frames into canonical channels, vectorised.
+
+    Parameters
+    ----------
+    frames : CanFrames
+        Frames of one log (any reader).
+    db : cantools Database
+        The campaign DBC.
+    channel_map : ChannelMap
+        Its ``[can]`` table maps ``"<Message>.<Signal>"`` to canonical channels.
+    required_messages : names, optional
+        Messages that must have at least one frame; by default every message the channel map
+        refers to. Mapped messages that are not required and have no frame give no channel
+        (and a line in ``Recording.warnings``).
+    time_offset_s : float
+        CAN log time minus Autobox time [s]; channel times are ``timestamp - time_offset_s``.
+    run_id : str, optional
+        For error messages.
+    bus_channel : int, optional
+        Decode only the frames of this bus channel (1-based); all channels by default.
+
+    Returns
+    -------
+    Recording
+        One channel per mapped signal, each on its message's own time base (Autobox clock),
+        in the canonical unit and registry dtype.
+    """
+    if bus_channel is not None:
+        frames = frames.take(frames.channel == bus_channel)
+    mappings = channel_map.for_instrument(INSTRUMENT)
+    if not mappings:
+        raise ConfigError(f"{channel_map.source}: channel map has no [can] table")
+    per_message: dict[str, list[tuple[str, ChannelMapping]]] = {}
+    for raw_name, mapping in mappings.items():
+        msg_name, sig_name = _split_raw_name(raw_name, channel_map.source)
+        per_message.setdefault(msg_name, []).append((sig_name, mapping))
+    required = list(per_message) if required_messages is None else list(required_messages)
+    for name in required:
+        _message(db, name)
+    registry = schema.channels()
+    mask = int(getattr(db, "_frame_id_mask", 0xFFFFFFFF))
+    channels: dict[str, Channel] = {}
+    warnings: list[str] = []
+    counts: dict[str, str] = {}
+    for msg_name in dict.fromkeys([*required, *per_message]):
+        message = _message(db, msg_name)
+        idx = message_frames(frames, message, frame_id_mask=mask)
+        counts[f"frames_{msg_name}"] = str(idx.size)
+        where = _format_id(message.frame_id, message.is_extended_frame)
+        if idx.size == 0:
+            if msg_name in required:
+                raise MissingChannelError(describe(
+                    f"no frame of required CAN message {msg_name} ({where})",
+                    file=frames.source_path, run_id=run_id,
+                    channel=", ".join(m.raw_name for _, m in per_message.get(msg_name, [])) or None,
+                    expected=f"frames with id {where}", found=frames.id_summary()))
+            warnings.append(f"no frame of CAN message {msg_name} ({where}); its channels "
+                            "are absent")
+            continue
+        _check_frames(frames, idx, message, run_id)
+        if msg_name not in per_message:
+            continue
+        time_s = frames.timestamps_s[idx] - time_offset_s
+        time_s.flags.writeable = False
+        values = decode_payload(frames.data[idx], message, [s for s, _ in per_message[msg_name]])
+        for sig_name, mapping in per_message[msg_name]:
+            spec = registry[mapping.canonical]
+            scaled = mapping.conversion.raw_to_scaled(values[sig_name])
+            channels[mapping.canonical] = Channel(
+                name=mapping.canonical, time_s=time_s, values=_cast(scaled, spec.dtype),
+                unit=spec.unit, raw_name=mapping.raw_name,
+                comment=f"{message.name}.{sig_name} ({where}) [{mapping.raw_unit}]")
+    return Recording(
+        source_path=frames.source_path or Path(""), source_format=frames.source_format,
+        instrument=INSTRUMENT, start_time_utc=frames.start_time_utc, channels=channels,
+        metadata={**frames.metadata, "time_offset_s": repr(float(time_offset_s)),
+                  "frames_total": str(len(frames)), **counts},
+        warnings=warnings)
+
+
+def _cast(values: np.ndarray, dtype: str) -> np.ndarray:
+    target = np.dtype(dtype)
+    if target.kind in "iub":
+        return np.rint(values).astype(target)
+    return values.astype(target)
+
+
+def _check_frames(frames: CanFrames, idx: np.ndarray, message: Message, run_id: str | None
+                  ) -> None:
+    short = frames.dlc[idx] < message.length
+    if short.any():
+        k = int(np.flatnonzero(short)[0])
+        raise InputFileError(describe(
+            f"{int(short.sum())} frame(s) of CAN message {message.name} are shorter than the "
+            f"message (first at t = {frames.timestamps_s[idx[k]]:.6f} s)",
+            file=frames.source_path, run_id=run_id,
+            expected=f"DLC >= {message.length}", found=f"DLC {int(frames.dlc[idx[k]])}"))
+    t = frames.timestamps_s[idx]
+    back = np.flatnonzero(np.diff(t) < 0)
+    if back.size:
+        k = int(back[0])
+        raise SignalError(describe(
+            f"timestamps of CAN message {message.name} step back {back.size} time(s)",
+            file=frames.source_path, run_id=run_id,
+            expected="non-decreasing timestamps",
+            found=f"{t[k]:.6f} s followed by {t[k + 1]:.6f} s"))
+
+
+# --- reading any CAN log ----------------------------------------------------------------------
+
+# first bytes -> format; then extension -> format; each format -> (module, reader function)
+MAGIC: tuple[tuple[bytes, str], ...] = (
+    (b"LOGG", "blf"), (b"MDF     ", "mdf4"), (b"UnFinMF ", "mdf4"))
+EXTENSIONS: dict[str, str] = {".asc": "asc", ".blf": "blf", ".mf4": "mdf4", ".mdf": "mdf4"}
+READERS: dict[str, tuple[str, str]] = {
+    "asc": ("brake_campaign.ingest.can.asc", "read_asc_frames"),
+    "blf": ("brake_campaign.ingest.can.blf", "read_blf_frames"),
+    "mdf4": ("brake_campaign.ingest.can.mdf4", "read_mdf4_bus_frames"),
+}
+
+
+def can_log_format(path: str | PathLike[str], *, run_id: str | None = None) -> str:
+    """The format of a CAN log (``"asc"``, ``"blf"``, ``"mdf4"``) from its magic bytes, else
+    its extension; raise if the two disagree or neither is known."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(8)
+    except OSError as err:
+        raise InputFileError(describe(f"cannot open CAN log: {err}", file=path, run_id=run_id)
+                             ) from err
+    if not head:
+        raise InputFileError(describe("CAN log is empty (0 bytes)", file=path, run_id=run_id))
+    by_ext = EXTENSIONS.get(path.suffix.lower())
+    by_magic = next((fmt for magic, fmt in MAGIC if head.startswith(magic)), None)
+    if by_magic is not None:
+        if by_ext not in (None, by_magic):
+            raise InputFileError(describe(
+                f"extension {path.suffix!r} says {by_ext} but the content is {by_magic}",
+                file=path, run_id=run_id))
+        return by_magic
+    if by_ext in (None, "asc"):
+        if by_ext is None:
+            raise InputFileError(describe(
+                "unknown CAN log format", file=path, run_id=run_id,
+                expected=f"extension {sorted(EXTENSIONS)} or BLF/MDF4 magic bytes",
+                found=f"{path.suffix!r}, first bytes {head!r}"))
+        return "asc"
+    raise InputFileError(describe(
+        f"extension {path.suffix!r} says {by_ext} but the file lacks its magic bytes",
+        file=path, run_id=run_id, expected=repr(next(m for m, f in MAGIC if f == by_ext)),
+        found=repr(head)))
+
+
+def read_can_frames(path: str | PathLike[str], *, run_id: str | None = None) -> CanFrames:
+    """Read a CAN log of any supported format (dispatch through :data:`READERS`)."""
+    fmt = can_log_format(path, run_id=run_id)
+    module, func = READERS[fmt]
+    reader = getattr(importlib.import_module(module), func)
+    return reader(path, run_id=run_id)
+
+
+def read_can_log(path: str | PathLike[str], db: Database, channel_map: ChannelMap, *,
+                 required_messages: Iterable[str] | None = None, time_offset_s: float = 0.0,
+                 run_id: str | None = None, bus_channel: int | None = None) -> Recording:
+    """Read a CAN log (ASC, BLF or MDF4 bus logging) and decode it: see :func:`decode`."""
+    frames = read_can_frames(path, run_id=run_id)
+    return decode(frames, db, channel_map, required_messages=required_messages,
+                  time_offset_s=time_offset_s, run_id=run_id, bus_channel=bus_channel)
+
+
+# --- inspection (``brake-campaign inspect``) --------------------------------------------------
+
+def inspection_report(frames: CanFrames, format_name: str) -> InspectionReport:
+    """An :class:`~brake_campaign.ingest.inspection.InspectionReport` of raw frames: one row per bus
+    channel and frame id (no DBC needed), with frame count, median period and DLCs."""
+    from brake_campaign.ingest.inspection import ChannelRow, InspectionReport
+
+    rows = []
+    key = (frames.channel.astype(np.int64) << 33) | (frames.is_extended.astype(np.int64) << 32) \
+        | frames.arbitration_id.astype(np.int64)
+    order = np.argsort(key, kind="stable")
+    keys, first = np.unique(key[order], return_index=True)
+    for k, sel in zip(keys, np.split(order, first[1:]), strict=True):
+        t = frames.timestamps_s[sel]
+        dlcs = ", ".join(str(d) for d in np.unique(frames.dlc[sel]))
+        rows.append(ChannelRow(
+            name=_format_id(int(k) & 0x1FFFFFFF, bool((int(k) >> 32) & 1)), unit="",
+            samples=int(sel.size), raster_s=float(np.median(np.diff(t))) if sel.size > 1 else None,
+            group=int(k) >> 33, comment=f"DLC {dlcs}"))
+    notes = [f"{len(frames)} classic CAN data frames, {len(rows)} (channel, id) pairs; "
+             "group = bus channel"]
+    if len(frames):
+        notes.append(f"time {frames.timestamps_s[0]:.6f} .. {frames.timestamps_s[-1]:.6f} s")
+    return InspectionReport(file=frames.source_path or Path(""), format=format_name,
+                            start_time_utc=frames.start_time_utc, rows=rows, notes=notes)

@@ -1,0 +1,128 @@
+"""ASAM MDF4 CAN bus logging (``CAN_DataFrame`` channel groups) into :class:`CanFrames`.
+
+CAN loggers that write MDF4 (CSS Electronics CANedge, dSPACE, Vector) store each data frame
+as one record of a ``CAN_DataFrame`` channel group, with the fields as channels
+``CAN_DataFrame.ID``, ``.IDE``, ``.DLC``, ``.DataLength``, ``.DataBytes``, ``.BusChannel``.
+This reader takes those columns whole through asammdf (no loop over frames). The ID may carry
+the extended flag in bit 31 (as some writers store it) or in ``.IDE``; either is understood.
+Frames of several groups are merged in time order. Frames with more than 8 data bytes (CAN FD)
+are left out. Unfinalised files (``UnFinMF``, as CANedge loggers leave them) are read as
+asammdf reads them.
+
+The file is opened as :func:`brake_campaign.ingest.mdf.reader.open_mdf4` opens it (read-only, its
+block structure checked first, so a cut-off file is reported before asammdf parses it). Refused with
+the file named: an empty file, a truncated or corrupt file, and a file with no ``CAN_DataFrame``
+group.
+"""
+
+from __future__ import annotations
+
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+
+from brake_campaign.errors import InputFileError, describe
+from brake_campaign.ingest.can.frames import MAX_CLASSIC_LENGTH, CanFrames, empty_frames
+
+SOURCE_FORMAT = "mdf4"
+FRAME_GROUP = "CAN_DataFrame"
+_EXTENDED_FLAG = 0x80000000
+
+
+def read_mdf4_bus_frames(path: str | PathLike[str], *, run_id: str | None = None) -> CanFrames:
+    """Read the CAN data frames of an MDF4 bus-logging file (opened read-only).
+
+    Parameters
+    ----------
+    path : path
+        The ``.mf4`` file.
+    run_id : str, optional
+        For error messages.
+
+    Returns
+    -------
+    CanFrames
+        Timestamps [s] since the MDF start time, ``BusChannel`` numbers (1-based).
+    """
+    import struct
+    import zlib
+
+    from asammdf.blocks.utils import MdfException
+
+    from brake_campaign.ingest.mdf.reader import open_mdf4, start_time_utc
+
+    errors = (MdfException, ValueError, KeyError, IndexError, struct.error, zlib.error)
+    path = Path(path)
+    parts = []
+    notes: list[str] = []
+    with open_mdf4(path, run_id=run_id, notes=notes) as mdf:
+        start_time, local = start_time_utc(mdf)
+        if local:
+            notes.append("start time is local time without a time zone (taken as UTC)")
+        try:
+            for group in sorted({g for g, _ in mdf.whereis(f"{FRAME_GROUP}.ID")}):
+                parts.append(_group_frames(mdf, group))
+        except errors as err:
+            raise InputFileError(describe(f"MDF4 bus logging does not parse: {err!r}",
+                                          file=path, run_id=run_id)) from err
+        acquired = {getattr(g.channel_group, "acq_name", "") or "?" for g in mdf.groups
+                    if g.channel_group.cycles_nr}
+        group_names = ", ".join(sorted(acquired)) or "none"
+    if not parts:
+        raise InputFileError(describe(
+            "MDF4 file holds no CAN bus logging", file=path, run_id=run_id,
+            expected=f"a {FRAME_GROUP} channel group with {FRAME_GROUP}.ID",
+            found=f"channel groups with data: {group_names}"))
+    columns = [np.concatenate(col) for col in zip(*parts, strict=True)]
+    if len(parts) > 1:
+        order = np.argsort(columns[0], kind="stable")
+        columns = [col[order] for col in columns]
+    if columns[0].size == 0:
+        frames = empty_frames(path, SOURCE_FORMAT)
+        frames.start_time_utc = start_time
+        return frames
+    ts, ident, ext, length, data, chan = columns
+    return CanFrames(ts, ident, ext, length, data, chan, path, SOURCE_FORMAT, start_time,
+                     {"notes": "; ".join(notes)} if notes else {})
+
+
+def _field(mdf, group: int, name: str) -> tuple[np.ndarray, np.ndarray] | None:
+    full = f"{FRAME_GROUP}.{name}"
+    if not any(g == group for g, _ in mdf.whereis(full)):
+        return None
+    sig = mdf.get(full, group=group, raw=True)
+    return np.asarray(sig.samples), np.asarray(sig.timestamps, np.float64)
+
+
+def _group_frames(mdf, group: int) -> tuple[np.ndarray, ...]:
+    ident_field = _field(mdf, group, "ID")
+    assert ident_field is not None
+    raw_id, timestamps = ident_field
+    raw_id = raw_id.astype(np.uint64)
+    n = raw_id.size
+    ide = _field(mdf, group, "IDE")
+    is_extended = (raw_id & _EXTENDED_FLAG) != 0
+    if ide is not None:
+        is_extended |= ide[0].astype(bool)
+    ident = (raw_id & 0x1FFFFFFF).astype(np.uint32)
+    length_field = _field(mdf, group, "DataLength")
+    if length_field is None:
+        length_field = _field(mdf, group, "DLC")
+    data_field = _field(mdf, group, "DataBytes")
+    if data_field is None:
+        payload = np.zeros((n, 0), np.uint8)
+    else:
+        payload = np.asarray(data_field[0], np.uint8).reshape(n, -1)
+    length = (length_field[0].astype(np.int64) if length_field is not None
+              else np.full(n, payload.shape[1], np.int64))
+    channel_field = _field(mdf, group, "BusChannel")
+    channel = (channel_field[0].astype(np.int16) if channel_field is not None
+               else np.ones(n, np.int16))
+    classic = length <= MAX_CLASSIC_LENGTH
+    data = np.zeros((n, MAX_CLASSIC_LENGTH), np.uint8)
+    width = min(payload.shape[1], MAX_CLASSIC_LENGTH)
+    data[:, :width] = payload[:, :width]
+    data[np.arange(MAX_CLASSIC_LENGTH)[None, :] >= length[:, None]] = 0
+    return (timestamps[classic], ident[classic], is_extended[classic],
+            length[classic].astype(np.uint8), data[classic], channel[classic])

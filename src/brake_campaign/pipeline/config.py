@@ -1,0 +1,294 @@
+"""The nightly pipeline as config: which steps run, and with which options.
+
+The shipped pipeline is ``pipelines/nightly.toml``. A campaign may change it with a
+``pipeline.toml`` beside its ``campaign.toml`` (``campaign.toml`` is the test track's strict
+contract; how the campaign is analysed belongs in a file of its own). The override holds only
+what it changes: ``steps`` replaces the list, and each step's table is merged key by key over
+the shipped one. Both files are validated strictly: an unknown step or key is an error that
+names the file, the key path and, for a misspelling, the key that was probably meant.
+
+Steps, in the order they run::
+
+    ingest    per run: raw files to canonical signals (no options yet)
+    process   per run: metrics, QC flags, events; options are the fields of
+              brake_campaign.process.ProcessOptions
+    stats     per campaign: strategy comparison of every response in ``responses``
+    report    per campaign: the HTML report, and the index page of all campaigns
+
+The options of a step are part of its cache key (:meth:`PipelineConfig.step_config`), so a
+changed option redoes exactly what depends on that step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cache
+from os import PathLike
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
+
+from brake_campaign.core.resources import resource_dir
+from brake_campaign.errors import ConfigError, describe, did_you_mean
+
+#: Every step the nightly knows, in the order it runs them.
+STEP_NAMES: tuple[str, ...] = ("ingest", "process", "stats", "report")
+#: Steps done once per run (the others once per campaign).
+PER_RUN_STEPS: tuple[str, ...] = ("ingest", "process")
+#: A step and the step it needs before it.
+REQUIRES: dict[str, str] = {"process": "ingest", "stats": "process", "report": "ingest"}
+#: File beside ``campaign.toml`` that overrides the pipeline for that campaign.
+OVERRIDE_FILE = "pipeline.toml"
+DEFAULT_PIPELINE = "nightly"
+
+_TOP_KEYS = ("description", "steps", *STEP_NAMES)
+_STRICT = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class _IngestOptions(BaseModel):
+    model_config = _STRICT
+
+
+#: Responses compared when a pipeline names none (the table's contract, issue 4).
+DEFAULT_RESPONSES = ["braking_distance_corrected_m", "velocity_integral_m2ps", "mfdd_mps2"]
+
+
+class _StatsOptions(BaseModel):
+    model_config = _STRICT
+    responses: list[str] = Field(default_factory=lambda: list(DEFAULT_RESPONSES),
+                                 min_length=1)
+    covariates: Literal["auto"] | list[str] = "auto"
+
+
+class _ReportOptions(BaseModel):
+    model_config = _STRICT
+
+
+@cache
+def _process_model() -> type[BaseModel] | None:
+    """A strict model of :class:`~brake_campaign.process.ProcessOptions` (None if absent)."""
+    try:
+        from brake_campaign.process.options import ProcessOptions
+    except ModuleNotFoundError as err:
+        if err.name and err.name.startswith("brake_campaign.process"):
+            return None
+        raise
+    hints = typing.get_type_hints(ProcessOptions)
+    fields: dict[str, Any] = {f.name: (hints[f.name], f.default)
+                              for f in dataclasses.fields(ProcessOptions)}
+    model: type[BaseModel] = create_model("ProcessOptionsModel", __config__=_STRICT, **fields)
+    return model
+
+
+def _step_model(step: str) -> type[BaseModel] | None:
+    if step == "process":
+        return _process_model()
+    models: dict[str, type[BaseModel]] = {"ingest": _IngestOptions, "stats": _StatsOptions,
+                                          "report": _ReportOptions}
+    return models[step]
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    """A validated pipeline: the steps to run and each step's options (defaults filled in,
+    except for ``process``, which holds only the options that are set).
+
+    ``sources`` lists the files it was read from, the shipped one first.
+    """
+
+    steps: tuple[str, ...]
+    options: Mapping[str, Mapping[str, Any]]
+    sources: tuple[str, ...]
+    description: str = ""
+
+    def enabled(self, step: str) -> bool:
+        return step in self.steps
+
+    def step_config(self, step: str) -> dict[str, Any]:
+        """Options of ``step`` as plain data (lists for tuples): what its cache key holds."""
+        return _plain(dict(self.options.get(step, {})))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except OSError as err:
+        raise ConfigError(describe(f"cannot read the pipeline file: {err.strerror}",
+                                   file=path)) from err
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ConfigError(describe(f"not valid TOML: {err}", file=path)) from err
+
+
+def _check_keys(data: Mapping[str, Any], *, file: Path) -> list[str]:
+    """Problems with the top-level keys, the step names and the step tables' types."""
+    problems = []
+    for key, value in data.items():
+        if key not in _TOP_KEYS:
+            problems.append(f"{key}: unknown key{did_you_mean(key, _TOP_KEYS)}")
+        elif key in STEP_NAMES and not isinstance(value, dict):
+            problems.append(f"{key}: expected a table [{key}], found {value!r}")
+    steps = data.get("steps")
+    if steps is not None:
+        if not isinstance(steps, list) or not all(isinstance(s, str) for s in steps):
+            problems.append(f"steps: expected a list of step names, found {steps!r}")
+        else:
+            for name in steps:
+                if name not in STEP_NAMES:
+                    problems.append(f"steps: unknown step {name!r}"
+                                    + did_you_mean(name, STEP_NAMES))
+    if "description" in data and not isinstance(data["description"], str):
+        problems.append(f"description: expected a string, found {data['description']!r}")
+    return [describe(p, file=file) for p in problems]
+
+
+def _option_problems(step: str, options: Mapping[str, Any], *, file: Path) -> list[str]:
+    model = _step_model(step)
+    if model is None:
+        if options:
+            return [describe(f"{step}: options given but the {step} step is not part of this "
+                             "installation", file=file)]
+        return []
+    try:
+        model.model_validate(dict(options))
+    except ValidationError as err:
+        lines = []
+        for e in err.errors():
+            path = ".".join(str(p) for p in (step, *e["loc"]))
+            if e["type"] == "extra_forbidden":
+                key = str(e["loc"][-1])
+                lines.append(f"{path}: unknown key{did_you_mean(key, model.model_fields)}")
+            elif e["type"] == "missing":
+                lines.append(f"{path}: missing required key")
+            else:
+                lines.append(f"{path}: {e['msg']}, found {e['input']!r}")
+        return [describe(line, file=file) for line in lines]
+    return []
+
+
+def _check_order(steps: list[str], *, file: Path) -> list[str]:
+    problems = []
+    if len(set(steps)) != len(steps):
+        problems.append(f"steps: a step is named twice in {steps!r}")
+    if "ingest" not in steps:
+        problems.append("steps: 'ingest' is required (every other step reads its output)")
+    for step in steps:
+        need = REQUIRES.get(step)
+        if need is not None and need not in steps:
+            problems.append(f"steps: {step!r} needs {need!r} in the list")
+    known = [s for s in STEP_NAMES if s in steps]
+    if not problems and steps != known:
+        problems.append(f"steps: steps run in the order {list(STEP_NAMES)!r}, found {steps!r}")
+    return [describe(p, file=file) for p in problems]
+
+
+def _merge(base: dict[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    merged = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+    for key, value in override.items():
+        if key in STEP_NAMES and isinstance(value, dict):
+            merged[key] = {**merged.get(key, {}), **value}
+        else:
+            merged[key] = value
+    return merged
+
+
+def _validated(data: dict[str, Any], sources: tuple[Path, ...]) -> PipelineConfig:
+    last = sources[-1]
+    problems = []
+    steps = data.get("steps")
+    if steps is None:
+        problems.append(describe("steps: missing required key", file=last))
+    else:
+        problems += _check_order(list(steps), file=last)
+    options: dict[str, dict[str, Any]] = {}
+    for step in STEP_NAMES:
+        given = data.get(step, {})
+        if step == "process" and not given:
+            options[step] = {}  # the defaults: no need to import the process code to know
+            continue
+        problems += _option_problems(step, given, file=last)
+        model = _step_model(step)
+        if model is None or problems:
+            options[step] = {}
+            continue
+        # process: only the options set (its defaults are part of its code version)
+        options[step] = model.model_validate(dict(given)).model_dump(
+            exclude_unset=step == "process")
+    if problems:
+        raise ConfigError("\n".join(problems))
+    return PipelineConfig(steps=tuple(steps or ()), options=options,
+                          sources=tuple(str(p) for p in sources),
+                          description=str(data.get("description", "")))
+
+
+def shipped_pipeline(name: str = DEFAULT_PIPELINE) -> Path:
+    """Path of a pipeline shipped with brake_campaign (``pipelines/<name>.toml``)."""
+    path = resource_dir("pipelines") / f"{name}.toml"
+    if not path.is_file():
+        found = sorted(p.stem for p in resource_dir("pipelines").glob("*.toml"))
+        raise ConfigError(describe(f"no shipped pipeline {name!r}" + did_you_mean(name, found),
+                                   file=path, found=", ".join(found) or "none"))
+    return path
+
+
+def load_pipeline(path: str | PathLike[str] | None = None) -> PipelineConfig:
+    """Read and validate a pipeline file (default: the shipped ``pipelines/nightly.toml``).
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read or is not TOML, or it names an unknown step or key (with a
+        "did you mean" hint), a step without the step it needs, or an option of the wrong type.
+    """
+    file = Path(path) if path is not None else shipped_pipeline()
+    data = _read_toml(file)
+    problems = _check_keys(data, file=file)
+    if problems:
+        raise ConfigError("\n".join(problems))
+    return _validated(data, (file,))
+
+
+def _raw(config: PipelineConfig) -> dict[str, Any]:
+    out: dict[str, Any] = {"steps": list(config.steps), "description": config.description}
+    for step, opts in config.options.items():
+        out[step] = dict(opts)
+    return out
+
+
+def campaign_pipeline(base: PipelineConfig, campaign_dir: str | PathLike[str]
+                      ) -> PipelineConfig:
+    """``base`` with the campaign's ``pipeline.toml`` applied, if it has one."""
+    file = Path(campaign_dir) / OVERRIDE_FILE
+    if not file.is_file():
+        return base
+    data = _read_toml(file)
+    problems = _check_keys(data, file=file)
+    for step in STEP_NAMES:
+        if isinstance(data.get(step), dict):
+            problems += _option_problems_keys_only(step, data[step], file=file)
+    if problems:
+        raise ConfigError("\n".join(problems))
+    merged = _merge(_raw(base), data)
+    return _validated(merged, (*(Path(s) for s in base.sources), file))
+
+
+def _option_problems_keys_only(step: str, options: Mapping[str, Any], *, file: Path
+                               ) -> list[str]:
+    """Unknown keys of an override's step table (types are checked once merged)."""
+    model = _step_model(step)
+    known = model.model_fields if model is not None else {}
+    return [describe(f"{step}.{key}: unknown key{did_you_mean(key, known)}", file=file)
+            for key in options if key not in known]

@@ -1,0 +1,507 @@
+"""Simulated campaigns: real campaign folders with their ground truth beside them.
+
+:func:`simulate_campaign` draws a campaign's nuisance parameters
+(:mod:`brake_campaign.synthetic.physical.nuisance`), simulates every run's physics
+(:mod:`brake_campaign.synthetic.physical.physics`), passes the true signals through the sensor
+models (:mod:`brake_campaign.synthetic.physical.sensors`) and writes exactly the folder of the
+campaign-folder contract::
+
+    <out_dir>/<campaign_id>/campaign.toml, runsheet.csv, weather.csv, can/vehicle.dbc,
+                            transfer/rim_fz_frf.csv, runs/<run_id>/{autobox.mf4, rim.csv, can.asc}
+
+and the ground truth outside it, where no pipeline code looks::
+
+    <out_dir>/_truth/<campaign_id>/runs.parquet             one row per run
+    <out_dir>/_truth/<campaign_id>/signals/<run_id>.parquet true signals on the Autobox clock
+    <out_dir>/_truth/<campaign_id>/rim_fz_frf_true.csv      the rim's true response, exact
+
+The truth table holds, per run, every nuisance value drawn
+(:func:`brake_campaign.synthetic.physical.nuisance.draw_campaign`), the physics' scalar truth
+(``initial_speed_mps`` at the braking reflector, ``braking_distance_m`` from the braking
+reflector to standstill, reflector times and
+positions, energy terms), the sensor truths (``correvit_scale``, ``rim_clock_offset_s``: the
+Autobox time of the rim's t = 0, ``rim_clock_drift_ppm``: positive when the rim clock runs
+fast, ``rim_start_error_s`` of its header time, the light-barrier levels), whether a
+held-constant window was violated (``violated_keys``) and whether and how the run was spoiled
+(``bad_kind``, ``bad_detail``). ``strategy`` is the strategy the physics ran; ``strategy_sheet``
+what the run sheet says. The signals files hold ``time_s``, ``x_m`` (rear bumper from the
+record start), ``speed_mps``, ``a_x_mps2``, ``fz_contact_fl_n``, ``fx_contact_fl_n`` (the
+braking force at FL, positive while braking) and ``slip_fl`` ... ``slip_rr``.
+
+The measuring rim's true dynamics are drawn once per campaign
+(:func:`brake_campaign.synthetic.physical.rim_dynamics.draw_rim_dynamics`, deliberately not the
+processing's default model) and recorded in every row (``rim_tf_*``: masses, stiffnesses, damping,
+delay, resonance); the rim's ``Fx`` uses the same outboard mass. The campaign's
+``transfer/rim_fz_frf.csv`` is the 4-post rig's measurement of them
+(:func:`brake_campaign.synthetic.physical.rim_dynamics.rig_measurement`: 0.5-80 Hz, with gain, phase
+and timing errors; ``rim_frf_gain_bias``, ``rim_frf_skew_s``), never the exact response, which
+``rim_fz_frf_true.csv`` beside the truth table holds; ``rim_frf_written`` says whether the campaign
+got the file (``write_frf``).
+
+The same seed gives byte-identical files: every timestamp comes from the seed, nothing from
+the wall clock. ``bad_run_share`` spoils a share of runs in the ways the pipeline must survive
+(:data:`BAD_KINDS`); the truth table says which and how.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import cantools
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from brake_campaign.campaign.config import id_problem, parse_campaign_config
+from brake_campaign.core.atomic import atomic_path
+from brake_campaign.core.channel_map import ChannelMap, load_channel_map
+from brake_campaign.core.resources import resource_dir
+from brake_campaign.errors import ConfigError, describe
+from brake_campaign.process.rim_transfer import write_frf_csv
+from brake_campaign.synthetic.physical import sensors
+from brake_campaign.synthetic.physical.nuisance import (
+    CampaignDraws,
+    NuisanceConfig,
+    draw_campaign,
+    run_conditions_kwargs,
+)
+from brake_campaign.synthetic.physical.physics import PhysicsRun, RunConditions, simulate_run
+from brake_campaign.synthetic.physical.rim_dynamics import draw_rim_dynamics, rig_measurement
+from brake_campaign.synthetic.writers.campaign_files import (
+    write_campaign_toml,
+    write_runsheet,
+    write_weather,
+)
+from brake_campaign.synthetic.writers.can_asc import frames_from_canonical, write_asc
+from brake_campaign.synthetic.writers.mdf4 import write_autobox_mdf4
+from brake_campaign.synthetic.writers.rim_csv import write_rim_from_canonical
+
+if TYPE_CHECKING:
+    from cantools.database.can import Database
+
+SAMPLE_RATE_HZ = 2000.0
+RIM_SAMPLE_RATE_HZ = 2500.0
+CAN_PERIOD_S = 0.010
+TRUTH_FOLDER = "_truth"
+SITE = "Standard Road, Griesheim airfield"
+VEHICLE = "Opel Astra H 2.0T IDS-plus"
+STRATEGY_DESCRIPTIONS = {
+    "hard": "CDC hard, I_D = 0 A: series behaviour under ABS",
+    "soft": "CDC soft, I_D = 1.6 A",
+    "wlc": "wheel-load controller",
+}
+#: the ways a run is made bad on purpose (``bad_kind`` in the truth table)
+BAD_KINDS = ("truncated_mdf4", "garbage_rim_csv", "missing_reflector", "unknown_strategy",
+             "invalid_with_remark", "script_remark")
+UNKNOWN_STRATEGY = "comfort"
+SCRIPT_REMARK = "<script>alert(1)</script>"
+INVALID_REMARK = "aborted: driver lifted the foot, braking machine released early"
+BENIGN_REMARKS = (
+    "gusty cross wind",
+    'wheel hop audible at FL, "rattling"',
+    "Reifen warmgefahren; alles ok",
+    "cones at 5 m mark re-aligned",
+    "sun low, Correvit lens cleaned",
+)
+PROGRESS = Callable[[int, int, str], None]
+
+
+@dataclass(frozen=True)
+class CampaignTruth:
+    """What :func:`simulate_campaign` wrote and the truth of every run."""
+
+    campaign_id: str
+    campaign_dir: Path
+    truth_dir: Path
+    runs: pd.DataFrame
+    timings_s: dict[str, float]
+    rim_model: sensors.RimModel | None = None   # the rim's true dynamics and outboard mass
+
+
+def _plan_bad_runs(n_runs: int, share: float, rng: np.random.Generator) -> dict[int, str]:
+    """Run index -> bad kind, for ``round(share * n_runs)`` runs, the kinds taken in turn."""
+    if not 0.0 <= share <= 1.0:
+        raise ConfigError(describe("bad-run share must lie in [0, 1]", found=str(share)))
+    n_bad = int(round(share * n_runs))
+    runs = np.sort(rng.choice(n_runs, size=n_bad, replace=False))
+    kinds = [BAD_KINDS[i] for i in rng.permutation(len(BAD_KINDS))]
+    return {int(r): kinds[k % len(kinds)] for k, r in enumerate(rng.permutation(runs))}
+
+
+def _campaign_config(campaign_id: str, strategies: Sequence[str], config: NuisanceConfig
+                     ) -> dict[str, object]:
+    return {
+        "campaign_id": campaign_id,
+        "site": SITE,
+        "vehicle": VEHICLE,
+        "track_heading_deg": float(config.track_heading_deg),
+        "nominal_speed_kmh": float(config.nominal_speed_kmh),
+        "reflector_gap_m": float(config.reflector_gap_m),
+        "baseline_strategy": strategies[0],
+        "can_time_offset_s": 0.0,
+        "channel_map": "default",
+        "strategies": {s: {"description": STRATEGY_DESCRIPTIONS[s]} for s in strategies},
+        "held_constant": config.held_constant.to_toml(),
+    }
+
+
+def _write_parquet(path: Path, df: pd.DataFrame, units: dict[str, str]) -> None:
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    fields = [f.with_metadata({b"unit": units.get(f.name, "").encode()}) for f in table.schema]
+    table = table.cast(pa.schema(fields, metadata=table.schema.metadata))
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
+
+
+def _spoil(kind: str, run_dir: Path, rng: np.random.Generator) -> str:
+    """Damage a written run's files for ``kind``; return how (for the truth table)."""
+    if kind == "truncated_mdf4":
+        path = run_dir / "autobox.mf4"
+        data = path.read_bytes()
+        keep = int(len(data) * rng.uniform(0.3, 0.8))
+        with atomic_path(path) as tmp:
+            tmp.write_bytes(data[:keep])
+        return f"autobox.mf4 cut to {keep} of {len(data)} bytes"
+    if kind == "garbage_rim_csv":
+        path = run_dir / "rim.csv"
+        head = b"".join(path.read_bytes().splitlines(keepends=True)[:2])
+        junk = rng.integers(0, 256, 4096, dtype=np.uint8).tobytes()
+        with atomic_path(path) as tmp:
+            tmp.write_bytes(head + junk)
+        return "rim.csv: two header lines, then 4096 random bytes"
+    return {
+        "missing_reflector": "light barrier: the first reflector's pulse is absent",
+        "unknown_strategy": f"run sheet names strategy {UNKNOWN_STRATEGY!r}, not in campaign.toml",
+        "invalid_with_remark": f"valid = 0, remark {INVALID_REMARK!r}",
+        "script_remark": f"remark {SCRIPT_REMARK!r}",
+    }[kind]
+
+
+def _reflector_passes(phys: PhysicsRun, widths_m: np.ndarray, skip_first: bool
+                      ) -> tuple[tuple[float, float], ...]:
+    truth = phys.truth
+    x = np.asarray(phys.signals["x_m"], dtype=np.float64)
+    passes = []
+    for key, width in zip(("first_reflector", "trigger"), widths_m, strict=True):
+        if key == "first_reflector" and skip_first:
+            continue
+        t_on = float(truth[f"t_{key}_s"])
+        t_off = sensors.time_at_position(phys.time_s, x, float(truth[f"x_{key}_m"]) + width)
+        passes.append((t_on, t_off))
+    return tuple(passes)
+
+
+def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: Path,
+                  rng: np.random.Generator, cmap: ChannelMap, db: Database,
+                  timings: dict[str, float], rim_model: sensors.RimModel
+                  ) -> tuple[dict[str, object], pd.DataFrame]:
+    """Simulate, instrument and write one run; return its truth row and true signals."""
+    t0 = time.perf_counter()
+    cond = RunConditions(**run_conditions_kwargs(row))
+    phys = simulate_run(cond, sample_rate_hz=SAMPLE_RATE_HZ)
+    t1 = time.perf_counter()
+    sig, truth, t = phys.signals, phys.truth, np.asarray(phys.time_s, dtype=np.float64)
+
+    lb = sensors.LightBarrierModel()
+    low_v, high_v = sensors.light_barrier_levels(lb, rng)
+    widths = rng.uniform(*lb.reflector_width_m, 2)
+    setup = sensors.AutoboxSetup(
+        correvit_scale=float(correvit_base * (1.0 + 0.002 * rng.standard_normal())),
+        light_barrier_low_v=low_v, light_barrier_high_v=high_v,
+        passes=_reflector_passes(phys, widths, skip_first=bad_kind == "missing_reflector"))
+    autobox, dropouts = sensors.autobox_channels(t, sig, setup, rng,
+                                                 sample_rate_hz=SAMPLE_RATE_HZ,
+                                                 slope_pct=float(row["slope_pct"]))
+    clock = sensors.RimClock(offset_s=float(rng.uniform(0.05, 0.6)),
+                             drift_ppm=float(rng.uniform(-100.0, 100.0)),
+                             start_error_s=float(np.clip(rng.normal(0.0, 0.03), -0.08, 0.08)),
+                             sample_rate_hz=RIM_SAMPLE_RATE_HZ)
+    rim_end_s = t[-1] - rng.uniform(0.1, 0.5)
+    n_rim = int(np.floor((rim_end_s - clock.offset_s) * RIM_SAMPLE_RATE_HZ
+                         * (1.0 + clock.drift_ppm * 1e-6))) + 1
+    t_rim, rim = sensors.rim_channels(t, sig["fz_contact_fl_n"], sig["fx_contact_fl_n"],
+                                      sig["a_x_mps2"], sig["speed_wheel_fl_mps"], clock, n_rim,
+                                      rng, model=rim_model)
+    can = sensors.can_channels(sig, rng)
+    can_phase_s = float(np.round(rng.uniform(0.0, CAN_PERIOD_S), 4))
+    t2 = time.perf_counter()
+
+    start = row["start_utc"].to_pydatetime()
+    rim_start = (row["start_utc"] + pd.Timedelta(seconds=clock.offset_s + clock.start_error_s)
+                 ).round("ms").to_pydatetime()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_autobox_mdf4(run_dir / "autobox.mf4", t, autobox, cmap, start_time_utc=start)
+    write_rim_from_canonical(run_dir / "rim.csv", t_rim, rim, cmap, start_time_utc=rim_start,
+                             sample_rate_hz=RIM_SAMPLE_RATE_HZ)
+    can_sel = t >= can_phase_s
+    frames = frames_from_canonical(db, cmap, t[can_sel], {k: v[can_sel] for k, v in can.items()},
+                                   period_s=CAN_PERIOD_S)
+    write_asc(run_dir / "can.asc", frames, start_time_utc=start)
+    bad_detail = _spoil(bad_kind, run_dir, rng) if bad_kind else ""
+    t3 = time.perf_counter()
+    timings["physics"] += t1 - t0
+    timings["sensors"] += t2 - t1
+    timings["writing"] += t3 - t2
+
+    x = np.asarray(sig["x_m"], dtype=np.float64)
+    v = np.asarray(sig["speed_mps"], dtype=np.float64)
+    invalid = autobox["correvit_valid"] == 0
+    truth_row: dict[str, object] = {
+        **{k: (float(val) if np.ndim(val) == 0 and not isinstance(val, str) else val)
+           for k, val in truth.items()},
+        "speed_at_trigger_mps": float(np.interp(truth["t_trigger_s"], t, v)),
+        "braking_distance_from_x_m": float(np.interp(truth["t_standstill_s"], t, x)
+                                           - truth["x_trigger_m"]),
+        "correvit_scale": setup.correvit_scale,
+        "correvit_dropouts": len(dropouts),
+        "correvit_invalid_share": float(invalid.mean()),
+        "correvit_invalid_between_reflectors": bool(invalid[
+            (t >= truth["t_first_reflector_s"]) & (t <= truth["t_trigger_s"])].any()),
+        "light_barrier_low_v": low_v,
+        "light_barrier_high_v": high_v,
+        "reflector_width_first_m": float(widths[0]),
+        "reflector_width_trigger_m": float(widths[1]),
+        "light_barrier_pulses": len(setup.passes),
+        "rim_clock_offset_s": clock.offset_s,
+        "rim_clock_drift_ppm": clock.drift_ppm,
+        "rim_start_error_s": clock.start_error_s,
+        "rim_start_utc": pd.Timestamp(rim_start),
+        "rim_n_samples": n_rim,
+        "can_first_frame_s": can_phase_s,
+        "autobox_start_utc": row["start_utc"],
+        "duration_s": float(t[-1] - t[0]),
+        "n_samples": int(t.size),
+        "bad_detail": bad_detail,
+    }
+    true_signals = pd.DataFrame({
+        "time_s": t,
+        "x_m": x,
+        "speed_mps": v,
+        "a_x_mps2": np.asarray(sig["a_x_mps2"], dtype=np.float64),
+        "fz_contact_fl_n": np.asarray(sig["fz_contact_fl_n"], dtype=np.float64),
+        "fx_contact_fl_n": np.asarray(sig["fx_contact_fl_n"], dtype=np.float64),
+        **{f"slip_{w}": np.asarray(sig[f"slip_{w}"], dtype=np.float64) for w in sensors.WHEELS},
+    })
+    return truth_row, true_signals
+
+
+def _runsheet(draws: CampaignDraws, bad: dict[int, str], rng: np.random.Generator
+              ) -> pd.DataFrame:
+    r = draws.runs
+    remarks = np.where(rng.uniform(size=len(r)) < 0.15,
+                       np.array(BENIGN_REMARKS, dtype=object)[
+                           rng.integers(0, len(BENIGN_REMARKS), len(r))], "")
+    sheet = pd.DataFrame({
+        "run_id": r["run_id"],
+        "start_utc": r["start_utc"],
+        "strategy": r["strategy"],
+        "driver": r["driver"],
+        "gear": r["gear"],
+        "tire_pressure_bar": r["tire_pressure_sheet_bar"],
+        "tire_temp_degc": r["tire_temp_sheet_degc"],
+        "road_condition": r["road_condition"],
+        "road_type": r["road_type"],
+        "pavement_temp_degc": r["pavement_temp_sheet_degc"],
+        "slope_pct": r["slope_sheet_pct"],
+        "valid": 1,
+        "remarks": remarks,
+    })
+    for i, kind in bad.items():
+        if kind == "unknown_strategy":
+            sheet.loc[i, "strategy"] = UNKNOWN_STRATEGY
+        elif kind == "invalid_with_remark":
+            sheet.loc[i, ["valid", "remarks"]] = [0, INVALID_REMARK]
+        elif kind == "script_remark":
+            sheet.loc[i, "remarks"] = SCRIPT_REMARK
+    return sheet
+
+
+_TRUTH_UNITS = {
+    "time_s": "s", "x_m": "m", "speed_mps": "m/s", "a_x_mps2": "m/s^2", "fz_contact_fl_n": "N",
+    "fx_contact_fl_n": "N", "slip_fl": "1", "slip_fr": "1", "slip_rl": "1", "slip_rr": "1",
+}
+
+
+def _units_of(columns: Sequence[str]) -> dict[str, str]:
+    """Units of truth columns from their suffixes (``_mps`` -> m/s ...)."""
+    suffixes = {"_mps": "m/s", "_kmh": "km/h", "_mps2": "m/s^2", "_m": "m", "_s": "s",
+                "_degc": "degC", "_deg": "deg", "_bar": "bar", "_barps": "bar/s", "_pct": "%",
+                "_hpa": "hPa", "_kgpm3": "kg/m^3", "_ppm": "ppm", "_v": "V", "_n": "N",
+                "_m2ps": "m^2/s", "_j": "J", "_kg": "kg", "_npm": "N/m", "_nspm": "N s/m",
+                "_hz": "Hz"}
+    out = {}
+    for c in columns:
+        for suf, unit in sorted(suffixes.items(), key=lambda kv: -len(kv[0])):
+            if c.endswith(suf):
+                out[c] = unit
+                break
+    return out
+
+
+def simulate_campaign(
+    out_dir: str | PathLike[str],
+    *,
+    n_runs: int,
+    strategies: Sequence[str] = ("hard", "soft", "wlc"),
+    seed: int,
+    road_condition: str | Sequence[str] = "dry",
+    days: int = 1,
+    nuisance_spread: float = 1.0,
+    bad_run_share: float = 0.0,
+    order: str = "interleaved",
+    campaign_id: str | None = None,
+    violation_share: float = 0.05,
+    write_frf: bool = True,
+    overwrite: bool = False,
+    progress: PROGRESS | None = None,
+) -> CampaignTruth:
+    """Simulate a campaign and write it, with its ground truth, below ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Folder that receives ``<campaign_id>/`` and ``_truth/<campaign_id>/``.
+    n_runs : int
+        Number of runs, spread evenly over ``days`` test days.
+    strategies : sequence of str
+        Damper strategies (``hard``, ``soft``, ``wlc``); the first is the baseline.
+    seed : int
+        Seed of every draw; the same seed gives byte-identical files.
+    road_condition : str or sequence of str
+        ``dry`` or ``wet`` for all days, or one per day.
+    days : int
+        Number of test days.
+    nuisance_spread : float
+        Factor on every nuisance scatter and drift (0: only the strategy varies).
+    bad_run_share : float
+        Share of runs spoiled on purpose, one of :data:`BAD_KINDS` each, in turn.
+    order : str
+        ``interleaved`` (randomised complete blocks) or ``blocked`` (strategies one after the
+        other each day, confounded with the drift).
+    campaign_id : str, optional
+        Defaults to ``<first day>_griesheim-sim<seed>``.
+    violation_share : float
+        Share of runs (among those not spoiled) with a held-constant value outside its window.
+    write_frf : bool
+        Write ``transfer/rim_fz_frf.csv``, the 4-post rig's measurement of the rim's true
+        dynamics (else the folder has none and the processing falls back to its default).
+    overwrite : bool
+        Replace an existing campaign folder and truth of the same id (else it is an error).
+    progress : callable, optional
+        Called as ``progress(done, total, run_id)`` after every run.
+
+    Returns
+    -------
+    CampaignTruth
+        The folders written, the truth table and the time spent per stage [s].
+    """
+    unknown = [s for s in strategies if s not in STRATEGY_DESCRIPTIONS]
+    if unknown:
+        raise ConfigError(describe("unknown strategy", expected=", ".join(STRATEGY_DESCRIPTIONS),
+                                   found=", ".join(unknown)))
+    strategies = tuple(strategies)
+    seq = np.random.SeedSequence(seed)
+    plan_seq, nuisance_seq, runs_seq, rim_seq = seq.spawn(4)
+    plan_rng = np.random.default_rng(plan_seq)
+    bad = _plan_bad_runs(n_runs, bad_run_share, plan_rng)
+    config = NuisanceConfig(
+        n_runs=n_runs, strategies=strategies, days=days,
+        road_condition=road_condition if isinstance(road_condition, str) else tuple(road_condition),
+        spread=nuisance_spread, violation_share=violation_share, order=order,
+        excluded_from_violations=frozenset(bad))
+    draws = draw_campaign(config, np.random.default_rng(nuisance_seq))
+    cid = campaign_id or f"{draws.days[0].isoformat()}_griesheim-sim{seed}"
+    problem = id_problem(cid)
+    if problem:
+        raise ConfigError(describe(f"bad campaign id: {problem}"))
+
+    out_dir = Path(out_dir)
+    campaign_dir = out_dir / cid
+    truth_dir = out_dir / TRUTH_FOLDER / cid
+    for d in (campaign_dir, truth_dir):
+        if d.exists():
+            if not overwrite:
+                raise ConfigError(describe("campaign already exists (overwrite=True, or "
+                                           "--overwrite, replaces it)", file=d))
+            shutil.rmtree(d)
+    (campaign_dir / "can").mkdir(parents=True)
+    (campaign_dir / "runs").mkdir()
+    (truth_dir / "signals").mkdir(parents=True)
+
+    cmap = load_channel_map("default")
+    dbc = resource_dir("data_schema") / "vehicle.dbc"
+    with atomic_path(campaign_dir / "can" / "vehicle.dbc") as tmp:
+        shutil.copyfile(dbc, tmp)
+    db = cantools.database.load_file(str(dbc), strict=True)
+    if not isinstance(db, cantools.database.can.Database):
+        raise ConfigError(describe("not a CAN database", file=dbc))
+    toml_path = campaign_dir / "campaign.toml"
+    write_campaign_toml(toml_path, parse_campaign_config(_campaign_config(cid, strategies, config),
+                                                         file=toml_path))
+    write_weather(campaign_dir / "weather.csv", draws.weather)
+    rim_rng = np.random.default_rng(rim_seq)
+    dynamics = draw_rim_dynamics(rim_rng)
+    rig = rig_measurement(dynamics, rim_rng)
+    rim_model = sensors.RimModel(outboard_mass_kg=dynamics.outboard_mass_kg, transfer=dynamics)
+    if write_frf:
+        (campaign_dir / "transfer").mkdir()
+        with atomic_path(campaign_dir / "transfer" / "rim_fz_frf.csv") as tmp:
+            write_frf_csv(tmp, rig.frequency_hz, rig.h)
+    f_true = np.arange(0.0, 200.0 + 1e-9, 0.25)
+    with atomic_path(truth_dir / "rim_fz_frf_true.csv") as tmp:
+        write_frf_csv(tmp, f_true, dynamics.frf(f_true))
+    rim_truth = {**dynamics.truth(), **rig.truth(), "rim_frf_written": bool(write_frf)}
+    sheet = _runsheet(draws, bad, plan_rng)
+    write_runsheet(campaign_dir / "runsheet.csv", sheet)
+
+    correvit_base = float(plan_rng.uniform(0.97, 1.03))
+    timings = {"physics": 0.0, "sensors": 0.0, "writing": 0.0}
+    run_seqs = runs_seq.spawn(n_runs)
+    rows = []
+    for i, row in draws.runs.iterrows():
+        rid = str(row["run_id"])
+        kind = bad.get(int(i), "")
+        truth_row, true_signals = _simulate_run(row, kind, correvit_base,
+                                                campaign_dir / "runs" / rid,
+                                                np.random.default_rng(run_seqs[int(i)]),
+                                                cmap, db, timings, rim_model)
+        t0 = time.perf_counter()
+        _write_parquet(truth_dir / "signals" / f"{rid}.parquet", true_signals, _TRUTH_UNITS)
+        timings["writing"] += time.perf_counter() - t0
+        rows.append({**truth_row, **rim_truth, "bad_kind": kind,
+                     "strategy_sheet": sheet.loc[i, "strategy"],
+                     "valid_sheet": int(sheet.loc[i, "valid"]),
+                     "remarks_sheet": sheet.loc[i, "remarks"]})
+        if progress is not None:
+            progress(int(i) + 1, n_runs, rid)
+
+    physics_truth = pd.DataFrame(rows)
+    overlap = [c for c in physics_truth.columns if c in draws.runs.columns]
+    runs = pd.concat([draws.runs.reset_index(drop=True),
+                      physics_truth.drop(columns=overlap)], axis=1)
+    runs.insert(0, "campaign_id", cid)
+    runs["correvit_scale_campaign"] = correvit_base
+    runs["bad"] = runs["bad_kind"] != ""
+    _write_parquet(truth_dir / "runs.parquet", runs, _units_of(list(runs.columns)))
+    return CampaignTruth(campaign_id=cid, campaign_dir=campaign_dir, truth_dir=truth_dir,
+                         runs=runs, timings_s=timings, rim_model=rim_model)
+
+
+def read_truth(out_dir: str | PathLike[str], campaign_id: str) -> pd.DataFrame:
+    """The truth table ``<out_dir>/_truth/<campaign_id>/runs.parquet``."""
+    return pd.read_parquet(Path(out_dir) / TRUTH_FOLDER / campaign_id / "runs.parquet")
+
+
+def read_true_signals(out_dir: str | PathLike[str], campaign_id: str, run_id: str
+                      ) -> pd.DataFrame:
+    """A run's true signals ``<out_dir>/_truth/<campaign_id>/signals/<run_id>.parquet``."""
+    return pd.read_parquet(Path(out_dir) / TRUTH_FOLDER / campaign_id / "signals"
+                           / f"{run_id}.parquet")
+

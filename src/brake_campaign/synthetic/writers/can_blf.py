@@ -1,0 +1,34 @@
+"""Write Vector BLF CAN logs through python-can's ``BLFWriter`` (for tests and the simulator).
+
+The BLF header's start time is ``start_time_utc`` (to the millisecond, as BLF stores it), so
+that :func:`brake_campaign.ingest.can.blf.read_blf_frames` gives back the frames' timestamps
+as seconds since that start. Written atomically.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from os import PathLike
+from pathlib import Path
+
+from brake_campaign.core.atomic import atomic_path
+from brake_campaign.ingest.can.frames import CanFrames
+
+
+def write_blf(path: str | PathLike[str], frames: CanFrames, *, start_time_utc: datetime) -> Path:
+    """Write ``frames`` (timestamps [s] since ``start_time_utc``) as a BLF log, atomically."""
+    import can
+
+    start = int(start_time_utc.timestamp() * 1000) / 1000
+    with atomic_path(path) as tmp:
+        writer = can.BLFWriter(str(tmp))
+        writer.start_timestamp = start  # the header's start: the log's zero, not frame 1
+        with writer:
+            for t, ident, ext, dlc, data, chan in zip(
+                    frames.timestamps_s.tolist(), frames.arbitration_id.tolist(),
+                    frames.is_extended.tolist(), frames.dlc.tolist(), frames.data,
+                    frames.channel.tolist(), strict=True):
+                writer.on_message_received(can.Message(
+                    timestamp=start + t, arbitration_id=ident, is_extended_id=ext, dlc=dlc,
+                    data=bytes(data[:dlc]), channel=chan - 1))
+    return Path(path)
