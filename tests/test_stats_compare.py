@@ -283,10 +283,13 @@ def test_kenward_roger_vanishes_for_contrasts_within_days_of_a_balanced_campaign
     n, p = X.shape
     assert df(c) == pytest.approx(n - p - 2, rel=1e-6)  # the within-day error df
     assert comp.contrasts["df"].to_numpy() == pytest.approx(n - p - 2, rel=1e-6)
-    # the intercept leans on the days: its variance is inflated and its df are few
+    # the intercept leans on the days: in a balanced campaign Kenward-Roger leaves its
+    # variance as it is as well (the small-sample correction vanishes in balanced designs,
+    # Kenward and Roger 1997), but its df are few: Satterthwaite's mix of the between-day
+    # mean square (days - 1 = 2 df) and the within-day one
     e0 = np.eye(p)[0]
-    assert e0 @ cov @ e0 > e0 @ phi @ e0
-    assert df(e0) < 4
+    assert e0 @ cov @ e0 == pytest.approx(e0 @ phi @ e0, rel=1e-8)
+    assert 2.0 - 1e-9 <= df(e0) < 4
 
 
 def test_a_table_without_any_compared_run_is_a_clear_error():
