@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from brake_campaign.errors import SchedulerError
 from brake_campaign.nightly.batch import run_nightly
-from brake_campaign.nightly.executor import DaskExecutor, SchedulerError
+from brake_campaign.nightly.executor import DaskExecutor
 from nightly_helpers import assert_same_warehouse, example_root
 
 distributed = pytest.importorskip("distributed")

@@ -14,9 +14,10 @@ from pathlib import Path
 import pytest
 
 from brake_campaign.cli import main
+from brake_campaign.errors import WarehouseLockedError
 from brake_campaign.nightly.batch import run_nightly
 from brake_campaign.nightly.failpoints import ENV
-from brake_campaign.nightly.lock import WarehouseLock, WarehouseLockedError
+from brake_campaign.nightly.lock import WarehouseLock
 from nightly_helpers import assert_same_warehouse, example_root, raw_hashes
 
 REPO = Path(__file__).resolve().parents[1]

@@ -9,9 +9,10 @@ import pytest
 
 from brake_campaign import open_warehouse
 from brake_campaign.cli import main
+from brake_campaign.errors import RunFailure
 from brake_campaign.pipeline.campaign import run_campaign
 from brake_campaign.pipeline.context import load_context
-from brake_campaign.pipeline.ingest_run import RunFailure, ingest_run, sha256_file
+from brake_campaign.pipeline.ingest_run import ingest_run, sha256_file
 from brake_campaign.synthetic.example_campaign import speed_profile, write_example_campaign
 
 

@@ -293,7 +293,8 @@ def test_kenward_roger_vanishes_for_contrasts_within_days_of_a_balanced_campaign
 
 
 def test_a_table_without_any_compared_run_is_a_clear_error():
-    from brake_campaign.stats._runs import StatisticsError, choose_baseline
+    from brake_campaign.errors import StatisticsError
+    from brake_campaign.stats._runs import choose_baseline
 
     with pytest.raises(StatisticsError, match="no compared run"):
         choose_baseline([], None)

@@ -4,13 +4,12 @@ import pytest
 
 from brake_campaign.campaign.weather import (
     WEATHER_COLUMNS,
-    WeatherCoverageWarning,
     read_weather,
     run_weather,
     uncovered,
     weather_at,
 )
-from brake_campaign.errors import InputFileError
+from brake_campaign.errors import InputFileError, WeatherCoverageWarning
 from brake_campaign.process.air import air_density_kgpm3
 from brake_campaign.synthetic.writers.campaign_files import write_weather
 

@@ -48,6 +48,47 @@ class ProcessingError(BrakeCampaignError):
     """A run whose signals were read but whose metrics cannot be computed."""
 
 
+class RunFailure(BrakeCampaignError):
+    """A run that could not be ingested; ``file`` is the file at fault, relative to the campaign."""
+
+    def __init__(self, message: str, *, file: str = "", step: str = "ingest"):
+        super().__init__(message)
+        self.file = file
+        self.step = step
+
+
+class StatisticsError(BrakeCampaignError):
+    """A runs table that cannot be compared: too few runs or strategies, unknown columns."""
+
+
+class ReportError(BrakeCampaignError):
+    """A report that cannot be rendered or written."""
+
+
+class NightlyError(BrakeCampaignError):
+    """Nothing could run: no campaign under the root, or the root is not a folder."""
+
+
+class WarehouseLockedError(WarehouseError):
+    """Another nightly holds the warehouse."""
+
+
+class SchedulerError(BrakeCampaignError):
+    """The Dask scheduler cannot be reached."""
+
+
+class WorkerDiedError(BrakeCampaignError):
+    """The worker process running a task died."""
+
+
+class WorkerMismatchError(BrakeCampaignError):
+    """A worker whose code differs from the driver's."""
+
+
+class WeatherCoverageWarning(UserWarning):
+    """A time at which the weather log has no valid sample within the tolerance."""
+
+
 def describe(
     problem: str,
     *,

@@ -27,7 +27,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from brake_campaign.campaign.runsheet import check_header, read_text_file
-from brake_campaign.errors import InputFileError, describe
+from brake_campaign.errors import InputFileError, WeatherCoverageWarning, describe
 from brake_campaign.process.air import air_density_kgpm3, wind_along_track_mps
 
 TIME_COLUMN = "time_utc"
@@ -41,10 +41,6 @@ VALID_RANGES: dict[str, tuple[float, float]] = {
 }
 WEATHER_COLUMNS: tuple[str, ...] = (TIME_COLUMN, *VALID_RANGES)
 DEFAULT_TOLERANCE_S = 300.0
-
-
-class WeatherCoverageWarning(UserWarning):
-    """A time at which the weather log has no valid sample within the tolerance."""
 
 
 def _fail(problem: str, path: Path, line: int | None = None, column: str | None = None,

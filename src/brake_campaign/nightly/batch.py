@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from brake_campaign.campaign.layout import discover_campaigns
-from brake_campaign.errors import BrakeCampaignError, describe
+from brake_campaign.errors import BrakeCampaignError, NightlyError, describe
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.finish import CampaignSteps
 from brake_campaign.nightly.lock import WarehouseLock
@@ -51,10 +51,6 @@ _TEMP_RE = re.compile(r"^\..+\..+\.(tmp|html|mf4)$")
 
 RunCallback = Callable[["RunRecord"], None]
 StartCallback = Callable[[int, str], None]
-
-
-class NightlyError(BrakeCampaignError):
-    """Nothing could run: no campaign under the root, or the root is not a folder."""
 
 
 def _nightly_id() -> str:

@@ -27,18 +27,10 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
-from brake_campaign.errors import BrakeCampaignError, describe
+from brake_campaign.errors import BrakeCampaignError, SchedulerError, WorkerDiedError, describe
 
 T = TypeVar("T")
 Outcome = tuple[Any, Any]  # (task, result or the exception it raised)
-
-
-class SchedulerError(BrakeCampaignError):
-    """The Dask scheduler cannot be reached."""
-
-
-class WorkerDiedError(BrakeCampaignError):
-    """The worker process running a task died."""
 
 
 class Executor(Protocol):

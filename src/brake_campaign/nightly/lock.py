@@ -20,14 +20,10 @@ from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
 
-from brake_campaign.errors import WarehouseError, describe
+from brake_campaign.errors import WarehouseError, WarehouseLockedError, describe
 
 LOCK_NAME = "lock"
 UNREADABLE_STALE_S = 30.0
-
-
-class WarehouseLockedError(WarehouseError):
-    """Another nightly holds the warehouse."""
 
 
 def _proc_start(pid: int) -> str | None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
 
-from brake_campaign.errors import BrakeCampaignError
+from brake_campaign.errors import BrakeCampaignError, WorkerMismatchError
 from brake_campaign.nightly.cache import code_version
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.pipeline.campaign import RunOutcome, do_run
@@ -57,10 +57,6 @@ class RunReport:
     error: str = ""
     file: str = ""
     worker: str = field(default_factory=lambda: f"{socket.gethostname()}:{os.getpid()}")
-
-
-class WorkerMismatchError(BrakeCampaignError):
-    """A worker whose code differs from the driver's."""
 
 
 @lru_cache(maxsize=4)

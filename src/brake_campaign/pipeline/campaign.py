@@ -30,10 +30,10 @@ import numpy as np
 import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
-from brake_campaign.campaign.weather import WeatherCoverageWarning, run_weather
-from brake_campaign.errors import BrakeCampaignError
+from brake_campaign.campaign.weather import run_weather
+from brake_campaign.errors import BrakeCampaignError, RunFailure, WeatherCoverageWarning
 from brake_campaign.pipeline.context import CampaignContext, load_context
-from brake_campaign.pipeline.ingest_run import RunFailure, ingest_run, input_hashes
+from brake_campaign.pipeline.ingest_run import ingest_run, input_hashes
 from brake_campaign.warehouse import WarehouseWriter
 
 if TYPE_CHECKING:

@@ -18,7 +18,7 @@ from brake_campaign.campaign.layout import RUN_FILES
 from brake_campaign.core import schema
 from brake_campaign.core.hashing import sha256_file
 from brake_campaign.core.recording import Recording
-from brake_campaign.errors import BrakeCampaignError, SignalError, describe
+from brake_campaign.errors import BrakeCampaignError, RunFailure, SignalError, describe
 from brake_campaign.ingest.can.frames import read_can_log
 from brake_campaign.ingest.mdf.reader import read_mdf4
 from brake_campaign.ingest.rim_csv.reader import read_rim_csv
@@ -39,15 +39,6 @@ class RunSignals:
     channels: dict[str, np.ndarray]
     fields: dict[str, object]
     warnings: list[str] = field(default_factory=list)
-
-
-class RunFailure(BrakeCampaignError):
-    """A run that could not be ingested; ``file`` is the file at fault, relative to the campaign."""
-
-    def __init__(self, message: str, *, file: str = "", step: str = "ingest"):
-        super().__init__(message)
-        self.file = file
-        self.step = step
 
 
 def input_hashes(ctx: CampaignContext, run_id: str) -> dict[str, str]:

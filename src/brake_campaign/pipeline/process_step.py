@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING, Any
 import pandas as pd
 
 from brake_campaign.campaign.config import NumericWindow
-from brake_campaign.campaign.weather import WEATHER_COLUMNS, WeatherCoverageWarning, weather_at
-from brake_campaign.errors import BrakeCampaignError
+from brake_campaign.campaign.weather import WEATHER_COLUMNS, weather_at
+from brake_campaign.errors import BrakeCampaignError, WeatherCoverageWarning
 from brake_campaign.pipeline.context import CampaignContext
 from brake_campaign.pipeline.ingest_run import RunSignals
 from brake_campaign.process.columns import PASSTHROUGH_COLUMNS

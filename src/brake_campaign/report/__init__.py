@@ -8,7 +8,8 @@ headlines. Templates and static files live in the shipped ``reports/`` folder.
 
 from __future__ import annotations
 
+from brake_campaign.errors import ReportError
 from brake_campaign.report.build import ReportInfo, build_campaign_report, build_index
-from brake_campaign.report.report import Report, ReportError
+from brake_campaign.report.report import Report
 
 __all__ = ["Report", "ReportError", "ReportInfo", "build_campaign_report", "build_index"]

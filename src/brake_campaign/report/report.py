@@ -33,7 +33,7 @@ from markupsafe import Markup
 from brake_campaign import __version__
 from brake_campaign.core.atomic import atomic_write_text
 from brake_campaign.core.resources import resource_dir
-from brake_campaign.errors import BrakeCampaignError, describe
+from brake_campaign.errors import ReportError, describe
 from brake_campaign.report.figures import TEMPLATE
 from brake_campaign.report.run_figures import RunFigure, run_layout
 from brake_campaign.report.tables import TableData, table_from_frame, table_from_mapping
@@ -49,10 +49,6 @@ SECTIONS: dict[str, str] = {
 PLOTLY_CONFIG = {"displaylogo": False, "responsive": True,
                  "modeBarButtonsToRemove": ["sendDataToCloud"]}
 _json = partial(json.dumps, allow_nan=False, separators=(",", ":"))
-
-
-class ReportError(BrakeCampaignError):
-    """A report that cannot be rendered or written."""
 
 
 @dataclass

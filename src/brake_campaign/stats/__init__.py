@@ -26,7 +26,8 @@ Example::
     result.contrasts        # strategy, estimate, ci_low, ci_high, p_value, p_adjusted, ...
 """
 
-from brake_campaign.stats._runs import DEFAULT_RESPONSES, StatisticsError, column_label, column_unit
+from brake_campaign.errors import StatisticsError
+from brake_campaign.stats._runs import DEFAULT_RESPONSES, column_label, column_unit
 from brake_campaign.stats.compare import Comparison, compare_strategies
 from brake_campaign.stats.covariates import CovariateSelection, select_covariates
 from brake_campaign.stats.descriptive import describe_strategies, excluded_runs

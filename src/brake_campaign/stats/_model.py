@@ -17,8 +17,7 @@ import numpy as np
 import pandas as pd
 import statsmodels.api as sm
 
-from brake_campaign.errors import describe
-from brake_campaign.stats._runs import StatisticsError
+from brake_campaign.errors import StatisticsError, describe
 
 HC2_LABEL = "HC2 robust errors, Satterthwaite df"
 

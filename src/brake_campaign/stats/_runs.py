@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from brake_campaign.core import schema
-from brake_campaign.errors import BrakeCampaignError, describe, did_you_mean
+from brake_campaign.errors import BrakeCampaignError, StatisticsError, describe, did_you_mean
 
 DEFAULT_RESPONSES: tuple[str, ...] = (
     "braking_distance_corrected_m",
@@ -54,10 +54,6 @@ _UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
 _STATUS_COLUMNS: tuple[str, ...] = ("ingest_status", "process_status")
 _TRUE = {"true", "1", "yes", "y", "t"}
 _FALSE = {"false", "0", "no", "n", "f"}
-
-
-class StatisticsError(BrakeCampaignError):
-    """A runs table that cannot be compared: too few runs or strategies, unknown columns."""
 
 
 def column_unit(column: str) -> str:

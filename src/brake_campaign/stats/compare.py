@@ -38,12 +38,11 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from brake_campaign.errors import describe
+from brake_campaign.errors import StatisticsError, describe
 from brake_campaign.stats._model import LinearFit, ModelDesign, build_design, day_dummies, fit_ols
 from brake_campaign.stats._runs import (
     DEFAULT_RESPONSES,
     RunSelection,
-    StatisticsError,
     choose_baseline,
     column_label,
     column_unit,

@@ -38,8 +38,8 @@ import numpy as np
 import pandas as pd
 
 from brake_campaign.core import schema
-from brake_campaign.errors import describe
-from brake_campaign.stats._runs import StatisticsError, column_label, column_unit, did_you_mean
+from brake_campaign.errors import StatisticsError, describe
+from brake_campaign.stats._runs import column_label, column_unit, did_you_mean
 
 Kind = Literal["numeric", "categorical"]
 

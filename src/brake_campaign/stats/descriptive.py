@@ -13,11 +13,10 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from brake_campaign.errors import describe
+from brake_campaign.errors import StatisticsError, describe
 from brake_campaign.stats._runs import (
     DEFAULT_RESPONSES,
     RunSelection,
-    StatisticsError,
     column_label,
     column_unit,
     require_columns,

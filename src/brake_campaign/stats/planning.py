@@ -22,8 +22,7 @@ import pandas as pd
 from scipy import stats as sps
 from statsmodels.stats.power import TTestIndPower
 
-from brake_campaign.errors import describe
-from brake_campaign.stats._runs import StatisticsError
+from brake_campaign.errors import StatisticsError, describe
 from brake_campaign.stats.compare import Comparison
 
 
