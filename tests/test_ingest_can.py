@@ -393,14 +393,15 @@ def test_truncated_blf_and_mdf4_are_errors(tmp_path, spec_db, default_map):
 
 
 def test_inspectors_list_ids_per_bus_channel(tmp_path, spec_db, default_map):
-    from brake_campaign.ingest.inspection import detect_format, inspect_file
+    from brake_campaign.ingest.formats import detect_format
+    from brake_campaign.ingest.inspection import inspect_file
 
     _, frames = _simulated(spec_db, default_map, seconds=1.0)
     frames.channel[frames.arbitration_id == 0x2C0] = 2
     for path in (write_asc(tmp_path / "can.asc", frames, start_time_utc=START),
                  write_blf(tmp_path / "can.blf", frames, start_time_utc=START)):
         report = inspect_file(path)
-        assert report.format == detect_format(path) == path.suffix[1:]
+        assert report.format == detect_format(path).name == path.suffix[1:]
         assert report.start_time_utc == START
         assert [(r.group, r.name, r.samples) for r in report.rows] == [(1, "0x1A0", 100),
                                                                        (2, "0x2C0", 100)]

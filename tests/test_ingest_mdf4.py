@@ -12,7 +12,7 @@ from asammdf import MDF, Signal
 from brake_campaign.core.channel_map import ChannelMap, ChannelMapping, load_channel_map
 from brake_campaign.core.units import LinearConversion
 from brake_campaign.errors import ConfigError, InputFileError, MissingChannelError, SignalError
-from brake_campaign.ingest import READERS
+from brake_campaign.ingest.formats import FORMATS
 from brake_campaign.ingest.mdf.reader import (
     check_structure,
     match_raw_name,
@@ -42,10 +42,10 @@ def mdf4_dir(realdata):
     return realdata / "mdf4"
 
 
-def test_mdf4_is_in_the_reader_table(tmp_path):
-    assert READERS["mdf4"].resolve() is read_mdf4
+def test_mdf4_is_in_the_table_of_formats(tmp_path):
+    assert FORMATS["mdf4"].reader == f"{read_mdf4.__module__}:{read_mdf4.__name__}"
     f = _write(tmp_path / "a.mf4", {"p_bmc": np.arange(10.0)})
-    rec = READERS["mdf4"](f, cmap({"p_bmc": ("p_bmc_bar", "bar")}), run_id="r01")
+    rec = FORMATS["mdf4"].read(f, cmap({"p_bmc": ("p_bmc_bar", "bar")}), run_id="r01")
     np.testing.assert_array_equal(rec["p_bmc_bar"].values, np.arange(10.0))
 
 

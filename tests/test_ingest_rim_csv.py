@@ -62,7 +62,7 @@ def regular_rows(n, rate_hz=2500.0, fz="4712,9"):
 def test_reads_the_spec_example(tmp_path, cmap):
     path = rim_file(tmp_path)
     rec = read_rim_csv(path, cmap, run_id="r001")
-    assert rec.instrument == "rim" and rec.source_format == "kistler_roadyn_csv"
+    assert rec.instrument == "rim" and rec.source_format == "rim_csv"
     assert rec.source_path == path
     assert rec.start_time_utc == datetime(2026, 6, 3, 9, 14, 2, 125000, tzinfo=UTC)
     assert rec.start_time_utc.utcoffset().total_seconds() == 0
@@ -446,10 +446,9 @@ def test_inspector_reports_a_broken_time_base_as_a_note(tmp_path):
 
 
 def test_inspect_file_detects_the_format(tmp_path):
-    from brake_campaign.ingest import inspection as inspect
+    from brake_campaign.ingest.formats import detect_format
+    from brake_campaign.ingest.inspection import inspect_file
 
-    if "rim_csv" not in inspect.INSPECTORS:  # pragma: no cover - registry not wired yet
-        pytest.skip("rim_csv not registered in brake_campaign.ingest.inspection")
     path = rim_file(tmp_path)
-    assert inspect.detect_format(path) == "rim_csv"
-    assert inspect.inspect_file(path).format == "rim_csv"
+    assert detect_format(path).name == "rim_csv"
+    assert inspect_file(path).format == "rim_csv"

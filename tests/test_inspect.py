@@ -11,14 +11,13 @@ import pytest
 
 from brake_campaign.cli import main
 from brake_campaign.errors import InputFileError
+from brake_campaign.ingest.formats import FORMATS, detect_format
 from brake_campaign.ingest.inspection import (
-    INSPECTORS,
     ChannelRow,
     InspectionReport,
-    detect_format,
     inspect_file,
-    inspect_mdf4,
 )
+from brake_campaign.ingest.mdf.inspector import inspect_mdf4
 from brake_campaign.synthetic.writers.mdf4 import write_mdf4
 
 
@@ -114,15 +113,15 @@ def test_to_text_lists_every_channel_with_rate_and_samples():
 def test_detect_format_by_magic_then_extension(tmp_path):
     f = write_mdf4(tmp_path / "rec.dat", np.arange(3.0), {"x": np.zeros(3)}, {},
                    start_time_utc=datetime(2026, 6, 3, tzinfo=UTC))
-    assert detect_format(f) == "mdf4"
+    assert detect_format(f).name == "mdf4"
     empty = tmp_path / "empty.MF4"
     empty.touch()
-    assert detect_format(empty) == "mdf4"
+    assert detect_format(empty).name == "mdf4"  # its reader names the emptiness
     other = tmp_path / "notes.txt"
     other.write_text("hello")
     with pytest.raises(InputFileError, match=r"notes\.txt: unknown file format; expected mdf4"):
         detect_format(other)
-    assert set(INSPECTORS) >= {"mdf4"}
+    assert {n for n, fmt in FORMATS.items() if fmt.inspector} == {"mdf4", "rim_csv", "asc", "blf"}
 
 
 def test_cli_prints_the_report(mdf4_dir, capsys):

@@ -6,25 +6,51 @@ For ad-hoc exploration::
     wh = brake_campaign.open_warehouse("warehouse/")
     wh.runs                      # one row per run (pandas DataFrame)
     wh.signals("r001")           # the run's canonical channels on its 2 kHz grid
+    brake_campaign.compare_strategies(wh.runs, baseline="hard").contrasts
+
+    rec = brake_campaign.read_recording("runs/r001/autobox.mf4")   # any instrument file
+    rec["speed_correvit_mps"].values
+
+The names below load what they need when first used (the warehouse pulls in pyarrow.dataset,
+the statistics statsmodels), so that ``import brake_campaign`` stays quick.
 """
 
 from __future__ import annotations
 
+from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
+from brake_campaign import errors
 from brake_campaign.errors import BrakeCampaignError
 
 __version__ = "0.1.0"
-__all__ = ["BrakeCampaignError", "open_warehouse", "__version__"]
 
 if TYPE_CHECKING:
-    from brake_campaign.warehouse import open_warehouse
+    from brake_campaign.core.recording import Channel as Channel
+    from brake_campaign.core.recording import Recording as Recording
+    from brake_campaign.ingest import read_recording as read_recording
+    from brake_campaign.stats import compare_strategies as compare_strategies
+    from brake_campaign.warehouse import Warehouse as Warehouse
+    from brake_campaign.warehouse import open_warehouse as open_warehouse
+
+#: public name -> the module that defines it
+_EXPORTS = {
+    "open_warehouse": "brake_campaign.warehouse",
+    "Warehouse": "brake_campaign.warehouse",
+    "read_recording": "brake_campaign.ingest",
+    "Recording": "brake_campaign.core.recording",
+    "Channel": "brake_campaign.core.recording",
+    "compare_strategies": "brake_campaign.stats",
+}
+
+__all__ = ["BrakeCampaignError", "__version__", "errors", *sorted(_EXPORTS)]
 
 
 def __getattr__(name: str) -> Any:
-    # the warehouse pulls in pyarrow.dataset; import it only when it is asked for
-    if name == "open_warehouse":
-        from brake_campaign.warehouse import open_warehouse
-
-        return open_warehouse
+    if name in _EXPORTS:
+        return getattr(import_module(_EXPORTS[name]), name)
     raise AttributeError(f"module 'brake_campaign' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

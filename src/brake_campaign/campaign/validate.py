@@ -3,7 +3,8 @@
 :func:`validate_campaign` goes through everything a campaign is made of and lists every
 problem instead of stopping at the first: ``campaign.toml``, ``runsheet.csv``, ``weather.csv``,
 the channel map, the DBC, the rim transfer function, the run folders, and for each run file that
-it is not empty and begins as its format must (:data:`FILE_MAGIC`). ``deep=True`` also reads
+it is not empty and begins as its format must
+(:data:`brake_campaign.ingest.formats.FORMATS`). ``deep=True`` also reads
 every run file with its ingestor, which finds what a file's first bytes cannot show.
 
 Errors stop a run (or the campaign) from being processed; warnings do not.
@@ -36,6 +37,12 @@ from brake_campaign.campaign.weather import read_weather, uncovered
 from brake_campaign.core.channel_map import ChannelMap, load_channel_map
 from brake_campaign.core.recording import Recording
 from brake_campaign.errors import BrakeCampaignError, describe
+from brake_campaign.ingest.formats import (
+    FORMATS,
+    INSTRUMENT_FORMATS,
+    format_by_extension,
+    read_head,
+)
 from brake_campaign.process.rim_transfer import read_frf_csv
 
 if TYPE_CHECKING:
@@ -43,16 +50,7 @@ if TYPE_CHECKING:
 
 Severity = Literal["error", "warning"]
 
-#: Instrument -> (what the file's first bytes must be, after a UTF-8 BOM and leading blanks for
-#: text formats; how to name it in a message).
-FILE_MAGIC: dict[str, tuple[bytes, str]] = {
-    "autobox": (b"MDF     ", "the MDF identifier 'MDF     '"),
-    "rim": (b"# Kistler RoaDyn export", "the line '# Kistler RoaDyn export'"),
-    "can": (b"date", "a Vector ASC header line 'date ...'"),
-}
-_TEXT_FORMATS = {"rim", "can"}
 _MDF_UNFINISHED = b"UnFinMF "
-_HEAD_BYTES = 64
 
 
 @dataclass(frozen=True)
@@ -70,25 +68,28 @@ class Problem:
 
 def check_file_start(path: Path, instrument: str, *, run_id: str | None = None
                      ) -> tuple[Severity, str] | None:
-    """Cheap check of a run file: readable, not empty, the right first bytes.
+    """Cheap check of a run file: readable, not empty, the first bytes of the format its
+    extension names among those its instrument may deliver
+    (:data:`brake_campaign.ingest.formats.INSTRUMENT_FORMATS`).
 
     Returns ``None`` when the file looks right, else the severity and the message.
     """
     try:
-        with path.open("rb") as fh:
-            head = fh.read(_HEAD_BYTES)
-    except OSError as err:
-        return "error", describe(f"cannot read file: {err.strerror}", file=path, run_id=run_id)
+        head = read_head(path, run_id=run_id)
+    except BrakeCampaignError as err:
+        return "error", str(err)
     if not head:
         return "error", describe("file is empty (0 bytes)", file=path, run_id=run_id)
-    magic, what = FILE_MAGIC[instrument]
-    start = head.removeprefix(b"\xef\xbb\xbf").lstrip() if instrument in _TEXT_FORMATS else head
-    if instrument == "autobox" and head.startswith(_MDF_UNFINISHED):
+    allowed = INSTRUMENT_FORMATS[instrument]
+    by_extension = format_by_extension(path, allowed)
+    expected = [by_extension] if by_extension else [FORMATS[name] for name in allowed]
+    if not any(fmt.starts_like(head) for fmt in expected):
+        what = " or ".join(fmt.magic_text for fmt in expected)
+        return "error", describe("not the expected format", file=path, run_id=run_id,
+                                 expected=what, found=repr(head[:24]))
+    if head.startswith(_MDF_UNFINISHED):
         return "warning", describe("MDF file was not finalised by its recorder ('UnFinMF ')",
                                    file=path, run_id=run_id)
-    if not start.startswith(magic):
-        return "error", describe("not the expected format", file=path, run_id=run_id,
-                                 expected=what, found=repr(head[:len(magic) + 8]))
     if instrument == "autobox" and not head[8:16].startswith(b"4."):
         return "error", describe("not MDF version 4", file=path, run_id=run_id,
                                  expected="version 4.x", found=repr(head[8:16].decode("latin-1")))
@@ -189,18 +190,13 @@ def _campaign_files(campaign_dir: Path, config: CampaignConfig | None, out: _Fin
 
 
 def _load_dbc(dbc_path: Path, out: _Findings) -> Database | None:
-    import cantools
-    from cantools.database import Database
+    from brake_campaign.ingest.can.dbc import load_dbc
 
     try:
-        db = cantools.database.load_file(str(dbc_path))
-    except (OSError, cantools.database.UnsupportedDatabaseFormatError) as err:
-        out.add("error", describe(f"cannot load DBC: {err}", file=dbc_path), file=dbc_path)
+        return load_dbc(dbc_path)
+    except BrakeCampaignError as err:
+        out.error(err, file=dbc_path)
         return None
-    if not isinstance(db, Database):
-        out.add("error", describe("not a CAN database", file=dbc_path), file=dbc_path)
-        return None
-    return db
 
 
 def _deep_readers(cmap: ChannelMap, db: Database | None, config: CampaignConfig

@@ -5,16 +5,18 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from brake_campaign.ingest.inspection import INSPECTORS, inspect_file
+from brake_campaign.ingest.formats import FORMATS
+from brake_campaign.ingest.inspection import inspect_file
 
-HELP = ("List the channels of an instrument file (MDF 4 ...): names, units, rasters, "
-        "sample counts, channel groups and comments. The format is detected from the file's "
-        "first bytes or its extension.")
+HELP = ("List the channels of an instrument file (MDF 4, rim CSV export, ASC, BLF): names, "
+        "units, rasters, sample counts, channel groups and comments. The format is detected "
+        "from the file's first bytes or its extension.")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", type=Path, help="the file to inspect")
-    parser.add_argument("--format", choices=sorted(INSPECTORS), default=None,
+    inspectable = sorted(name for name, fmt in FORMATS.items() if fmt.inspector)
+    parser.add_argument("--format", choices=inspectable, default=None,
                         help="read the file as this format instead of detecting it")
 
 

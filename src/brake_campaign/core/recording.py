@@ -33,6 +33,12 @@ class Channel:
     raw_name: str = ""
     comment: str = ""
 
+    def __repr__(self) -> str:
+        span = (f"{self.time_s[0]:.6g} .. {self.time_s[-1]:.6g} s" if self.time_s.size
+                else "no samples")
+        return (f"Channel({self.name!r}, {self.values.size} samples, {span}, "
+                f"{self.unit or 'no unit'}, {self.values.dtype})")
+
     def __post_init__(self) -> None:
         if self.time_s.shape != self.values.shape[:1]:
             raise SignalError(
@@ -52,6 +58,12 @@ class Recording:
     channels: dict[str, Channel]
     metadata: dict[str, str] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+
+    def __repr__(self) -> str:
+        start = self.start_time_utc.isoformat(sep=" ") if self.start_time_utc else "start unknown"
+        extra = f", {len(self.warnings)} warning(s)" if self.warnings else ""
+        return (f"Recording({self.source_path.name}: {self.source_format}, {self.instrument}, "
+                f"{len(self.channels)} channels, {start}{extra})")
 
     def __getitem__(self, name: str) -> Channel:
         try:

@@ -1,41 +1,101 @@
 """Instrument readers: one module per file format, each returning a :class:`Recording`.
 
-Every reader is called as ``reader(path, channel_map, *, instrument=..., required=...,
-run_id=...)`` and raises :mod:`brake_campaign.errors` exceptions naming the file and the run.
-Callers pick the reader by format name from :data:`READERS`; nothing tries parsers in turn.
-Entries name their function as ``"module:function"`` and import it on first call, so that a
-format is one line here and reading one format does not load the libraries of the others.
+The formats, how each is recognised and which function reads it, are the one table
+:data:`brake_campaign.ingest.formats.FORMATS`; nothing tries parsers in turn.
+:func:`read_recording` reads any file of a known format into a Recording. Every reader raises
+:mod:`brake_campaign.errors` exceptions that name the file and the run.
 """
 
 from __future__ import annotations
 
-import importlib
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Iterable
+from os import PathLike
+from typing import TYPE_CHECKING
 
-from brake_campaign.core.recording import Recording
+from brake_campaign.ingest.formats import FORMATS, INSTRUMENT_FORMATS, FileFormat, detect_format
 
+if TYPE_CHECKING:
+    from cantools.database import Database
 
-class LazyReader:
-    """A reader named by ``"module:function"``, imported when first called."""
+    from brake_campaign.core.channel_map import ChannelMap
+    from brake_campaign.core.recording import Recording
 
-    def __init__(self, target: str) -> None:
-        self.target = target
-
-    def resolve(self) -> Callable[..., Recording]:
-        """The reader function itself."""
-        module, name = self.target.split(":")
-        return getattr(importlib.import_module(module), name)
-
-    def __call__(self, *args: Any, **kwargs: Any) -> Recording:
-        return self.resolve()(*args, **kwargs)
-
-    def __repr__(self) -> str:
-        return f"LazyReader({self.target!r})"
+__all__ = ["FORMATS", "INSTRUMENT_FORMATS", "FileFormat", "detect_format", "read_recording"]
 
 
-# format name -> reader; one line per format
-READERS: dict[str, LazyReader] = {
-    "mdf4": LazyReader("brake_campaign.ingest.mdf.reader:read_mdf4"),
-    "rim_csv": LazyReader("brake_campaign.ingest.rim_csv.reader:read_rim_csv"),
-}
+def read_recording(
+    path: str | PathLike[str],
+    channel_map: str | PathLike[str] | ChannelMap = "default",
+    *,
+    instrument: str | None = None,
+    dbc: str | PathLike[str] | Database | None = None,
+    required: Iterable[str] | None = None,
+    run_id: str | None = None,
+) -> Recording:
+    """Read any instrument file of a known format into a Recording.
+
+    The format is detected from the file's first bytes, else its extension
+    (:func:`brake_campaign.ingest.formats.detect_format`). Signal files (MDF 4, the rim's CSV
+    export) are read through the channel map's table for their instrument; CAN logs (ASC,
+    BLF, MDF 4 bus logging) are decoded with a DBC through the map's ``[can]`` table.
+
+    Parameters
+    ----------
+    path : path-like
+        The file; opened read-only, never modified.
+    channel_map : str, path-like or ChannelMap
+        A channel map shipped with brake_campaign (``"default"``, the test vehicle of the
+        campaign-folder contract), a TOML file, or a loaded map.
+    instrument : str, optional
+        The channel-map table to use: ``"autobox"``, ``"rim"`` or ``"can"``. By default the
+        format's own (an MDF 4 file is an Autobox recording unless ``instrument="can"``
+        says it is a bus log).
+    dbc : path-like or cantools Database, optional
+        The DBC of a CAN log; the shipped ``data_schema/vehicle.dbc`` by default.
+    required : iterable of str, optional
+        Canonical channels (for CAN logs: DBC messages) that must be present; by default
+        everything the channel map lists for the instrument. ``()`` reads what is there.
+    run_id : str, optional
+        For messages.
+
+    Returns
+    -------
+    Recording
+        Canonical channels in SI units and their registry dtypes, each on its own time base
+        [s since ``Recording.start_time_utc``].
+
+    Raises
+    ------
+    InputFileError
+        Unknown format, a file that is cut off, empty or broken, a required channel missing.
+
+    Examples
+    --------
+    >>> import brake_campaign
+    >>> rec = brake_campaign.read_recording("runs/r001/autobox.mf4")  # doctest: +SKIP
+    >>> rec                                                           # doctest: +SKIP
+    Recording(autobox.mf4: mdf4, autobox, 43 channels, 2026-06-03 09:14:02+00:00)
+    >>> rec["speed_correvit_mps"].values                               # doctest: +SKIP
+    """
+    from brake_campaign.core.channel_map import ChannelMap, load_channel_map
+
+    cmap = channel_map if isinstance(channel_map, ChannelMap) else load_channel_map(channel_map)
+    fmt = detect_format(path, run_id=run_id)
+    instrument = instrument or fmt.instrument
+    if instrument != "can":
+        return fmt.read(path, cmap, instrument=instrument, required=required, run_id=run_id)
+    from brake_campaign.ingest.can.frames import decode
+
+    return decode(fmt.read_frames(path, run_id=run_id), _database(dbc), cmap,
+                  required_messages=required, run_id=run_id)
+
+
+def _database(dbc: str | PathLike[str] | Database | None) -> Database:
+    from brake_campaign.core.resources import resource_dir
+    from brake_campaign.ingest.can.dbc import load_dbc
+
+    if dbc is None:
+        return load_dbc(resource_dir("data_schema") / "vehicle.dbc")
+    if isinstance(dbc, str | PathLike):
+        return load_dbc(dbc, strict=False)
+    return dbc

@@ -14,7 +14,8 @@ from brake_campaign.campaign.config import CampaignConfig
 from brake_campaign.campaign.layout import CampaignLayout, discover_campaign
 from brake_campaign.campaign.weather import read_weather
 from brake_campaign.core.channel_map import ChannelMap, load_channel_map
-from brake_campaign.errors import ConfigError, InputFileError, describe
+from brake_campaign.errors import InputFileError
+from brake_campaign.ingest.can.dbc import load_dbc
 from brake_campaign.process.rim_transfer import (
     DEFAULT_MODEL,
     MeasuredFrf,
@@ -55,12 +56,7 @@ def load_context(campaign_dir: str | PathLike[str]) -> CampaignContext:
     layout = discover_campaign(campaign_dir)
     notes = list(layout.warnings)
     cmap = load_channel_map(layout.config.channel_map, base_dir=layout.campaign_dir)
-    try:
-        dbc = cantools.database.load_file(str(layout.dbc_path), database_format="dbc", strict=True)
-    except (OSError, cantools.database.UnsupportedDatabaseFormatError) as err:
-        raise ConfigError(describe(f"cannot load the DBC: {err}", file=layout.dbc_path)) from err
-    if not isinstance(dbc, cantools.database.can.Database):
-        raise ConfigError(describe("not a CAN database", file=layout.dbc_path))
+    dbc = load_dbc(layout.dbc_path)
     weather = None
     if layout.weather_path is not None:
         try:

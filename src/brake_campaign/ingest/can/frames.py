@@ -24,7 +24,6 @@ Rules that the readers and the decoder share:
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from datetime import datetime
@@ -61,7 +60,7 @@ if TYPE_CHECKING:
     from brake_campaign.ingest.inspection import InspectionReport
 
 __all__ = [
-    "EXTENSIONS", "INSTRUMENT", "MAGIC", "MAX_CLASSIC_LENGTH", "READERS", "CanFrames",
+    "INSTRUMENT", "MAX_CLASSIC_LENGTH", "CanFrames",
     "SignalLayout", "can_log_format", "decode", "decode_payload", "empty_frames", "encode",
     "encode_payload", "extract_raw", "inspection_report", "j1939_pgn", "message_frames",
     "payload_words", "raw_to_physical", "read_can_frames", "read_can_log", "signal_layout",
@@ -321,56 +320,22 @@ def _check_frames(frames: CanFrames, idx: np.ndarray, message: Message, run_id: 
 
 # --- reading any CAN log ----------------------------------------------------------------------
 
-# first bytes -> format; then extension -> format; each format -> (module, reader function)
-MAGIC: tuple[tuple[bytes, str], ...] = (
-    (b"LOGG", "blf"), (b"MDF     ", "mdf4"), (b"UnFinMF ", "mdf4"))
-EXTENSIONS: dict[str, str] = {".asc": "asc", ".blf": "blf", ".mf4": "mdf4", ".mdf": "mdf4"}
-READERS: dict[str, tuple[str, str]] = {
-    "asc": ("brake_campaign.ingest.can.asc", "read_asc_frames"),
-    "blf": ("brake_campaign.ingest.can.blf", "read_blf_frames"),
-    "mdf4": ("brake_campaign.ingest.can.mdf4", "read_mdf4_bus_frames"),
-}
-
-
 def can_log_format(path: str | PathLike[str], *, run_id: str | None = None) -> str:
-    """The format of a CAN log (``"asc"``, ``"blf"``, ``"mdf4"``) from its magic bytes, else
-    its extension; raise if the two disagree or neither is known."""
-    path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            head = fh.read(8)
-    except OSError as err:
-        raise InputFileError(describe(f"cannot open CAN log: {err}", file=path, run_id=run_id)
-                             ) from err
-    if not head:
-        raise InputFileError(describe("CAN log is empty (0 bytes)", file=path, run_id=run_id))
-    by_ext = EXTENSIONS.get(path.suffix.lower())
-    by_magic = next((fmt for magic, fmt in MAGIC if head.startswith(magic)), None)
-    if by_magic is not None:
-        if by_ext not in (None, by_magic):
-            raise InputFileError(describe(
-                f"extension {path.suffix!r} says {by_ext} but the content is {by_magic}",
-                file=path, run_id=run_id))
-        return by_magic
-    if by_ext in (None, "asc"):
-        if by_ext is None:
-            raise InputFileError(describe(
-                "unknown CAN log format", file=path, run_id=run_id,
-                expected=f"extension {sorted(EXTENSIONS)} or BLF/MDF4 magic bytes",
-                found=f"{path.suffix!r}, first bytes {head!r}"))
-        return "asc"
-    raise InputFileError(describe(
-        f"extension {path.suffix!r} says {by_ext} but the file lacks its magic bytes",
-        file=path, run_id=run_id, expected=repr(next(m for m, f in MAGIC if f == by_ext)),
-        found=repr(head)))
+    """The format of a CAN log (``"asc"``, ``"blf"``, ``"mdf4"``): its magic bytes, else its
+    extension (:func:`brake_campaign.ingest.formats.detect_format`); raise if the two disagree
+    or neither is known."""
+    from brake_campaign.ingest.formats import INSTRUMENT_FORMATS, detect_format
+
+    return detect_format(path, among=INSTRUMENT_FORMATS[INSTRUMENT], what="CAN log",
+                         run_id=run_id, strict=True).name
 
 
 def read_can_frames(path: str | PathLike[str], *, run_id: str | None = None) -> CanFrames:
-    """Read a CAN log of any supported format (dispatch through :data:`READERS`)."""
-    fmt = can_log_format(path, run_id=run_id)
-    module, func = READERS[fmt]
-    reader = getattr(importlib.import_module(module), func)
-    return reader(path, run_id=run_id)
+    """Read a CAN log of any supported format (dispatch through the table of formats,
+    :data:`brake_campaign.ingest.formats.FORMATS`)."""
+    from brake_campaign.ingest.formats import get_format
+
+    return get_format(can_log_format(path, run_id=run_id)).read_frames(path, run_id=run_id)
 
 
 def read_can_log(path: str | PathLike[str], db: Database, channel_map: ChannelMap, *,

@@ -55,7 +55,7 @@ from brake_campaign.ingest.rim_csv.text import (
     _read_options,
 )
 
-SOURCE_FORMAT = "kistler_roadyn_csv"
+SOURCE_FORMAT = "rim_csv"  # the name in brake_campaign.ingest.formats.FORMATS
 INSTRUMENT = "rim"
 #: relative deviation of the mean sample interval from 1 / SampleRate_Hz that is tolerated
 SAMPLE_RATE_TOLERANCE = 0.01
