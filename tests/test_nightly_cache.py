@@ -12,7 +12,7 @@ import pytest
 
 from brake_campaign.campaign.layout import discover_campaign
 from brake_campaign.errors import WarehouseError
-from brake_campaign.nightly import cache, codec, failpoints
+from brake_campaign.nightly import cache, code, codec, failpoints
 from brake_campaign.nightly.state import read_file_memo, write_file_memo
 from nightly_helpers import example_root
 
@@ -55,11 +55,58 @@ def test_run_keys_change_with_each_input():
         assert cache.run_key(**{**base, **change}) != key, change
 
 
-def test_code_versions_are_found_without_importing_and_absent_steps_say_so():
-    assert len(cache.code_version("ingest")) == 64
-    assert cache.code_version("ingest") != cache.code_version("tables")
-    assert cache.module_available("brake_campaign.nightly.worker")
-    assert not cache.module_available("brake_campaign.no_such_step")
+def test_code_versions_differ_between_steps_and_are_found_without_importing():
+    import subprocess
+    import sys
+
+    assert len(code.code_version("ingest")) == 64
+    assert len({code.code_version(step) for step in code.STEP_CODE}) == len(code.STEP_CODE)
+    probe = ("import sys; from brake_campaign.nightly.code import code_version as v;"
+             "[v(s) for s in ('ingest', 'process', 'tables', 'stats', 'report')];"
+             "print(' '.join(m for m in ('pyarrow', 'scipy', 'asammdf', 'statsmodels', 'plotly',"
+             " 'brake_campaign.process.run', 'brake_campaign.ingest.mdf.reader')"
+             " if m in sys.modules))")
+    loaded = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True,
+                            text=True).stdout.split()
+    assert loaded == []
+
+
+FAKE_PACKAGE = {
+    "__init__.py": "",
+    "a.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import brake_campaign.c\n"
+            "def f():\n    from brake_campaign.sub import b\n"
+            "TABLE = {'x': 'brake_campaign.d:func'}\n",
+    "sub/__init__.py": "",
+    "sub/b.py": "from brake_campaign.sub.e import name\n",
+    "sub/e.py": "name = 1\n",
+    "c.py": "",
+    "d.py": "def func(): pass\n",
+    "unused.py": "",
+}
+
+
+def test_the_import_closure_follows_lazy_imports_and_table_targets_not_type_checking(
+        tmp_path, monkeypatch):
+    for rel, text in FAKE_PACKAGE.items():
+        path = tmp_path / "brake_campaign" / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    monkeypatch.setattr(code, "_PACKAGE_DIR", tmp_path / "brake_campaign")
+    assert code.import_closure(["brake_campaign.a"]) == [
+        "brake_campaign", "brake_campaign.a", "brake_campaign.d", "brake_campaign.sub",
+        "brake_campaign.sub.b", "brake_campaign.sub.e"]
+    with pytest.raises(ValueError, match="not a brake_campaign module"):
+        code.import_closure(["brake_campaign.nothing"])
+    monkeypatch.setitem(code.STEP_CODE, "fake", (("brake_campaign.a",), ()))
+    code.code_version.cache_clear()
+    before = code.code_version("fake")
+    (tmp_path / "brake_campaign" / "unused.py").write_text("x = 2\n")
+    code.code_version.cache_clear()
+    assert code.code_version("fake") == before  # not in the closure
+    (tmp_path / "brake_campaign" / "sub" / "e.py").write_text("name = 2\n")
+    code.code_version.cache_clear()
+    assert code.code_version("fake") != before
+    code.code_version.cache_clear()
 
 
 def test_the_memo_hashes_a_file_again_only_when_size_or_mtime_change(tmp_path):
@@ -110,20 +157,19 @@ def test_a_failpoint_not_asked_for_does_nothing(monkeypatch):
 
 
 def test_the_ingest_code_version_covers_every_module_the_ingest_path_loads():
-    """A module of the ingest path missing from STEP_CODE would let a code change go unseen."""
+    """A module that the ingest path loads but its code version misses would let a code
+    change go unseen."""
     import subprocess
     import sys
 
-    from brake_campaign.nightly.cache import STEP_CODE
-
     probe = ("import sys, brake_campaign.pipeline.ingest_run, brake_campaign.pipeline.campaign;"
+             "import brake_campaign.nightly.worker;"
              "print('\\n'.join(m for m in sys.modules if m.startswith('brake_campaign')))")
     loaded = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True,
                             text=True).stdout.split()
-    covered = STEP_CODE["ingest"][0]
-    packages = {"brake_campaign", "brake_campaign.pipeline", "brake_campaign.nightly",
-                "brake_campaign.process",
-                "brake_campaign.nightly.cache"}  # package inits and the cache itself
-    missing = [m for m in loaded if m not in packages
-               and not any(m == c or m.startswith(c + ".") for c in covered)]
-    assert missing == []
+    closure = code.import_closure(code.STEP_CODE["ingest"][0])
+    assert sorted(set(loaded) - set(closure)) == []
+    assert "brake_campaign.ingest.rim_csv.numbers" in closure  # imported inside a function
+    assert "brake_campaign.ingest.mdf.reader" in closure  # a target of the table of formats
+    assert not [m for m in closure if m.startswith(("brake_campaign.synthetic",
+                                                     "brake_campaign.stats"))]

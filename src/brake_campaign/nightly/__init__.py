@@ -9,8 +9,9 @@
   :mod:`brake_campaign.nightly.lock` the lock,
 * :mod:`brake_campaign.nightly.executor` runs :func:`brake_campaign.nightly.worker.run_task` on
   a process pool or a Dask cluster,
-* :mod:`brake_campaign.nightly.tables` and :mod:`brake_campaign.nightly.steps` rebuild a
-  campaign's tables, statistics and report,
+* :mod:`brake_campaign.nightly.tables`, :mod:`brake_campaign.nightly.stats_step` and
+  :mod:`brake_campaign.nightly.report_step` rebuild a campaign's tables, statistics and
+  report,
 * :mod:`brake_campaign.nightly.failpoints` lets tests kill the nightly at named points.
 
 Columns that hold wall-clock facts, and so differ between two runs of the same work, are

@@ -8,10 +8,9 @@ A run's key is the SHA-256 over
   weather log and a channel map kept in the campaign folder (content hashes),
 * for each per-run step that runs (ingest, process): the step's code version and its options.
 
-A step's *code version* is the SHA-256 over the source files of the modules it is made of
-and the shipped data it reads (``data_schema/``, ``reports/``), so an edit to a step redoes
-what it produced, and nothing else. A step missing from this installation has the version
-``"absent"``: when it appears, what depends on it is redone.
+A step's *code version* (:func:`brake_campaign.nightly.code.code_version`) is the SHA-256
+over the source of its import closure and the shipped data it reads (``data_schema/``,
+``reports/``), so an edit to a step redoes what it produced, and nothing else.
 
 Content hashes are memoised by ``(size, mtime_ns)`` of each file in the warehouse's nightly
 state, as git's index does: a file whose size and modification time are unchanged is not
@@ -24,113 +23,19 @@ import hashlib
 import json
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from functools import cache
 from pathlib import Path
 from typing import Any
 
-from brake_campaign import __version__
 from brake_campaign.campaign.layout import RUN_FILES, CampaignLayout
 from brake_campaign.core.hashing import sha256_file
 from brake_campaign.core.resources import resource_dir
-
-#: Version of the key layout itself: changing how keys are formed redoes everything.
-KEY_FORMAT = "nightly-key-1"
-
-#: What each step is made of: modules (a package means every module below it) and shipped
-#: data folders or files (relative to the package's resource folders).
-STEP_CODE: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "ingest": (("brake_campaign.ingest", "brake_campaign.pipeline.ingest_run",
-                "brake_campaign.pipeline.context", "brake_campaign.pipeline.campaign",
-                "brake_campaign.campaign", "brake_campaign.align", "brake_campaign.core",
-                "brake_campaign.process.rim_transfer", "brake_campaign.process.air",
-                "brake_campaign.warehouse", "brake_campaign.errors",
-                "brake_campaign.nightly.worker"),
-               ("data_schema",)),
-    "process": (("brake_campaign.process", "brake_campaign.pipeline.process_step",
-                 "brake_campaign.core.masks"), ()),
-    "tables": (("brake_campaign.pipeline.campaign", "brake_campaign.warehouse",
-                "brake_campaign.nightly.tables", "brake_campaign.nightly.codec"),
-               ("data_schema/tables.toml",)),
-    "stats": (("brake_campaign.stats", "brake_campaign.nightly.steps"), ()),
-    "report": (("brake_campaign.report", "brake_campaign.nightly.steps"), ("reports",)),
-}
-
-#: Step -> (module, function) that does it; a step whose module is missing is "absent".
-ENTRY_POINTS: dict[str, tuple[str, str]] = {
-    "process": ("brake_campaign.pipeline.process_step", "process_signals"),
-    "stats": ("brake_campaign.stats", "compare_strategies"),
-    "report": ("brake_campaign.report", "build_campaign_report"),
-    "index": ("brake_campaign.report", "build_index"),
-}
+from brake_campaign.nightly.code import KEY_FORMAT
 
 
 def sha256_json(value: Any) -> str:
     """SHA-256 of ``value`` as canonical JSON (sorted keys, no whitespace)."""
     text = json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-_PACKAGE_DIR = Path(__file__).resolve().parents[1]
-
-
-def _module_files(name: str) -> list[Path] | None:
-    """Source files of a brake_campaign module or package, or None if it is not installed.
-
-    Found on disk, without importing anything (a night with nothing new must stay fast).
-    """
-    parts = name.split(".")
-    if parts[0] != "brake_campaign":
-        raise ValueError(f"not a brake_campaign module: {name}")
-    base = _PACKAGE_DIR.joinpath(*parts[1:])
-    if base.is_dir():
-        return sorted(p for p in base.rglob("*.py") if "__pycache__" not in p.parts)
-    module = base.with_suffix(".py")
-    return [module] if module.is_file() else None
-
-
-def _data_files(rel: str) -> list[Path]:
-    top, _, rest = rel.partition("/")
-    base = resource_dir(top)
-    path = base / rest if rest else base
-    if path.is_file():
-        return [path]
-    return sorted(p for p in path.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
-
-
-@cache
-def code_version(step: str) -> str:
-    """The code version of a step: SHA-256 over its source and data files, or ``"absent"``.
-
-    Computed once per process, as the process's code is loaded once: a long-lived process
-    keeps the version of the code it runs, not of files edited since.
-
-    The step's first module must be installed; later modules that are missing count as
-    absent files (e.g. the pipeline wiring of a step not yet written).
-    """
-    modules, data = STEP_CODE[step]
-    first = _module_files(modules[0])
-    if not first:
-        return "absent"
-    h = hashlib.sha256(f"{KEY_FORMAT}|{__version__}|{step}".encode())
-    for module in modules:
-        files = _module_files(module)
-        h.update(f"|module {module}".encode())
-        if files is None:
-            h.update(b" absent")
-            continue
-        for path in files:
-            h.update(f"|{path.name}|".encode())
-            h.update(path.read_bytes())
-    for rel in data:
-        for path in _data_files(rel):
-            h.update(f"|data {path.name}|".encode())
-            h.update(path.read_bytes())
-    return h.hexdigest()
-
-
-def module_available(name: str) -> bool:
-    """Whether brake_campaign module ``name`` is installed (without importing it)."""
-    return _module_files(name) is not None
 
 
 @dataclass

@@ -12,10 +12,11 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from brake_campaign.nightly.cache import code_version, sha256_json
+from brake_campaign.nightly.cache import sha256_json
+from brake_campaign.nightly.code import code_version
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.plan import CampaignPlan, step_key, tables_key
-from brake_campaign.nightly.result import CampaignRecord
+from brake_campaign.nightly.result import CampaignRecord, StepResult
 from brake_campaign.nightly.state import (
     StepState,
     control_dir,
@@ -87,8 +88,6 @@ class CampaignSteps:
 
     def _run_step(self, step: str, plan: CampaignPlan) -> Any:
         """Run a campaign step; its warnings become notes, its exceptions a failed status."""
-        from brake_campaign.nightly import steps as campaign_steps
-
         cid = plan.campaign_id
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -97,17 +96,21 @@ class CampaignSteps:
                     from brake_campaign.warehouse import open_warehouse
 
                     runs = open_warehouse(self.warehouse).runs_of(cid)
-                    res = campaign_steps.run_stats(self.warehouse, cid, runs,
+                    from brake_campaign.nightly.stats_step import run_stats
+
+                    res = run_stats(self.warehouse, cid, runs,
                                                    plan.pipeline.step_config("stats"),
                                                    plan.layout.config.baseline_strategy)
                     plan.comparisons = res.comparisons
                 else:
                     stats = plan.pipeline.step_config("stats")
-                    res = campaign_steps.run_report(
+                    from brake_campaign.nightly.report_step import run_report
+
+                    res = run_report(
                         self.warehouse, cid, self.reports_dir, config=plan.layout.config,
                         responses=stats["responses"], comparisons=plan.comparisons)
             except Exception as err:  # a step's defect must not stop the other campaigns
-                res = campaign_steps.StepResult("failed", f"{type(err).__name__}: {err}")
+                res = StepResult("failed", f"{type(err).__name__}: {err}")
         seen = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
         if seen:
             res.note = "\n".join([res.note, *(f"warning {w}" for w in seen)]).strip()
@@ -115,7 +118,7 @@ class CampaignSteps:
 
     def _remove_step_output(self, step: str, cid: str) -> None:
         if step == "stats":
-            from brake_campaign.nightly.steps import remove_stats
+            from brake_campaign.nightly.stats_step import remove_stats
 
             remove_stats(self.warehouse, cid)
         else:
@@ -139,7 +142,7 @@ class CampaignSteps:
         if saved is not None and saved.get("key") == key:
             return
         failpoint("index")
-        from brake_campaign.nightly.steps import run_index
+        from brake_campaign.nightly.report_step import run_index
 
         try:
             res = run_index(self.warehouse, self.reports_dir,

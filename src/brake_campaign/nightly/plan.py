@@ -13,16 +13,14 @@ from typing import Any
 
 from brake_campaign.campaign.layout import CampaignLayout, discover_campaign
 from brake_campaign.nightly.cache import (
-    ENTRY_POINTS,
     FileMemo,
     campaign_inputs,
-    code_version,
-    module_available,
     run_file_hashes,
     run_key,
     sha256_json,
     sheet_rows,
 )
+from brake_campaign.nightly.code import code_version
 from brake_campaign.nightly.state import RunState, read_file_memo, read_run_states
 from brake_campaign.pipeline.config import PipelineConfig, campaign_pipeline
 from brake_campaign.warehouse import check_id
@@ -74,24 +72,14 @@ class CampaignPlan:
         self.full_loaded = True
 
 
-def per_run_steps(pipeline: PipelineConfig) -> tuple[dict[str, Any], bool, list[str]]:
-    """The per-run steps' part of every run key, whether to process, and notes."""
+def per_run_steps(pipeline: PipelineConfig) -> tuple[dict[str, Any], bool]:
+    """The per-run steps' part of every run key, and whether to process."""
     steps: dict[str, Any] = {"ingest": {"code": code_version("ingest"),
                                         "config": pipeline.step_config("ingest")}}
-    notes = []
-    process = False
-    if not pipeline.enabled("process"):
-        steps["process"] = "off"
-    elif not module_available(ENTRY_POINTS["process"][0]):
-        steps["process"] = "absent"
-        module, attr = ENTRY_POINTS["process"]
-        notes.append(f"process step skipped: {module}.{attr} is not part of this "
-                     "installation; runs are ingested only, and redone when it appears")
-    else:
-        process = True
-        steps["process"] = {"code": code_version("process"),
-                            "config": pipeline.step_config("process")}
-    return steps, process, notes
+    process = pipeline.enabled("process")
+    steps["process"] = ({"code": code_version("process"),
+                         "config": pipeline.step_config("process")} if process else "off")
+    return steps, process
 
 
 def plan_campaign(folder: Path, warehouse: Path, base: PipelineConfig, *,
@@ -104,7 +92,7 @@ def plan_campaign(folder: Path, warehouse: Path, base: PipelineConfig, *,
     memo = read_file_memo(warehouse, cid, rehash=rehash)
     inputs = campaign_inputs(layout, memo)
     campaign_key = sha256_json(inputs)
-    run_steps, process, notes = per_run_steps(pipeline)
+    run_steps, process = per_run_steps(pipeline)
     previous = read_run_states(warehouse, cid, full=False)
 
     order = list(layout.runs) + [k for k in layout.problems if k not in layout.runs]
@@ -140,7 +128,7 @@ def plan_campaign(folder: Path, warehouse: Path, base: PipelineConfig, *,
                         campaign_key=campaign_key, run_steps=run_steps, process=process,
                         order=order, keys=keys, file_hashes=hashes, states=states,
                         previous=previous, todo=todo, invalid=invalid, removed=removed,
-                        notes=list(layout.warnings) + notes, pending=len(todo))
+                        notes=list(layout.warnings), pending=len(todo))
 
 
 def tables_key(plan: CampaignPlan) -> str:
@@ -155,6 +143,5 @@ def tables_key(plan: CampaignPlan) -> str:
 
 def step_key(previous_key: str, step: str, pipeline: PipelineConfig) -> str:
     """Key of a campaign step: the key of what it reads, its code version and its options."""
-    code = code_version(step) if module_available(ENTRY_POINTS[step][0]) else "absent"
-    return sha256_json({"input": previous_key, "step": step, "code": code,
+    return sha256_json({"input": previous_key, "step": step, "code": code_version(step),
                         "config": pipeline.step_config(step)})

@@ -79,3 +79,14 @@ class NightlyResult:
         data["counts"] = self.counts()
         data["runs"] = [asdict(r) for r in self.runs if r.action == "done" or r.status != "ok"]
         return data
+
+
+@dataclass
+class StepResult:
+    """What a campaign step (stats, report, index) did: ``done``, ``skipped`` or ``failed``."""
+
+    status: str
+    note: str = ""
+    output: str = ""
+    detail: str = ""
+    comparisons: dict[str, Any] = field(default_factory=dict)

@@ -21,7 +21,7 @@ from functools import lru_cache
 from typing import Any
 
 from brake_campaign.errors import BrakeCampaignError, WorkerMismatchError
-from brake_campaign.nightly.cache import code_version
+from brake_campaign.nightly.code import code_version
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.pipeline.campaign import RunOutcome, do_run
 from brake_campaign.pipeline.context import CampaignContext, load_context
