@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from brake_campaign import __version__
 from brake_campaign.errors import BrakeCampaignError
@@ -24,6 +26,48 @@ COMMANDS: dict[str, str] = {
 }
 
 
+def _common_options() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    talk = common.add_argument_group("output")
+    talk.add_argument("-v", "--verbose", action="count", default=0,
+                      help="log what each step does to stderr (-vv: debugging detail)")
+    talk.add_argument("-q", "--quiet", action="store_true",
+                      help="only errors and the result: no progress, no notes")
+    return common
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes to whatever ``sys.stderr`` is when a line is logged (not when it was made)."""
+
+    _brake_campaign_cli = True
+
+    @property
+    def stream(self) -> Any:
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value: Any) -> None:
+        pass
+
+
+def configure_logging(verbose: int, quiet: bool) -> None:
+    """Log lines of brake_campaign on stderr: errors only (``--quiet``), warnings (default),
+    what each step does (``-v``), debugging detail (``-vv``)."""
+    level = (logging.ERROR if quiet else logging.WARNING if verbose == 0
+             else logging.INFO if verbose == 1 else logging.DEBUG)
+    package = logging.getLogger("brake_campaign")
+    package.setLevel(level)
+    handler = next((h for h in package.handlers if getattr(h, "_brake_campaign_cli", False)),
+                   None)
+    if handler is None:
+        handler = _StderrHandler()
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: "
+                                               "%(message)s", datefmt="%H:%M:%S"))
+        package.addHandler(handler)
+    handler.setLevel(level)  # a nightly's log file may lower the logger's level, not this one's
+    package.propagate = False
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="brake-campaign",
@@ -31,9 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    common = _common_options()
     for name, help_text in COMMANDS.items():
         module = importlib.import_module(f"brake_campaign.cli.{name.replace('-', '_')}")
-        p = sub.add_parser(name, help=help_text, description=getattr(module, "HELP", help_text))
+        p = sub.add_parser(name, help=help_text, description=getattr(module, "HELP", help_text),
+                           parents=[common])
         module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser
@@ -42,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    configure_logging(args.verbose, args.quiet)
     try:
         return int(args._module.run(args))
     except BrakeCampaignError as err:

@@ -22,9 +22,11 @@ def run_and_report(args: argparse.Namespace, *, process: bool) -> int:
         run_campaign,  # heavy: imported when the command runs
     )
 
-    bar = tqdm(unit="run", disable=not sys.stderr.isatty(), file=sys.stderr)
+    bar = tqdm(unit="run", disable=args.quiet or not sys.stderr.isatty(), file=sys.stderr)
 
     def progress(run_id: str, status: str, done: int, total: int) -> None:
+        if args.quiet:
+            return
         if bar.disable:  # not a terminal: plain log lines
             print(f"[{done}/{total}] {run_id}: {status}", file=sys.stderr)
             return
@@ -37,7 +39,7 @@ def run_and_report(args: argparse.Namespace, *, process: bool) -> int:
                               progress=progress)
     finally:
         bar.close()
-    for note in result.notes:
+    for note in [] if args.quiet else result.notes:
         print(f"note: {note}")
     n_ok = len(result.outcomes) - len(result.failed)
     print(f"{result.campaign_id}: {n_ok} of {len(result.outcomes)} runs "

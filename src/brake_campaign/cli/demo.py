@@ -32,7 +32,8 @@ def run(args: argparse.Namespace) -> int:
 
     out: Path = args.out_dir
     t0 = time.perf_counter()
-    bar = tqdm(total=args.runs, unit="run", desc="simulate", disable=not sys.stderr.isatty())
+    quiet = args.quiet or not sys.stderr.isatty()
+    bar = tqdm(total=args.runs, unit="run", desc="simulate", disable=quiet)
     truth = simulate_campaign(
         out / "campaigns", n_runs=args.runs, seed=args.seed, bad_run_share=args.bad_share,
         overwrite=True, progress=lambda i, n, run_id: bar.update(1))
@@ -41,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"ground truth (not read by the pipeline): {truth.truth_dir}")
 
     warehouse = out / "warehouse"
-    bar = tqdm(total=args.runs, unit="run", desc="process", disable=not sys.stderr.isatty())
+    bar = tqdm(total=args.runs, unit="run", desc="process", disable=quiet)
     result = run_campaign(truth.campaign_dir, warehouse, progress=lambda *_: bar.update(1))
     bar.close()
     n_ok = len(result.outcomes) - len(result.failed)

@@ -56,11 +56,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 class _Progress:
     """A tqdm bar on a terminal; plain lines otherwise."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, quiet: bool = False) -> None:
         self.bar = None
         self.tty = sys.stderr.isatty()
+        self.quiet = quiet
 
     def start(self, total: int, executor: str) -> None:
+        if self.quiet:
+            return
         print(f"nightly: {total} run(s) to do on {executor}", file=sys.stderr)
         if self.tty:
             from tqdm import tqdm
@@ -69,6 +72,8 @@ class _Progress:
 
     def run(self, record: RunRecord) -> None:
         text = f"{record.campaign_id}/{record.run_id}: {record.status}"
+        if self.quiet:
+            return
         if self.bar is not None:
             self.bar.update(1)
             self.bar.set_postfix_str(text, refresh=False)
@@ -85,7 +90,7 @@ class _Progress:
 def run(args: argparse.Namespace) -> int:
     from brake_campaign.nightly.batch import run_nightly
 
-    progress = _Progress()
+    progress = _Progress(quiet=args.quiet)
     try:
         result = run_nightly(args.root, args.warehouse, jobs=args.jobs,
                              scheduler=args.scheduler, pipeline=args.pipeline,
@@ -94,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
                              on_run=progress.run)
     finally:
         progress.close()
-    for note in result.notes:
+    for note in [] if args.quiet else result.notes:
         print(f"note: {note}")
     for c in result.campaigns:
         if c.status != "ok":
@@ -102,9 +107,9 @@ def run(args: argparse.Namespace) -> int:
             continue
         steps = ", ".join(f"{k} {v.split(':', 1)[0]}" for k, v in c.steps.items())
         print(f"{c.campaign_id}: {c.redone} of {c.runs} run(s) redone; {steps}")
-        for note in c.notes:
+        for note in [] if args.quiet else c.notes:
             print(f"  note: {note}")
-        for step, text in c.steps.items():
+        for step, text in [] if args.quiet else c.steps.items():
             if text.startswith(("skipped", "unchanged (skipped")):
                 print(f"  note: {step}: {text.split(':', 1)[-1].strip()}")
     for r in result.failed_runs:

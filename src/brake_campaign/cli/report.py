@@ -31,7 +31,8 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_campaign_config(args.config) if args.config is not None else None
     info = build_campaign_report(args.warehouse, args.campaign_id, args.output, config=config,
-                                 progress=lambda msg: print(f"  {msg}", file=sys.stderr))
+                                 progress=None if args.quiet else
+                                 lambda msg: print(f"  {msg}", file=sys.stderr))
     print(f"report: {info.path} ({info.size_bytes / 1e6:.1f} MB, {info.figure_count} figures, "
           f"{info.counts['counted']} runs)")
     for row in info.headline:

@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     roads = tuple(r.strip() for r in args.road.split(","))
     road: str | tuple[str, ...] = roads[0] if len(roads) == 1 else roads
     with tqdm(total=args.runs, unit="run", desc="simulate", file=sys.stderr,
-              disable=not sys.stderr.isatty()) as bar:
+              disable=args.quiet or not sys.stderr.isatty()) as bar:
 
         def progress(done: int, total: int, run_id: str) -> None:
             bar.set_postfix_str(run_id)

@@ -15,12 +15,14 @@ write is keyed on what the earlier ones hold, so whatever a kill leaves undone i
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 import socket
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from datetime import UTC, datetime
 from os import PathLike
 from pathlib import Path
@@ -46,6 +48,8 @@ from brake_campaign.pipeline.config import PipelineConfig, load_pipeline
 from brake_campaign.warehouse import WarehouseWriter, check_id
 
 #: A temporary file of an atomic write older than this [s] was left by a killed writer.
+logger = logging.getLogger(__name__)
+
 TEMP_STALE_S = 60.0
 _TEMP_RE = re.compile(r"^\..+\..+\.(tmp|html|mf4)$")
 
@@ -117,6 +121,8 @@ class _Night:
                     "not processed (rename one campaign_id)", file=folder / "campaign.toml"))
                 continue
             self.plans[cid] = plan
+            logger.info("campaign %s: %d run(s), %d to redo (%s)", cid, len(plan.order),
+                     len(plan.todo), folder)
             self.records[cid] = CampaignRecord(cid, str(folder), runs=len(plan.order),
                                                redone=len(plan.todo), notes=plan.notes)
             self._decide_invalid(plan)
@@ -136,6 +142,7 @@ class _Night:
                                      f"kept as they are: {', '.join(gone)}")
 
     def _campaign_failed(self, cid: str, folder: Path, error: str) -> None:
+        logger.error("campaign %s (%s) failed: %s", cid, folder, error)
         key = cid if cid not in self.records else f"{cid} ({folder})"
         self.records[key] = CampaignRecord(cid, str(folder), status="failed", error=error)
 
@@ -217,6 +224,7 @@ class _Night:
 
         executor = make_executor(self.jobs, self.scheduler)
         self.result.executor = executor.description
+        logger.info("%d run(s) to do on %s", len(tasks), executor.description)
         if self.on_start is not None:
             self.on_start(len(tasks), executor.description)
         try:
@@ -275,6 +283,13 @@ class _Night:
         record = RunRecord(plan.campaign_id, st.run_id, st.status, "done", st.step, st.error,
                            st.file, st.duration_s, st.worker, self.nightly_id)
         self.result.runs.append(record)
+        if st.status == "ok":
+            logger.info("run %s/%s: ok (%.2f s, %s)", record.campaign_id, record.run_id,
+                     record.duration_s, record.worker or "driver")
+        else:
+            logger.warning("run %s/%s: %s in step %s%s: %s", record.campaign_id, record.run_id,
+                        record.status, record.step, f" ({record.file})" if record.file else "",
+                        record.error)
         if self.on_run is not None:
             self.on_run(record)
 
@@ -308,6 +323,7 @@ class _Night:
             self.steps.run(plan, record)
         except BrakeCampaignError as err:
             record.status, record.error = "failed", str(err)
+            logger.error("campaign %s failed: %s", cid, err)
 
     def _close(self) -> NightlyResult:
         res = self.result
@@ -320,6 +336,10 @@ class _Night:
         data = res.to_dict()
         write_json(path, data)
         write_json(control_dir(self.warehouse) / "last-summary.json", data)
+        done = sum(r.action == "done" for r in res.runs)
+        failed = sum(r.action == "done" and r.status != "ok" for r in res.runs)
+        logger.info("nightly %s: %d run(s) done (%d failed), %d unchanged, in %.1f s; summary %s",
+                 self.nightly_id, done, failed, len(res.runs) - done, res.duration_s, path)
         return res
 
 
@@ -383,4 +403,27 @@ def run_nightly(root: str | PathLike[str], warehouse: str | PathLike[str], *,
                        on_start=on_start, on_run=on_run)
         if lock.recovered is not None:
             night.result.notes.append(f"recovered the stale lock of {lock.recovered.describe()}")
-        return night.run()
+        with night_log(control_dir(warehouse) / "logs" / f"{night.nightly_id}.log"):
+            logger.info("nightly %s: %s into %s", night.nightly_id, root, warehouse)
+            return night.run()
+
+
+@contextmanager
+def night_log(path: Path) -> Iterator[None]:
+    """The night's own log file: every INFO line of brake_campaign while the night runs,
+    whatever the command line asked for (``<warehouse>/_nightly/logs/<nightly_id>.log``)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(path, encoding="utf-8")
+    handler.setLevel(logging.INFO)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    package = logging.getLogger("brake_campaign")
+    level = package.level
+    if package.getEffectiveLevel() > logging.INFO:
+        package.setLevel(logging.INFO)
+    package.addHandler(handler)
+    try:
+        yield
+    finally:
+        package.removeHandler(handler)
+        package.setLevel(level)
+        handler.close()

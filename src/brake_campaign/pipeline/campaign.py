@@ -16,6 +16,7 @@ are on disk, and a store that fails fails its run.
 
 from __future__ import annotations
 
+import logging
 import time
 import warnings as _warnings
 from collections.abc import Callable, Iterator
@@ -35,6 +36,8 @@ from brake_campaign.errors import BrakeCampaignError, RunFailure, WeatherCoverag
 from brake_campaign.pipeline.context import CampaignContext, load_context
 from brake_campaign.pipeline.ingest_run import ingest_run, input_hashes
 from brake_campaign.warehouse import WarehouseWriter
+
+logger = logging.getLogger(__name__)
 
 if TYPE_CHECKING:
     from brake_campaign.process.options import ProcessOptions
@@ -198,9 +201,15 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
         if key not in ctx.layout.runs:
             run_ids.append(key)
     outcomes: list[RunOutcome] = []
+    logger.info("campaign %s: %d run(s) to %s into %s", ctx.campaign_id, len(run_ids),
+             "ingest and process" if process else "ingest", writer.root)
 
     def done(outcome: RunOutcome) -> None:
         outcomes.append(outcome)
+        if outcome.status == "ok":
+            logger.info("run %s: ok", outcome.run_id)
+        else:
+            logger.warning("run %s: %s: %s", outcome.run_id, outcome.status, outcome.error)
         if progress is not None:
             progress(outcome.run_id, outcome.status, len(outcomes), len(run_ids))
 
@@ -234,6 +243,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
             settle(pending)
     runs = assemble_runs(sheet, outcomes)
     write_campaign_tables(writer, ctx.campaign_id, runs, outcomes)
+    logger.info("campaign %s: runs, events and log tables written", ctx.campaign_id)
     return CampaignResult(ctx.campaign_id, runs, outcomes, ctx.notes, ctx.config)
 
 

@@ -9,6 +9,7 @@ the page that lists every report of the night with its headline.
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -44,6 +45,8 @@ from brake_campaign.report.status import driving_order
 from brake_campaign.stats import DEFAULT_RESPONSES
 from brake_campaign.stats.compare import Comparison
 from brake_campaign.warehouse import Warehouse, open_warehouse
+
+logger = logging.getLogger(__name__)
 
 # canonical channels a run's figure draws from the signals table
 RUN_SIGNALS: tuple[str, ...] = ("speed_correvit_mps", "fz_rim_fl_n",
@@ -167,7 +170,11 @@ def build_campaign_report(
     WarehouseError
         The warehouse has no such campaign.
     """
-    say = progress or (lambda _msg: None)
+    def say(message: str) -> None:
+        logger.info("report %s: %s", campaign_id, message)
+        if progress is not None:
+            progress(message)
+
     wh = open_warehouse(warehouse_root)
     runs = wh.runs_of(campaign_id)
     if runs.empty:
