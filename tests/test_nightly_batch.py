@@ -30,10 +30,10 @@ def _done(result, campaign_id=None):
 
 
 def _files(warehouse: Path) -> dict[str, int]:
-    """Every file below the warehouse with its mtime, but the night's summaries."""
+    """Every file below the warehouse with its mtime, but the night's summary and log."""
     return {str(p.relative_to(warehouse)): p.stat().st_mtime_ns
             for p in warehouse.rglob("*") if p.is_file() and "summaries" not in p.parts
-            and p.name != "last-summary.json"}
+            and "logs" not in p.parts and p.name != "last-summary.json"}
 
 
 @pytest.fixture(scope="module")
