@@ -1,18 +1,17 @@
-"""Shared fixtures: where the real instrument files are, and scratch folders."""
+"""Shared fixtures: the real instrument files, the shipped channel map and DBC, and headless
+Chromium. Plain names shared by the tests are in ``helpers.py``."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
+import cantools
 import pytest
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-
-
-def _realdata_dir() -> Path:
-    env = os.environ.get("BRAKE_CAMPAIGN_REALDATA")
-    return Path(env) if env else REPO_ROOT.parent / "shared" / "realdata"
+from brake_campaign.campaign.layout import default_dbc_path
+from brake_campaign.core.channel_map import ChannelMap, load_channel_map
+from helpers import CHROMIUM, CHROMIUM_ARGS, browser_unavailable, realdata_dir
 
 
 @pytest.fixture(scope="session")
@@ -21,7 +20,7 @@ def realdata() -> Path:
 
     Read from there, never copied. Skipped outside CI when absent; in CI its absence fails.
     """
-    path = _realdata_dir()
+    path = realdata_dir()
     if not path.is_dir():
         if os.environ.get("CI"):
             pytest.fail(f"real instrument files missing: {path}")
@@ -29,24 +28,25 @@ def realdata() -> Path:
     return path
 
 
+@pytest.fixture(scope="module")
+def mdf4_dir(realdata: Path) -> Path:
+    """The real MDF4 files (dSPACE, Vector, ETAS) under ``realdata/mdf4``."""
+    return realdata / "mdf4"
+
+
+@pytest.fixture(scope="module")
+def default_map() -> ChannelMap:
+    """The channel map shipped with the package (``data_schema/channel_maps/default.toml``)."""
+    return load_channel_map("default")
+
+
+@pytest.fixture(scope="module")
+def spec_db() -> cantools.database.Database:
+    """The testing vehicle's DBC as shipped in ``data_schema/vehicle.dbc``."""
+    return cantools.database.load_file(default_dbc_path())
+
+
 # ---- headless Chromium (Debian's package, driven by Playwright) for the report tests
-
-CHROMIUM = Path("/usr/bin/chromium")
-ARTIFACTS = REPO_ROOT / "artifacts"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                 "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync"]
-
-TOP_LEVEL_RENDERED = """() => Array.from(document.querySelectorAll('.plotly-graph-div'))
-    .filter(d => !d.closest('details.run') && d.querySelector('svg.main-svg'))
-    .filter(d => { const r = d.getBoundingClientRect(); return r.width > 50 && r.height > 50; })
-    .length"""
-
-
-def browser_unavailable(reason: str) -> None:
-    if os.environ.get("CI"):
-        pytest.fail(f"{reason}; CI must install it (apt-get install -y chromium)")
-    pytest.skip(reason)
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ import pytest
 
 from brake_campaign import open_warehouse
 from brake_campaign.cli import main
-from conftest import ARTIFACTS, TOP_LEVEL_RENDERED
+from helpers import ARTIFACTS, TOP_LEVEL_RENDERED
 
 
 @pytest.fixture(scope="module")

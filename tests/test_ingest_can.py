@@ -11,8 +11,7 @@ import cantools
 import numpy as np
 import pytest
 
-from brake_campaign.core.channel_map import ChannelMap, load_channel_map
-from brake_campaign.core.resources import resource_dir
+from brake_campaign.core.channel_map import ChannelMap
 from brake_campaign.errors import InputFileError, MissingChannelError, SignalError
 from brake_campaign.ingest.can.asc import parse_asc_date, read_asc_frames
 from brake_campaign.ingest.can.blf import read_blf_frames
@@ -31,7 +30,6 @@ from brake_campaign.synthetic.writers.can_asc import frames_from_canonical, writ
 from brake_campaign.synthetic.writers.can_blf import write_blf
 from brake_campaign.synthetic.writers.can_mdf4 import write_mdf4_bus_log
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
 START = datetime(2026, 6, 3, 9, 14, 2, 125000, tzinfo=UTC)
 SPEC_MESSAGES = ("ABS_WheelSpeeds", "CDC_DamperCurrents")
 
@@ -61,17 +59,6 @@ SIG_VALTYPE_ 103 F64 : 2;
 '''
 
 
-def spec_dbc_path() -> Path:
-    """The campaign-folder spec DBC as shipped in ``data_schema/`` (else the spec's copy)."""
-    shipped = resource_dir("data_schema") / "vehicle.dbc"
-    return shipped if shipped.is_file() else REPO_ROOT.parent / "shared" / "spec" / "vehicle.dbc"
-
-
-@pytest.fixture(scope="module")
-def spec_db():
-    return cantools.database.load_file(spec_dbc_path())
-
-
 @pytest.fixture(scope="module")
 def j1939_db(realdata):
     return cantools.database.load_file(realdata / "can" / "CSS-Electronics-SAE-J1939-DEMO.dbc")
@@ -80,11 +67,6 @@ def j1939_db(realdata):
 @pytest.fixture(scope="module")
 def mixed_db():
     return cantools.database.load_string(MIXED_DBC, database_format="dbc")
-
-
-@pytest.fixture(scope="module")
-def default_map():
-    return load_channel_map("default")
 
 
 def _random_frames(rng, n, *, ids=(0x1A0, 0x2C0, 0x123), extended=False, dlc=8, t0=0.0):

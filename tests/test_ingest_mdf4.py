@@ -37,11 +37,6 @@ def sha256(path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-@pytest.fixture(scope="module")
-def mdf4_dir(realdata):
-    return realdata / "mdf4"
-
-
 def test_mdf4_is_in_the_reader_table(tmp_path):
     assert READERS["mdf4"].resolve() is read_mdf4
     f = _write(tmp_path / "a.mf4", {"p_bmc": np.arange(10.0)})

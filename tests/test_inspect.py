@@ -22,11 +22,6 @@ from brake_campaign.ingest.inspection import (
 from brake_campaign.synthetic.writers.mdf4 import write_mdf4
 
 
-@pytest.fixture(scope="module")
-def mdf4_dir(realdata):
-    return realdata / "mdf4"
-
-
 def summary(report: InspectionReport) -> list[tuple[str, int, int, float | None]]:
     """(name, group, samples, raster in ms rounded) of every row."""
     return [(r.name, r.group, r.samples, None if r.raster_s is None else round(r.raster_s * 1e3, 3))

@@ -14,14 +14,13 @@ import pytest
 from brake_campaign import open_warehouse
 from brake_campaign.cli import main
 from brake_campaign.nightly.batch import run_nightly
+from helpers import REPO_ROOT
 from nightly_helpers import (
     copy_root,
     example_root,
     make_bad_campaign,
     raw_hashes,
 )
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 def _done(result, campaign_id=None):
@@ -48,7 +47,7 @@ def two_campaigns(tmp_path_factory):
 def no_report(tmp_path_factory):
     """A pipeline without the report step (the report has tests of its own; it is slow)."""
     path = tmp_path_factory.mktemp("pipeline") / "nightly.toml"
-    text = (REPO / "pipelines" / "nightly.toml").read_text(encoding="utf-8")
+    text = (REPO_ROOT / "pipelines" / "nightly.toml").read_text(encoding="utf-8")
     path.write_text(text.replace('steps = ["ingest", "process", "stats", "report"]',
                                  'steps = ["ingest", "process", "stats"]'), encoding="utf-8")
     return path

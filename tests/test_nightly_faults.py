@@ -19,9 +19,6 @@ from brake_campaign.nightly.failpoints import ENV
 from brake_campaign.nightly.lock import WarehouseLock, WarehouseLockedError
 from nightly_helpers import assert_same_warehouse, example_root, raw_hashes
 
-REPO = Path(__file__).resolve().parents[1]
-
-
 _RUNNER = """import sys
 from brake_campaign.nightly.batch import run_nightly
 sys.exit(run_nightly(sys.argv[1], sys.argv[2], jobs=2, checkpoint_s=0.0).exit_status)"""

@@ -6,7 +6,7 @@ import duckdb
 
 from brake_campaign.pipeline.campaign import run_campaign
 from brake_campaign.synthetic.example_campaign import write_example_campaign
-from conftest import REPO_ROOT
+from helpers import REPO_ROOT
 
 README = (REPO_ROOT / "README.md").read_text(encoding="utf-8")
 

@@ -16,7 +16,7 @@ import shutil
 import pytest
 
 from brake_campaign.report import build_campaign_report
-from conftest import ARTIFACTS, CHROMIUM, TOP_LEVEL_RENDERED, browser_unavailable
+from helpers import ARTIFACTS, CHROMIUM, TOP_LEVEL_RENDERED, browser_unavailable
 from report_fakes import write_fake_campaign
 
 pytestmark = pytest.mark.browser

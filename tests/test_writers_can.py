@@ -4,21 +4,17 @@ simulator's frames from canonical signals."""
 from __future__ import annotations
 
 from datetime import UTC, datetime
-from pathlib import Path
 
 import can
 import cantools
 import numpy as np
 import pytest
 
-from brake_campaign.core.channel_map import load_channel_map
-from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import ConfigError, SignalError
 from brake_campaign.ingest.can.asc import read_asc_frames
 from brake_campaign.ingest.can.frames import CanFrames, decode, decode_payload, encode
 from brake_campaign.synthetic.writers.can_asc import asc_date, frames_from_canonical, write_asc
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
 START = datetime(2026, 6, 3, 9, 14, 2, 125000, tzinfo=UTC)
 WHEELS = ("fl", "fr", "rl", "rr")
 
@@ -38,18 +34,6 @@ BO_ 104 Short: 3 X
  SG_ Nib : 3|4@0+ (1,0) [0|15] "" X
 SIG_VALTYPE_ 100 Flt : 1;
 '''
-
-
-@pytest.fixture(scope="module")
-def spec_db():
-    shipped = resource_dir("data_schema") / "vehicle.dbc"
-    path = shipped if shipped.is_file() else REPO_ROOT.parent / "shared" / "spec" / "vehicle.dbc"
-    return cantools.database.load_file(path)
-
-
-@pytest.fixture(scope="module")
-def default_map():
-    return load_channel_map("default")
 
 
 def _random_frames(rng, n):

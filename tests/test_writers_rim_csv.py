@@ -7,7 +7,6 @@ from datetime import UTC, datetime, timedelta, timezone
 import numpy as np
 import pytest
 
-from brake_campaign.core.channel_map import load_channel_map
 from brake_campaign.errors import ConfigError, SignalError
 from brake_campaign.ingest.rim_csv import header as rim_header
 from brake_campaign.ingest.rim_csv import reader
@@ -34,11 +33,6 @@ SPEC_EXAMPLE = (
     "s;N;N;N;Nm;Nm;Nm;deg;V\n"
     "0,0000;-12,3;4,1;4712,9;0,8;3,2;-1,1;0,0;0,21\n"
 )
-
-
-@pytest.fixture(scope="module")
-def cmap():
-    return load_channel_map("default")
 
 
 def spec_columns():
@@ -82,7 +76,7 @@ def test_formatting_matches_printf_rounding():
         assert len(mismatch) <= 2, mismatch[:5]
 
 
-def test_round_trip_through_the_reader(tmp_path, cmap):
+def test_round_trip_through_the_reader(tmp_path, default_map):
     n = 50_000
     rng = np.random.default_rng(7)
     t = np.arange(n) / 2500.0
@@ -99,10 +93,10 @@ def test_round_trip_through_the_reader(tmp_path, cmap):
     }
     canonical["fz_rim_fl_n"][100:140] = np.nan
     start = datetime(2026, 6, 3, 11, 14, 2, 125000, tzinfo=timezone(timedelta(hours=2)))
-    path = write_rim_from_canonical(tmp_path / "rim.csv", t, canonical, cmap,
+    path = write_rim_from_canonical(tmp_path / "rim.csv", t, canonical, default_map,
                                     start_time_utc=start, sample_rate_hz=2500.0,
                                     device="RoaDyn S625 SN 0815", position="FL")
-    rec = read_rim_csv(path, cmap, run_id="r001")
+    rec = read_rim_csv(path, default_map, run_id="r001")
     assert rec.start_time_utc == START
     assert rec.metadata["device"] == "RoaDyn S625 SN 0815"
     np.testing.assert_allclose(rec["fz_rim_fl_n"].time_s, t, atol=1e-12)
@@ -119,26 +113,26 @@ def test_round_trip_through_the_reader(tmp_path, cmap):
     assert len(rec.warnings) == 1 and "40 NaN sample(s) in 1 burst(s)" in rec.warnings[0]
 
 
-def test_columns_follow_the_channel_map_order(tmp_path, cmap):
+def test_columns_follow_the_channel_map_order(tmp_path, default_map):
     t = np.arange(3) / 2500.0
-    canonical = {m.canonical: np.zeros(3) for m in cmap.for_instrument("rim").values()}
+    canonical = {m.canonical: np.zeros(3) for m in default_map.for_instrument("rim").values()}
     path = write_rim_from_canonical(tmp_path / "rim.csv", t, dict(reversed(canonical.items())),
-                                    cmap, start_time_utc=START, sample_rate_hz=2500.0)
+                                    default_map, start_time_utc=START, sample_rate_hz=2500.0)
     lines = path.read_text().splitlines()
     assert lines[5] == "Time;Fx;Fy;Fz;Mx;My;Mz;Angle;Sync"
     assert lines[6] == "s;N;N;N;Nm;Nm;Nm;deg;V"
 
 
-def test_missing_canonical_channel(tmp_path, cmap):
-    canonical = {m.canonical: np.zeros(3) for m in cmap.for_instrument("rim").values()}
+def test_missing_canonical_channel(tmp_path, default_map):
+    canonical = {m.canonical: np.zeros(3) for m in default_map.for_instrument("rim").values()}
     del canonical["sync_rim_v"]
     with pytest.raises(SignalError, match=r"rim\.csv \(channel sync_rim_v\): canonical "
                                           r"channel\(s\) missing"):
-        write_rim_from_canonical(tmp_path / "rim.csv", np.arange(3) / 2500.0, canonical, cmap,
-                                 start_time_utc=START, sample_rate_hz=2500.0)
+        write_rim_from_canonical(tmp_path / "rim.csv", np.arange(3) / 2500.0, canonical,
+                                 default_map, start_time_utc=START, sample_rate_hz=2500.0)
 
 
-def test_non_integer_sample_rate_is_written_with_a_decimal_comma(tmp_path, cmap):
+def test_non_integer_sample_rate_is_written_with_a_decimal_comma(tmp_path, default_map):
     data = format_rim_csv([0.0], spec_columns(), UNITS, start_time_utc=START,
                           sample_rate_hz=2499.5)
     assert b"# SampleRate_Hz: 2499,5\n" in data
