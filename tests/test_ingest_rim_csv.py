@@ -442,8 +442,6 @@ def test_inspector_reports_a_broken_time_base_as_a_note(tmp_path):
 def test_inspect_file_detects_the_format(tmp_path):
     from brake_campaign.ingest import inspection as inspect
 
-    if "rim_csv" not in inspect.INSPECTORS:  # pragma: no cover - registry not wired yet
-        pytest.skip("rim_csv not registered in brake_campaign.ingest.inspection")
     path = rim_file(tmp_path)
     assert inspect.detect_format(path) == "rim_csv"
     assert inspect.inspect_file(path).format == "rim_csv"

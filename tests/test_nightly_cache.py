@@ -5,6 +5,7 @@ from __future__ import annotations
 import datetime as dt
 import math
 import os
+import signal
 
 import numpy as np
 import pandas as pd
@@ -101,12 +102,20 @@ def test_failpoint_specs(monkeypatch, spec, expected):
     assert failpoints._spec() == expected
 
 
-def test_a_failpoint_not_asked_for_does_nothing(monkeypatch):
+def test_a_failpoint_fires_only_where_and_when_asked_for(monkeypatch):
+    kills: list[tuple[int, int]] = []
+    monkeypatch.setattr(failpoints.os, "kill", lambda pid, sig: kills.append((pid, sig)))
+    monkeypatch.setattr(failpoints, "_counts", {})
     monkeypatch.setenv(failpoints.ENV, "index:2")
-    failpoints.failpoint("run-result")
+    failpoints.failpoint("run-result")  # another point
     failpoints.failpoint("index")  # the first pass of two
+    assert kills == []
+    failpoints.failpoint("index")  # the second
+    assert kills == [(os.getpid(), signal.SIGKILL)]
+    failpoints.failpoint("index")  # the third: it fires once
     monkeypatch.delenv(failpoints.ENV)
-    failpoints.failpoint("index")
+    failpoints.failpoint("index")  # unset: nothing
+    assert kills == [(os.getpid(), signal.SIGKILL)]
 
 
 def test_the_ingest_code_version_covers_every_module_the_ingest_path_loads():

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
+import distributed
 import pytest
 
 from brake_campaign.nightly.batch import run_nightly
 from brake_campaign.nightly.executor import DaskExecutor, SchedulerError
 from nightly_helpers import assert_same_warehouse, example_root
-
-distributed = pytest.importorskip("distributed")
 
 
 @pytest.fixture(scope="module")
