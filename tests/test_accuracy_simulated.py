@@ -13,6 +13,8 @@ from brake_campaign.process.rim_transfer import DEFAULT_MODEL
 from brake_campaign.synthetic.accuracy import compare_with_truth
 from brake_campaign.synthetic.physical.campaign import simulate_campaign
 
+pytestmark = pytest.mark.slow  # every test needs the simulated campaign processed
+
 
 def _compare(out, *, n_runs, write_frf):
     truth = simulate_campaign(out / "campaigns", n_runs=n_runs, seed=11, bad_run_share=0.0,

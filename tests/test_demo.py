@@ -6,6 +6,8 @@ from brake_campaign import open_warehouse
 from brake_campaign.cli import main
 from helpers import ARTIFACTS, TOP_LEVEL_RENDERED
 
+pytestmark = pytest.mark.slow  # every test needs the demo run
+
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):

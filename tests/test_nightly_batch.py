@@ -73,6 +73,7 @@ def night(first_night, tmp_path, no_report):
     return tmp_path / "root", tmp_path / "wh", again
 
 
+@pytest.mark.slow
 def test_first_night_does_every_run_and_writes_every_table(first_night):
     base, result = first_night
     assert result.exit_status == 0
@@ -88,6 +89,7 @@ def test_first_night_does_every_run_and_writes_every_table(first_night):
     assert set(log["status"]) == {"ok"} and (log["duration_s"] > 0).all()
 
 
+@pytest.mark.slow
 def test_second_night_with_nothing_new_writes_nothing(night):
     root, wh, again = night
     before = _files(wh)
@@ -100,6 +102,7 @@ def test_second_night_with_nothing_new_writes_nothing(night):
     assert all(set(c.steps.values()) == {"unchanged", "off"} for c in result.campaigns)
 
 
+@pytest.mark.slow
 def test_a_touched_file_is_hashed_again_but_not_redone(night):
     root, wh, again = night
     path = root / "camp_a" / "runs" / "r002" / "rim.csv"
@@ -110,6 +113,7 @@ def test_a_touched_file_is_hashed_again_but_not_redone(night):
     assert _done(again) == []
 
 
+@pytest.mark.slow
 def test_a_changed_input_file_redoes_exactly_that_run(night, tmp_path):
     root, wh, again = night
     other = example_root(tmp_path / "other", n_runs=2, seed=99, campaign_id="camp_a")
@@ -129,6 +133,7 @@ def test_a_changed_input_file_redoes_exactly_that_run(night, tmp_path):
     assert row["can_sha256"] == sha256_file(target)
 
 
+@pytest.mark.slow
 def test_a_changed_campaign_toml_redoes_that_campaign_only(night):
     root, wh, again = night
     toml = root / "camp_b" / "campaign.toml"
@@ -140,6 +145,7 @@ def test_a_changed_campaign_toml_redoes_that_campaign_only(night):
     assert _done(result, "camp_a") == []
 
 
+@pytest.mark.slow
 def test_a_changed_stats_option_redoes_the_stats_but_no_run(night):
     root, wh, again = night
     (root / "camp_a" / "pipeline.toml").write_text(
@@ -155,6 +161,7 @@ def test_a_changed_stats_option_redoes_the_stats_but_no_run(night):
     assert set(comparisons["response"]) == {"braking_distance_m"}
 
 
+@pytest.mark.slow
 def test_a_changed_per_run_step_redoes_the_runs(night):
     root, wh, again = night
     (root / "camp_b" / "pipeline.toml").write_text('steps = ["ingest"]\n', encoding="utf-8")
@@ -169,6 +176,7 @@ def test_a_changed_per_run_step_redoes_the_runs(night):
     assert {c.campaign_id: c.steps["stats"] for c in result.campaigns}["camp_b"] == "off"
 
 
+@pytest.mark.slow
 def test_a_removed_run_leaves_no_data_behind(night):
     root, wh, again = night
     shutil.rmtree(root / "camp_a" / "runs" / "r004")
@@ -184,6 +192,7 @@ def test_a_removed_run_leaves_no_data_behind(night):
         "part-0.parquet").exists()
 
 
+@pytest.mark.slow
 def test_duckdb_reads_the_warehouse_as_hive_partitioned_parquet(first_night):
     base, _ = first_night
     wh = (base / "wh").as_posix()
@@ -221,6 +230,7 @@ def bad_night(tmp_path_factory):
     return base, bad, before, code
 
 
+@pytest.mark.slow
 def test_bad_runs_are_quarantined_with_their_reason_and_the_rest_is_done(bad_night, capsys):
     base, bad, before, code = bad_night
     assert code == 1
@@ -250,6 +260,7 @@ def test_bad_runs_are_quarantined_with_their_reason_and_the_rest_is_done(bad_nig
     assert '<script>alert("x")</script>' not in html
 
 
+@pytest.mark.slow
 def test_every_failed_run_is_named_on_the_console(bad_night, capsys):
     base, bad, before, _ = bad_night
     code = main(["nightly", str(base / "root"), "--warehouse", str(base / "wh"), "--jobs", "1"])
@@ -261,6 +272,7 @@ def test_every_failed_run_is_named_on_the_console(bad_night, capsys):
     assert raw_hashes(base / "root") == before
 
 
+@pytest.mark.slow
 def test_a_fixed_quarantined_run_is_retried(bad_night, tmp_path):
     base, _, _, _ = bad_night
     shutil.copytree(base, tmp_path / "copy")
@@ -280,6 +292,7 @@ def test_a_fixed_quarantined_run_is_retried(bad_night, tmp_path):
     assert (wh / "reports" / "index.html").is_file()
 
 
+@pytest.mark.slow
 def test_a_campaign_gone_from_the_root_is_kept_in_the_warehouse(night, tmp_path):
     root, wh, again = night
     shutil.move(root / "camp_b", tmp_path / "elsewhere")
@@ -289,6 +302,7 @@ def test_a_campaign_gone_from_the_root_is_kept_in_the_warehouse(night, tmp_path)
     assert open_warehouse(wh).campaigns == ["camp_a", "camp_b"]
 
 
+@pytest.mark.slow
 def test_the_summary_names_every_failed_run_with_its_reason(bad_night):
     base, bad, _, _ = bad_night
     summaries = sorted((base / "wh" / "_nightly" / "summaries").glob("*.json"))
@@ -301,6 +315,7 @@ def test_the_summary_names_every_failed_run_with_its_reason(bad_night):
     assert first["campaigns"][0]["steps"]["tables"] == "done"
 
 
+@pytest.mark.slow
 def test_a_changed_process_option_redoes_exactly_that_campaigns_runs(night):
     root, wh, again = night
     (root / "camp_a" / "pipeline.toml").write_text("[process]\nk_bound_fraction = 0.05\n",

@@ -17,6 +17,7 @@ def cluster():
         yield c
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_fills_the_warehouse_as_the_local_pool_does(cluster, tmp_path):
     root = example_root(tmp_path / "root", n_runs=4, seed=31, campaign_id="camp_a")
     rim = root / "camp_a" / "runs" / "r004" / "rim.csv"

@@ -52,6 +52,7 @@ def campaigns(tmp_path_factory):
     return root, base / "clean"
 
 
+@pytest.mark.slow
 def test_nightlies_killed_one_after_the_other_are_completed_by_the_next(campaigns, tmp_path):
     """Each kill lands in a nightly that resumes the work of the one killed before it."""
     root, clean = campaigns
@@ -105,6 +106,7 @@ def test_a_nightly_killed_after_a_delay_is_completed_by_the_next(campaigns, tmp_
     assert_same_warehouse(clean, wh)
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_fails_only_its_run(campaigns, tmp_path):
     root, clean = campaigns
     proc = _nightly_process(root, tmp_path / "wh", "worker:r002", cli=True)
@@ -127,6 +129,7 @@ def _states(wh: Path) -> list[dict]:
     return pd.read_parquet(wh / "nightly_state").to_dict("records")
 
 
+@pytest.mark.slow
 def test_two_nightlies_at_once_and_a_stale_lock(campaigns, tmp_path, capsys):
     root, clean = campaigns
     wh = tmp_path / "wh"

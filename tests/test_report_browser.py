@@ -33,6 +33,7 @@ def report(tmp_path_factory):
     return info, fake
 
 
+@pytest.mark.slow
 def test_report_renders_in_chromium(page, report):
     info, fake = report
     page.goto(info.path.as_uri(), wait_until="load")
@@ -68,6 +69,7 @@ def test_report_renders_in_chromium(page, report):
     assert page.problems == []
 
 
+@pytest.mark.slow
 def test_open_all_draws_every_run_and_the_failed_run_says_why(page, report):
     info, fake = report
     page.goto(info.path.as_uri(), wait_until="load")
@@ -82,6 +84,7 @@ def test_open_all_draws_every_run_and_the_failed_run_says_why(page, report):
     assert page.problems == []
 
 
+@pytest.mark.slow
 def test_index_opens_without_errors(page, report, tmp_path):
     from brake_campaign.report import build_index
 

@@ -17,6 +17,8 @@ from brake_campaign.synthetic.stats_calibration import (
     summarise_calibration,
 )
 
+pytestmark = pytest.mark.slow  # a few hundred campaigns per check
+
 N_REPS = 200
 
 
