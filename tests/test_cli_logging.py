@@ -46,6 +46,7 @@ def test_default_output_has_no_log_lines_and_quiet_no_progress(campaign, tmp_pat
     assert "2 of 2 runs ingested" in captured.out and "note:" not in captured.out
 
 
+@pytest.mark.slow
 def test_a_nightly_keeps_its_own_log_in_the_warehouse(tmp_path, capsys):
     root = example_root(tmp_path / "root", n_runs=2, seed=3)
     rim = next(root.glob("*/runs/r002/rim.csv"))
