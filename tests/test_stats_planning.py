@@ -23,6 +23,22 @@ def test_runs_needed_matches_the_textbook_value():
         runs_needed(0.0, 0.5)
 
 
+@pytest.mark.parametrize("effect", [2.0, 3.5, 5.0, 5.8, 8.0])
+def test_runs_needed_is_the_smallest_n_that_reaches_the_power(effect):
+    # large differences against the scatter (a 1 m effect at 0.17 m scatter is 5.8 sd) once
+    # made the root finder give up with NaN; the answer is where the power first reaches 80 %
+    n = runs_needed(effect * 0.17, 0.17)
+    power = TTestIndPower().power
+    assert power(effect_size=effect, nobs1=n, alpha=0.05, ratio=1.0) >= 0.8
+    if n > 2:
+        assert power(effect_size=effect, nobs1=n - 1, alpha=0.05, ratio=1.0) < 0.8
+
+
+def test_runs_needed_for_a_difference_of_many_sd_is_two():
+    assert runs_needed(20 * 0.17, 0.17) == 2
+    assert runs_needed(-50.0, 1.0, power=0.99) == 2
+
+
 def test_power_of_a_two_group_contrast_equals_statsmodels():
     n, sd, diff = 10, 0.6, 0.5
     se = sd * np.sqrt(2 / n)

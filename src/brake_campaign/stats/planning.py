@@ -53,9 +53,23 @@ def runs_needed(
             "runs needed undefined", expected="a non-zero difference and a positive scatter",
             found=f"difference {difference!r}, residual sd {residual_sd!r}",
         ))
-    n = TTestIndPower().solve_power(effect_size=abs(difference) / residual_sd, alpha=alpha,
-                                    power=power, ratio=1.0, alternative="two-sided")
-    return max(2, math.ceil(float(np.asarray(n)) - 1e-9))
+    analysis = TTestIndPower()
+    effect = abs(difference) / residual_sd
+    # a difference of many standard deviations: two runs already reach the power, and the
+    # root finder, which searches above that, would give up with NaN. Far beyond (more than
+    # about 10 sd) the noncentral t's tail itself underflows to NaN: the power is then 1.
+    at_two = analysis.power(effect_size=effect, nobs1=2, alpha=alpha, ratio=1.0,
+                            alternative="two-sided")
+    if not math.isfinite(at_two) or at_two >= power:
+        return 2
+    n = float(np.asarray(analysis.solve_power(effect_size=effect, alpha=alpha, power=power,
+                                              ratio=1.0, alternative="two-sided")))
+    if not math.isfinite(n):
+        raise StatisticsError(describe(
+            "runs needed could not be solved for", expected="a finite number of runs",
+            found=f"difference {difference!r}, residual sd {residual_sd!r}, power {power!r}",
+        ))
+    return max(2, math.ceil(n - 1e-9))
 
 
 def power_of_contrast(difference: float, se: float, df: float, *, alpha: float = 0.05) -> float:
