@@ -1,5 +1,6 @@
 """The ``brake-campaign`` command line: a thin dispatcher over one module per subcommand
-(``brake_campaign.cli.<command>``, each with ``add_arguments`` and ``run``)."""
+(``brake_campaign.cli.<command>``, each with ``HELP``, ``EXIT_STATUS``, ``add_arguments`` and
+``run``)."""
 
 from __future__ import annotations
 
@@ -23,8 +24,43 @@ COMMANDS: dict[str, str] = {
     "demo": "simulate a campaign and run the whole pipeline on it, down to the HTML report",
 }
 
+#: exit statuses every command shares (each module's ``EXIT_STATUS`` adds its own)
+COMMON_EXIT_STATUS: dict[int, str] = {
+    2: "a usage error, or an error that names the file and the problem "
+       "(any brake_campaign.errors.BrakeCampaignError)",
+    130: "interrupted (Ctrl-C)",
+}
+
+
+def exit_statuses(module: object) -> dict[int, str]:
+    """Exit status -> meaning for one command module, its own and the shared ones.
+
+    Parameters
+    ----------
+    module : module
+        A ``brake_campaign.cli.<command>`` module with an ``EXIT_STATUS`` dict.
+
+    Returns
+    -------
+    dict of int to str
+        In increasing order of status; the module's own meaning wins where both give one.
+    """
+    merged = {**COMMON_EXIT_STATUS, **getattr(module, "EXIT_STATUS", {})}
+    return dict(sorted(merged.items()))
+
+
+def _epilog(module: object) -> str:
+    return "Exit status: " + "; ".join(f"{k} {v}" for k, v in exit_statuses(module).items()) + "."
+
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``brake-campaign`` parser with one subparser per entry of :data:`COMMANDS`.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Each subparser's defaults carry ``_module``, the module whose ``run`` does the work.
+    """
     parser = argparse.ArgumentParser(
         prog="brake-campaign",
         description="Analysis pipeline for ABS full-braking test campaigns.",
@@ -33,13 +69,26 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, help_text in COMMANDS.items():
         module = importlib.import_module(f"brake_campaign.cli.{name.replace('-', '_')}")
-        p = sub.add_parser(name, help=help_text, description=getattr(module, "HELP", help_text))
+        p = sub.add_parser(name, help=help_text, description=getattr(module, "HELP", help_text),
+                           epilog=_epilog(module))
         module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``brake-campaign`` command.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status (see each command's ``EXIT_STATUS`` and :data:`COMMON_EXIT_STATUS`).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -16,6 +16,11 @@ HELP = (
     "the campaign, its ground truth, the warehouse and the report are."
 )
 
+EXIT_STATUS = {
+    0: "everything written (deliberately bad runs are listed, not failures of the command)",
+    2: "the folder cannot be written",
+}
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("out_dir", type=Path, metavar="DIR", help="folder for everything written")

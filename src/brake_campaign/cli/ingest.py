@@ -12,6 +12,13 @@ HELP = (
     "ingest log. Bad runs are recorded with their reason; the others go on."
 )
 
+EXIT_STATUS = {
+    0: "every run ingested",
+    1: "some runs failed (each is named with its reason); the others are in the warehouse",
+    2: "the campaign folder cannot be read (campaign.toml, run sheet) or the warehouse is "
+       "unwritable: nothing was ingested",
+}
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_common_arguments(parser)

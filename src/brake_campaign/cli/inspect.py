@@ -11,6 +11,11 @@ HELP = ("List the channels of an instrument file (MDF 4 ...): names, units, rast
         "sample counts, channel groups and comments. The format is detected from the file's "
         "first bytes or its extension.")
 
+EXIT_STATUS = {
+    0: "the report was printed",
+    2: "the file is missing, unreadable, of an unknown format or not what its format says",
+}
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", type=Path, help="the file to inspect")

@@ -16,10 +16,14 @@ campaign's config, or the code or options of a step changed), rebuild the tables
 changed campaign, redo its statistics and report, and write the index page. A failing run
 is quarantined with its reason and retried only once its inputs change; the others go on.
 The runs run on a local process pool (--jobs) or on a Dask cluster (--scheduler). A progress
-bar on a terminal, plain lines otherwise; a JSON summary in DIR/_nightly/. Exit status: 0
-every run processed, 1 some runs (or a campaign, or a step) failed and the others are done,
-2 nothing could run (the warehouse is locked or unwritable, the pipeline file is invalid,
-no campaign below ROOT)."""
+bar on a terminal, plain lines otherwise; a JSON summary in DIR/_nightly/."""
+
+EXIT_STATUS = {
+    0: "every run processed",
+    1: "some runs (or a campaign, or a step) failed; the others are done",
+    2: "nothing could run: the warehouse is locked by another nightly or unwritable, the "
+       "pipeline file is invalid, or there is no campaign below ROOT",
+}
 
 
 def _positive(text: str) -> int:

@@ -13,6 +13,13 @@ HELP = (
     "events and derived tables of the warehouse."
 )
 
+EXIT_STATUS = {
+    0: "every run ingested and processed",
+    1: "some runs failed (each is named with its reason); the others are in the warehouse",
+    2: "the campaign folder cannot be read (campaign.toml, run sheet) or the warehouse is "
+       "unwritable: nothing was processed",
+}
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_common_arguments(parser)

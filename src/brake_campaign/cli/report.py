@@ -12,6 +12,12 @@ and every run's signals (drawn when its details are opened). The file needs no n
 can be mailed or archived as it is. --config adds the campaign.toml's metadata, baseline and
 held-constant windows; --index also writes an index page listing the report."""
 
+EXIT_STATUS = {
+    0: "the report (and the index) written",
+    2: "the campaign is not in the warehouse, its tables cannot be read, or the file cannot "
+       "be written",
+}
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("campaign_id", metavar="CAMPAIGN_ID", help="the campaign to report")

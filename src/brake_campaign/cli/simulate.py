@@ -13,6 +13,12 @@ rim transfer function and runs/<run_id>/{autobox.mf4, rim.csv, can.asc}), with t
 truth beside it in OUT/_truth/<campaign_id>/ (runs.parquet, signals/<run_id>.parquet), where
 the pipeline does not look. The same seed gives byte-identical files."""
 
+EXIT_STATUS = {
+    0: "the campaign and its truth written",
+    2: "an invalid option (unknown strategy, --runs below 1) or a campaign of the same id "
+       "exists (use --overwrite)",
+}
+
 
 def _strategies(text: str) -> tuple[str, ...]:
     names = tuple(s.strip() for s in text.split(",") if s.strip())

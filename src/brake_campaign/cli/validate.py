@@ -7,8 +7,12 @@ import argparse
 HELP = """Check a campaign folder against the campaign-folder contract without writing anything:
 campaign.toml, runsheet.csv, weather.csv, the channel map, the DBC, the rim transfer function,
 the run folders and the start of every run file (--deep: read every run file in full).
-Lists every problem found. Exit status: 0 when there is no error (warnings are listed but
-pass unless --strict), 1 when there are errors."""
+Lists every problem found."""
+
+EXIT_STATUS = {
+    0: "no error (warnings are listed but pass unless --strict)",
+    1: "errors found (or warnings, with --strict)",
+}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
