@@ -45,6 +45,7 @@ root_doc = "index"
 templates_path = ["_templates"]
 exclude_patterns = ["_build", "examples/README.rst", "**/_gallery_data"]
 default_role = "code"
+smartquotes = False             # "--deep" stays two hyphens
 nitpicky = False
 
 # -- autodoc / autosummary / numpydoc (after pvlib and MNE) -------------------------------------
@@ -103,7 +104,7 @@ html_theme_options = {
     "footer_start": ["copyright"],
     "footer_end": [],
 }
-html_sidebars = {"**": ["sidebar-nav-bs"]}
+html_sidebars = {"**": [], "cli/*": ["sidebar-nav-bs"], "auto_examples/*": ["sidebar-nav-bs"]}
 html_show_sourcelink = False
 
 

@@ -39,7 +39,25 @@ TABLES = ("signals", "derived", "runs", "events", "ingest_log")
 
 
 def check_id(value: str, what: str) -> str:
-    """Return ``value`` if it is a safe campaign or run id, else raise naming it."""
+    """Return ``value`` if it is a safe campaign or run id, else raise naming it.
+
+    Parameters
+    ----------
+    value : str
+        The id: ``[A-Za-z0-9][A-Za-z0-9_.-]{0,63}`` without ``..`` (it becomes a folder name).
+    what : str
+        What the id is (``"run id"``, ``"campaign id"``), for the message.
+
+    Returns
+    -------
+    str
+        ``value`` unchanged.
+
+    Raises
+    ------
+    WarehouseError
+        ``value`` is not a string or not a safe id.
+    """
     if not isinstance(value, str) or not _ID_RE.match(value) or ".." in value:
         raise WarehouseError(
             describe(f"{what} {value!r} is not a valid id",
@@ -131,7 +149,23 @@ def _to_arrow(series: pd.Series, typ: pa.DataType, name: str) -> pa.Array:
 
 
 class WarehouseWriter:
-    """Writes one warehouse's tables; every write atomic."""
+    """Writes one warehouse's tables; every write atomic.
+
+    Each file goes to a temporary name in its target folder and is renamed into place, so a
+    reader, or a process killed half-way, never sees a partial file. The pipeline
+    (:func:`brake_campaign.pipeline.campaign.run_campaign`) and the nightly batch write
+    through it; readers use :class:`Warehouse`.
+
+    Parameters
+    ----------
+    root : path-like
+        The warehouse folder; created with its parents if absent.
+
+    Raises
+    ------
+    WarehouseError
+        The folder cannot be created or is not writable.
+    """
 
     def __init__(self, root: str | PathLike[str]):
         self.root = Path(root)
@@ -144,22 +178,88 @@ class WarehouseWriter:
             raise WarehouseError(describe("the warehouse folder is not writable", file=self.root))
 
     def signals_path(self, campaign_id: str, run_id: str) -> Path:
+        """Path of a run's signals file (``signals/campaign_id=<id>/run_id=<id>/part-0.parquet``).
+
+        Parameters
+        ----------
+        campaign_id, run_id : str
+            The campaign and the run; both must be safe ids (:func:`check_id`).
+
+        Returns
+        -------
+        Path
+            Below :attr:`root`; the file need not exist.
+        """
         return (self.root / "signals" / f"campaign_id={check_id(campaign_id, 'campaign id')}"
                 / f"run_id={check_id(run_id, 'run id')}" / "part-0.parquet")
 
     def write_signals(self, campaign_id: str, run_id: str, time_s: np.ndarray,
                       channels: Mapping[str, np.ndarray]) -> Path:
+        """Store a run's canonical channels on its grid, in the registry dtypes, with units.
+
+        Parameters
+        ----------
+        campaign_id, run_id : str
+            The campaign and the run.
+        time_s : numpy.ndarray
+            The run's grid [s since the Autobox recording start].
+        channels : mapping of str to numpy.ndarray
+            Canonical channel name -> values on ``time_s`` in the canonical unit.
+
+        Returns
+        -------
+        Path
+            The file written (replacing any earlier one atomically).
+
+        Raises
+        ------
+        WarehouseError
+            A channel's length differs from the time base.
+        """
         table = signals_table(time_s, channels)
         return atomic_write_parquet(table, self.signals_path(campaign_id, run_id),
                                     **parquet_options(table.schema))
 
     def derived_path(self, campaign_id: str, run_id: str) -> Path:
+        """Path of a run's derived-channels file (``derived/.../part-0.parquet``).
+
+        Parameters
+        ----------
+        campaign_id, run_id : str
+            The campaign and the run; both must be safe ids (:func:`check_id`).
+
+        Returns
+        -------
+        Path
+            Below :attr:`root`; the file need not exist.
+        """
         return (self.root / "derived" / f"campaign_id={check_id(campaign_id, 'campaign id')}"
                 / f"run_id={check_id(run_id, 'run id')}" / "part-0.parquet")
 
     def write_derived(self, campaign_id: str, run_id: str, frame: pd.DataFrame,
                       units: Mapping[str, str] | None = None) -> Path:
-        """Store processed channels (calibrated speed, slip, ...) of a run, float32, with units."""
+        """Store processed channels (calibrated speed, slip, ...) of a run, float32, with units.
+
+        Parameters
+        ----------
+        campaign_id, run_id : str
+            The campaign and the run.
+        frame : pandas.DataFrame
+            ``time_s`` [s since the Autobox recording start] (kept float64) and numeric
+            derived channels (floats stored as float32).
+        units : mapping of str to str, optional
+            Column -> unit, written to the field metadata (``""`` where absent).
+
+        Returns
+        -------
+        Path
+            The file written.
+
+        Raises
+        ------
+        WarehouseError
+            A column is not numeric.
+        """
         units = units or {}
         fields, arrays = [], []
         for name in frame.columns:
@@ -173,12 +273,39 @@ class WarehouseWriter:
                                     **parquet_options(table.schema))
 
     def remove_run_data(self, campaign_id: str, run_id: str) -> None:
-        """Drop a run's signals and derived channels (a run that fails must keep no stale data)."""
+        """Drop a run's signals and derived channels (a run that fails must keep no stale data).
+
+        Parameters
+        ----------
+        campaign_id, run_id : str
+            The campaign and the run; files that do not exist are no error.
+        """
         self.signals_path(campaign_id, run_id).unlink(missing_ok=True)
         self.derived_path(campaign_id, run_id).unlink(missing_ok=True)
 
     def write_table(self, table: str, campaign_id: str, frame: pd.DataFrame) -> Path:
-        """Replace a campaign's partition of ``runs`` or ``events`` with ``frame``."""
+        """Replace a campaign's partition of ``runs`` or ``events`` with ``frame``.
+
+        Parameters
+        ----------
+        table : {"runs", "events"}
+            The table. ``runs`` gets the registry's dtypes and units
+            (``data_schema/tables.toml``), registry columns absent from ``frame`` as nulls.
+        campaign_id : str
+            The campaign (the partition; not stored as a column).
+        frame : pandas.DataFrame
+            The campaign's rows.
+
+        Returns
+        -------
+        Path
+            ``<root>/<table>/campaign_id=<id>/part-0.parquet``.
+
+        Raises
+        ------
+        WarehouseError
+            Another table, an unsafe campaign id, or a column the registry dtype cannot hold.
+        """
         if table not in ("runs", "events"):
             raise WarehouseError(f"write_table writes runs or events, not {table!r}")
         arrow = table_from_frame(frame, table) if table == "runs" else _plain_table(frame)
@@ -187,7 +314,23 @@ class WarehouseWriter:
         return atomic_write_parquet(arrow, path, **parquet_options(arrow.schema))
 
     def append_log(self, campaign_id: str, rows: Iterable[Mapping[str, object]]) -> Path | None:
-        """Append attempt rows to ``ingest_log`` as a new part file (never rewrites old ones)."""
+        """Append attempt rows to ``ingest_log`` as a new part file (never rewrites old ones).
+
+        Parameters
+        ----------
+        campaign_id : str
+            The campaign (the partition).
+        rows : iterable of mapping
+            One mapping per run, step and attempt, with the ``ingest_log`` columns of
+            ``data_schema/tables.toml`` (``run_id``, ``time_utc``, ``step``, ``status``,
+            ``duration_s`` [s], ``error``, ``file``).
+
+        Returns
+        -------
+        Path or None
+            The part file written (``part-<UTC stamp>-<random>.parquet``); None when ``rows``
+            is empty.
+        """
         frame = pd.DataFrame(list(rows))
         if frame.empty:
             return None
@@ -212,13 +355,34 @@ def _plain_table(frame: pd.DataFrame) -> pa.Table:
 
 @dataclass
 class Warehouse:
-    """Read access for ad-hoc exploration. Every property reads the files afresh."""
+    """Read access to a warehouse for ad-hoc exploration in pandas.
+
+    Made by :func:`open_warehouse`. Every property and method reads the files afresh, so a
+    notebook sees what a nightly wrote since. Tables of every campaign come back with a
+    ``campaign_id`` column (the Hive partition); a run's signals and derived channels are
+    indexed by ``time_s`` [s since the Autobox recording start].
+
+    Attributes
+    ----------
+    root : Path
+        The warehouse folder.
+
+    See Also
+    --------
+    open_warehouse : open a warehouse folder, checking that it exists.
+
+    Examples
+    --------
+    >>> wh = open_warehouse("demo/warehouse")                    # doctest: +SKIP
+    >>> wh.runs.groupby("strategy")["braking_distance_corrected_m"].mean()  # doctest: +SKIP
+    >>> wh.signals("r001", ["speed_correvit_mps"]).plot()       # doctest: +SKIP
+    """
 
     root: Path
 
     @property
     def campaigns(self) -> list[str]:
-        """Campaign ids that have a runs table."""
+        """Campaign ids that have a runs table, sorted (list of str)."""
         base = self.root / "runs"
         if not base.is_dir():
             return []
@@ -243,18 +407,53 @@ class Warehouse:
 
     @property
     def runs(self) -> pd.DataFrame:
-        """One row per run of every campaign (run sheet, hashes, alignment, metrics, status)."""
+        """One row per run of every campaign (pandas.DataFrame).
+
+        The run sheet, the weather at the run start, file hashes, the rim's clock alignment,
+        every metric of the processing and the ingest, process and QC status; columns and
+        units as in ``data_schema/tables.toml``, with the unit in every name
+        (``braking_distance_corrected_m`` [m], ``mfdd_mps2`` [m/s^2]). Empty (a lone
+        ``campaign_id`` column) when the warehouse has no runs table.
+        """
         return self._read_partitioned("runs", None)
 
     def runs_of(self, campaign_id: str) -> pd.DataFrame:
+        """The runs table of one campaign.
+
+        Parameters
+        ----------
+        campaign_id : str
+            The campaign (one of :attr:`campaigns`).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per run, the columns of :attr:`runs`; empty when the campaign has no
+            runs table.
+        """
         return self._read_partitioned("runs", campaign_id)
 
     @property
     def events(self) -> pd.DataFrame:
+        """One row per detected event of every processed run (pandas.DataFrame).
+
+        Columns ``campaign_id``, ``run_id``, ``kind`` (reflector edges, pressure rise,
+        deceleration onset, first ABS release per wheel, standstill, ...: see
+        :data:`brake_campaign.process.columns.EVENT_KINDS`), ``time_s`` [s since the
+        Autobox recording start] and ``value``, whose unit depends on the kind (the edge
+        uncertainty [s] of a reflector edge, the braking distance [m] at standstill, ...).
+        """
         return self._read_partitioned("events", None)
 
     @property
     def ingest_log(self) -> pd.DataFrame:
+        """One row per run, pipeline step and attempt, of every campaign (pandas.DataFrame).
+
+        Columns ``campaign_id``, ``run_id``, ``time_utc`` (when the attempt ended),
+        ``step`` (``ingest``, ``process``, ...), ``status`` (``ok`` or ``failed``),
+        ``duration_s`` [s], ``error`` and ``file`` (relative to the campaign folder): every
+        attempt is kept, so a run retried by the nightly shows each try.
+        """
         return self._read_partitioned("ingest_log", None)
 
     def _run_file(self, table: str, run_id: str, campaign_id: str | None) -> Path:
@@ -286,25 +485,125 @@ class Warehouse:
                 campaign_id: str | None = None) -> pd.DataFrame:
         """A run's canonical channels on its 2 kHz grid, indexed by ``time_s``.
 
-        ``time_s`` is seconds since the Autobox recording start. ``campaign_id`` is needed only
-        where the same run id exists in several campaigns.
+        Parameters
+        ----------
+        run_id : str
+            The run.
+        channels : list of str, optional
+            Canonical channels to read (``data_schema/channels.toml``); default all the run
+            has. Reading only some is much faster: Parquet reads columns separately.
+        campaign_id : str, optional
+            Needed only where the same run id exists in several campaigns.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``time_s`` [s since the Autobox recording start]; one column per
+            channel in its canonical unit (the unit is in the name, e.g.
+            ``speed_correvit_mps`` [m/s], ``fz_rim_fl_n`` [N]; :meth:`units` gives them).
+
+        Raises
+        ------
+        WarehouseError
+            No such run, the run id exists in several campaigns, or a channel is not stored.
         """
         return self._read_run_table("signals", run_id, channels, campaign_id)
 
     def derived(self, run_id: str, channels: list[str] | None = None, *,
                 campaign_id: str | None = None) -> pd.DataFrame:
-        """A run's processed channels (calibrated speed, slip, p_ABS, contact-patch load, ...)."""
+        """A run's processed channels (calibrated speed, slip, p_ABS, contact-patch load, ...).
+
+        Parameters
+        ----------
+        run_id : str
+            The run; it must have been processed.
+        channels : list of str, optional
+            Derived channels to read (e.g. ``speed_calibrated_mps`` [m/s], ``slip_fl`` [1],
+            ``p_abs_fl`` [1]: +1 pressure build, 0 hold, -1 release, ``fz_contact_fl_n``
+            [N]); default all.
+        campaign_id : str, optional
+            Needed only where the same run id exists in several campaigns.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``time_s`` [s since the Autobox recording start], on the same grid as
+            :meth:`signals`; units in the field metadata (``units(run_id, table="derived")``).
+
+        Raises
+        ------
+        WarehouseError
+            No derived channels for this run, or a channel is not stored.
+        """
         return self._read_run_table("derived", run_id, channels, campaign_id)
 
     def units(self, run_id: str, *, campaign_id: str | None = None,
               table: str = "signals") -> dict[str, str]:
-        """Unit of every column of a run's ``signals`` or ``derived`` table (field metadata)."""
+        """Unit of every column of a run's ``signals`` or ``derived`` table (field metadata).
+
+        Parameters
+        ----------
+        run_id : str
+            The run.
+        campaign_id : str, optional
+            Needed only where the same run id exists in several campaigns.
+        table : {"signals", "derived"}
+            Which of the run's tables.
+
+        Returns
+        -------
+        dict of str to str
+            Column -> unit as stored in the Arrow field metadata (``"m/s"``, ``"N"``, ``"1"``
+            for a dimensionless number, ``""`` where none is stored).
+        """
         sch = pq.read_schema(self._run_file(table, run_id, campaign_id))
         return {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in sch}
 
 
 def open_warehouse(path: str | PathLike[str]) -> Warehouse:
-    """Open a warehouse folder for reading (``.runs``, ``.signals(run_id)``, ``.campaigns``)."""
+    """Open a warehouse folder for reading in pandas.
+
+    Parameters
+    ----------
+    path : path-like
+        The warehouse folder, as given to ``brake-campaign process --warehouse`` or
+        ``nightly --warehouse``.
+
+    Returns
+    -------
+    Warehouse
+        ``.campaigns``, ``.runs``, ``.runs_of(campaign_id)``, ``.events``, ``.ingest_log``,
+        ``.signals(run_id)``, ``.derived(run_id)``, ``.units(run_id)``; every one reads
+        the files afresh.
+
+    Raises
+    ------
+    WarehouseError
+        ``path`` is not a folder.
+
+    Examples
+    --------
+    A two-run example campaign, ingested and processed into a warehouse:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from brake_campaign.pipeline.campaign import run_campaign
+    >>> from brake_campaign.synthetic.example_campaign import write_example_campaign
+    >>> tmp = Path(tempfile.mkdtemp())
+    >>> folder, truth = write_example_campaign(tmp, n_runs=2, duration_s=8.0)
+    >>> _ = run_campaign(folder, tmp / "warehouse")
+
+    >>> wh = open_warehouse(tmp / "warehouse")
+    >>> wh.campaigns
+    ['example_campaign']
+    >>> wh.runs[["run_id", "strategy", "process_status"]]
+      run_id strategy process_status
+    0   r001     hard             ok
+    1   r002     soft             ok
+    >>> sig = wh.signals("r001", ["speed_correvit_mps"])
+    >>> sig.index.name, len(sig), wh.units("r001")["speed_correvit_mps"]
+    ('time_s', 16000, 'm/s')
+    """
     root = Path(path)
     if not root.is_dir():
         raise WarehouseError(describe("no such warehouse folder", file=root))

@@ -22,8 +22,27 @@ from brake_campaign.errors import SignalError, describe
 class Channel:
     """One channel: values in the canonical unit on its own time base.
 
-    ``time_s`` is in seconds since the start of the source recording (the MDF start time,
-    the rim's ``StartTime_UTC``, the CAN log's zero).
+    Attributes
+    ----------
+    name : str
+        Canonical name (``data_schema/channels.toml``), the unit in it
+        (``speed_correvit_mps``).
+    time_s : numpy.ndarray
+        Sample times [s since the start of the source recording: the MDF start time, the
+        rim's ``StartTime_UTC``, the CAN log's zero], increasing.
+    values : numpy.ndarray
+        Samples in the canonical unit and the registry dtype, one per ``time_s``.
+    unit : str
+        The canonical unit (``"m/s"``, ``"N"``, ``"1"`` for a dimensionless number).
+    raw_name : str
+        The channel's name in the file (``v_correvit``), or ``""``.
+    comment : str
+        The file's comment on the channel, or ``""``.
+
+    Raises
+    ------
+    SignalError
+        ``time_s`` and ``values`` differ in length.
     """
 
     name: str
@@ -43,7 +62,66 @@ class Channel:
 
 @dataclass
 class Recording:
-    """Canonical channels of one instrument's file, with where they came from."""
+    """Canonical channels of one instrument's file, with where they came from.
+
+    Every reader returns one, whatever the instrument (Autobox MDF4, measuring-rim CSV, CAN
+    log): channels renamed to their canonical names through the channel map and converted to
+    the canonical SI units. Each channel keeps its own time base (an MDF4 file holds several
+    rasters, CAN messages come at their own rates); :meth:`resample` puts them on one grid.
+    ``recording[name]`` is the :class:`Channel` of that name.
+
+    Attributes
+    ----------
+    source_path : Path
+        The file read (never modified).
+    source_format : str
+        The reader's format name (``"mdf4"``, ``"rim_csv"``, ``"asc"``, ...).
+    instrument : str
+        The channel map's table used (``"autobox"``, ``"rim"``, ``"can"``).
+    start_time_utc : datetime or None
+        Recording start, timezone-aware UTC, where the file says it; every channel's
+        ``time_s`` [s] counts from it.
+    channels : dict of str to Channel
+        Canonical name -> channel.
+    metadata : dict of str to str
+        What the file says about itself (MDF version, device, header comment, ...).
+    warnings : list of str
+        Recoverable problems found while reading (NaN bursts, a local start time taken as
+        UTC, ...), each naming the file.
+
+    Examples
+    --------
+    A recording made by hand: a 2 kHz speed channel and a 100 Hz CAN wheel speed.
+
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> from brake_campaign.core.recording import Channel, Recording
+    >>> t_fast = np.arange(0.0, 1.0, 1 / 2000)
+    >>> t_can = np.arange(0.0, 1.0, 1 / 100)
+    >>> rec = Recording(
+    ...     source_path=Path("run.mf4"), source_format="mdf4", instrument="autobox",
+    ...     start_time_utc=None,
+    ...     channels={
+    ...         "speed_correvit_mps": Channel("speed_correvit_mps", t_fast,
+    ...                                       27.8 - 9.5 * t_fast, "m/s"),
+    ...         "speed_wheel_fl_mps": Channel("speed_wheel_fl_mps", t_can,
+    ...                                       27.8 - 9.5 * t_can, "m/s"),
+    ...     })
+    >>> rec["speed_correvit_mps"].unit
+    'm/s'
+    >>> grid = np.array([0.0, 0.25, 0.5])
+    >>> {k: v.round(3).tolist() for k, v in rec.resample(grid).items()}
+    ... # doctest: +NORMALIZE_WHITESPACE
+    {'speed_correvit_mps': [27.8, 25.425, 23.05],
+     'speed_wheel_fl_mps': [27.8, 25.425, 23.05]}
+
+    Asking for a channel the file did not have names the file and what it holds:
+
+    >>> rec["p_bmc_bar"]  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    KeyError: "run.mf4: no channel 'p_bmc_bar' in this recording; found speed_correvit_mps, ..."
+    """
 
     source_path: Path
     source_format: str
@@ -54,6 +132,7 @@ class Recording:
     warnings: list[str] = field(default_factory=list)
 
     def __getitem__(self, name: str) -> Channel:
+        """The channel of canonical name ``name``; KeyError naming the file if absent."""
         try:
             return self.channels[name]
         except KeyError:
@@ -68,6 +147,25 @@ class Recording:
         Floating-point channels are interpolated linearly, integer and boolean channels held
         from the previous sample; the registry dtype decides. Grid points outside a channel's
         time span get NaN (floats) or the nearest edge value (codes).
+
+        Parameters
+        ----------
+        time_s : numpy.ndarray
+            The grid [s since the recording start], increasing.
+        names : list of str, optional
+            Canonical channels to resample; default all.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Name -> values on ``time_s`` in the canonical unit. A channel already on exactly
+            this grid is returned as it is (no copy, its dtype kept); interpolated channels
+            are float64.
+
+        Raises
+        ------
+        KeyError
+            A name is not in the recording (the message names the file).
         """
         registry = schema.channels()
         out = {}
@@ -87,8 +185,24 @@ def resample_channel(t_src: np.ndarray, values: np.ndarray, t_dst: np.ndarray, *
                      hold: bool) -> np.ndarray:
     """Resample one channel onto ``t_dst`` (pure; ``t_src`` must be increasing).
 
-    ``hold=True`` takes the last sample at or before each grid point (zero-order hold,
-    for bits and codes); ``hold=False`` interpolates linearly and gives NaN outside the span.
+    Parameters
+    ----------
+    t_src : numpy.ndarray
+        The channel's sample times [s], increasing.
+    values : numpy.ndarray
+        Its samples, one per ``t_src``.
+    t_dst : numpy.ndarray
+        The grid [s, same clock as ``t_src``].
+    hold : bool
+        True: the last sample at or before each grid point (zero-order hold, for bits and
+        codes; before the first sample, the first). False: linear interpolation, NaN
+        outside the span.
+
+    Returns
+    -------
+    numpy.ndarray
+        Values on ``t_dst``: ``values``' dtype with ``hold``, float64 without; all NaN when
+        the channel has no samples.
     """
     if t_src.size == 0:
         return np.full(t_dst.shape, np.nan)

@@ -13,7 +13,24 @@ from typing import Any, Literal
 
 @dataclass(frozen=True)
 class ProcessOptions:
-    """Options of :func:`brake_campaign.process.process_run`; defaults follow the seed."""
+    """Options of :func:`brake_campaign.process.process_run`; defaults follow the seed.
+
+    Every field's name carries its unit (``light_barrier_rise_s`` [s], ``speed_smoothing_hz``
+    [Hz], ``slip_min_speed_mps`` [m/s], ``damper_hard_max_a`` [A]) or says it is a fraction
+    (``mfdd_start_fraction`` [1] of the initial speed); the comments in the source group them
+    by the step they tune (light barrier, 5 m calibration, braking kinematics, brake pressure,
+    slip, damper, wheel load). The nightly batch reads them from the ``[process]`` table of
+    ``pipelines/nightly.toml`` or a campaign's ``pipeline.toml``, and a changed option redoes
+    the runs it affects.
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from brake_campaign.process import ProcessOptions
+    >>> options = replace(ProcessOptions(), mfdd_start_fraction=0.9)
+    >>> options.mfdd_start_fraction, ProcessOptions().mfdd_start_fraction
+    (0.9, 0.8)
+    """
 
     # light barrier (seed 3.2.2): nominal levels and hysteresis thresholds as fractions of
     # the nominal swing; pulses narrower than min_pulse_width_s are glitches, gaps narrower
@@ -89,5 +106,11 @@ class ProcessOptions:
     disc_temp_window_s: float = 0.5
 
     def to_dict(self) -> dict[str, Any]:
-        """The options as a plain dict (for config files and cache keys)."""
+        """The options as a plain dict (for config files and cache keys).
+
+        Returns
+        -------
+        dict of str to Any
+            Field name -> value, in declaration order.
+        """
         return asdict(self)

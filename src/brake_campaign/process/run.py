@@ -83,6 +83,7 @@ class RunResult:
 
     @property
     def qc_status(self) -> str:
+        """``"ok"``, ``"warn"`` or ``"fail"``: the worst severity among :attr:`qc_flags`."""
         return qc.qc_status(self.qc_flags)
 
 
@@ -152,6 +153,47 @@ def process_run(
     rim_frf : path, MeasuredFrf, RimTransferModel or None
         The campaign's measured rim transfer function; None: the default model.
     options : ProcessOptions, optional
+        Thresholds, windows and filter frequencies of every step; default
+        ``ProcessOptions()``.
+
+    Returns
+    -------
+    RunResult
+        The run's metrics (braking distance raw and corrected to ``nominal_speed_mps`` [m],
+        MFDD [m/s^2], VI [m^2/s], delays [s], ABS cycles, slip [1], wheel-load statistics
+        [N], nuisance parameters, ...), QC flags, events and derived channels. A run that
+        cannot be measured (no reflector pulses, say) still returns every column, NaN where
+        not computed, with the QC flags that say why.
+
+    Raises
+    ------
+    ProcessingError
+        No usable time base: no ``time_s``, fewer than 100 samples, or times not strictly
+        increasing and finite.
+
+    See Also
+    --------
+    brake_campaign.pipeline.campaign.run_campaign : every run of a campaign folder, read from
+        its files and stored in the warehouse.
+
+    Examples
+    --------
+    An analytic run (constant speed, then a constant deceleration to standstill) whose
+    braking distance is known in closed form:
+
+    >>> from brake_campaign.process import process_run
+    >>> from brake_campaign.synthetic.analytic_run import analytic_run
+    >>> signals, truth = analytic_run()
+    >>> result = process_run(
+    ...     signals, reflector_gap_m=5.0, nominal_speed_mps=100 / 3.6,
+    ...     runsheet_row={"run_id": "r001", "strategy": "hard"}, weather=None,
+    ...     held_constant={}, track_heading_deg=72.0)
+    >>> round(result.metrics["braking_distance_m"], 2), round(truth.braking_distance_m, 2)
+    (44.78, 44.78)
+    >>> result.qc_status, result.qc_flags
+    ('warn', ['weather_missing: no weather values at the run start'])
+    >>> sorted(e["kind"] for e in result.events)[:3]
+    ['abs_first_release_fl', 'abs_first_release_fr', 'abs_first_release_rl']
     """
     o = options or ProcessOptions()
     run_id = runsheet_row.get("run_id")

@@ -162,7 +162,14 @@ class Comparison:
         )
 
     def tables(self) -> dict[str, pd.DataFrame]:
-        """Every tidy table by name, for a report."""
+        """Every tidy table by name, for a report.
+
+        Returns
+        -------
+        dict of str to DataFrame
+            ``descriptive``, ``contrasts``, ``adjusted_means``, ``model_terms``,
+            ``covariates``, ``excluded``, ``diagnostics``, ``residuals``.
+        """
         return {
             "descriptive": self.descriptive, "contrasts": self.contrasts,
             "adjusted_means": self.adjusted_means, "model_terms": self.model_terms,
@@ -171,7 +178,15 @@ class Comparison:
         }
 
     def summary(self) -> str:
-        """A plain-text account of the comparison a person can read."""
+        """A plain-text account of the comparison a person can read.
+
+        Returns
+        -------
+        str
+            The model and why, the baseline, the covariates kept, adjusted means and
+            contrasts with their intervals and units, the overall test, flagged checks and
+            every note (dropped covariates, runs not compared).
+        """
         from brake_campaign.stats.summary import comparison_summary
 
         return comparison_summary(self)
@@ -389,6 +404,36 @@ def compare_strategies(
     StatisticsError
         Missing columns, fewer than two strategies with two runs each, an unknown baseline, a
         baseline with fewer than two runs, too few runs for the model.
+
+    See Also
+    --------
+    brake_campaign.stats.robustness_table : the same contrasts with fewer assumptions.
+    brake_campaign.stats.planning_table : runs needed, and the power of this campaign.
+
+    Examples
+    --------
+    A synthetic runs table whose true effects are known: soft +0.3 m, wlc -0.8 m against
+    hard, 8 runs each, interleaved:
+
+    >>> from brake_campaign.stats import compare_strategies
+    >>> from brake_campaign.synthetic.stats_campaign import synthetic_campaign
+    >>> campaign = synthetic_campaign(1, order="interleaved")
+    >>> result = compare_strategies(campaign.runs, baseline="hard")
+    >>> result.model_name
+    'OLS (HC2 robust errors, Satterthwaite df)'
+    >>> result.contrasts[["strategy", "estimate", "ci_low", "ci_high"]].round(2)
+      strategy  estimate  ci_low  ci_high
+    0     soft      0.26   -0.36     0.89
+    1      wlc     -0.73   -1.63     0.17
+
+    Both intervals hold the truth. Your own covariates instead of the automatic choice:
+
+    >>> own = compare_strategies(campaign.runs, baseline="hard",
+    ...                          covariates=["initial_speed_kmh", "disc_temp_start_degc"])
+    >>> own.covariates.loc[own.covariates["status"] == "used", "column"].tolist()
+    ['initial_speed_kmh', 'disc_temp_start_degc']
+    >>> print(own.summary())  # doctest: +ELLIPSIS
+    Comparison of damper strategies on Braking distance corrected to the nominal speed ...
     """
     selection = select_runs(runs, response)
     notes: list[str] = []
