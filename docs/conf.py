@@ -104,7 +104,9 @@ html_theme_options = {
     "footer_start": ["copyright"],
     "footer_end": [],
 }
-html_sidebars = {"**": [], "cli/*": ["sidebar-nav-bs"], "auto_examples/*": ["sidebar-nav-bs"]}
+# the single pages have no section to navigate; cli/ and auto_examples/ keep the theme's
+html_sidebars = {page: [] for page in ("index", "architecture", "campaign_folder", "warehouse",
+                                       "api", "generated/*", "search", "genindex")}
 html_show_sourcelink = False
 
 

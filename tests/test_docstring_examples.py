@@ -11,6 +11,7 @@ import pytest
 MODULES = [
     "brake_campaign.warehouse",            # open_warehouse on an example campaign
     "brake_campaign.core.recording",       # Recording made by hand, resampled
+    "brake_campaign.core.channel_map",     # the default map
     "brake_campaign.process.run",          # process_run on an analytic run
     "brake_campaign.process.options",      # ProcessOptions
     "brake_campaign.stats.compare",        # compare_strategies on a synthetic runs table

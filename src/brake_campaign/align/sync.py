@@ -94,11 +94,33 @@ class ClockFit:
         return 1.0 / (1.0 + self.drift_ppm * 1e-6)
 
     def to_autobox(self, t_rim_s: npt.ArrayLike) -> np.ndarray:
-        """Autobox time [s] of rim time ``t_rim_s`` [s]."""
+        """Autobox time [s] of rim time ``t_rim_s`` [s].
+
+        Parameters
+        ----------
+        t_rim_s : array_like
+            Times on the rim's clock [s since the rim's ``t = 0``].
+
+        Returns
+        -------
+        numpy.ndarray
+            The same instants on the Autobox clock [s since the MDF start].
+        """
         return self.offset_s + self.rate * np.asarray(t_rim_s, dtype=np.float64)
 
     def to_rim(self, t_autobox_s: npt.ArrayLike) -> np.ndarray:
-        """Rim time [s] of Autobox time ``t_autobox_s`` [s]."""
+        """Rim time [s] of Autobox time ``t_autobox_s`` [s].
+
+        Parameters
+        ----------
+        t_autobox_s : array_like
+            Times on the Autobox clock [s since the MDF start].
+
+        Returns
+        -------
+        numpy.ndarray
+            The same instants on the rim's clock [s since the rim's ``t = 0``].
+        """
         return (np.asarray(t_autobox_s, dtype=np.float64) - self.offset_s) / self.rate
 
 
@@ -143,6 +165,9 @@ def pulse_edges(
         the samples around the crossing (for a voltage sampled on a foreign clock). False: the
         time of the first sample at or above ``threshold_v`` (for a pulse generated on the
         raster that records it).
+    crossing_v : float, optional
+        Level [V] whose crossing times the edge; default the midpoint of the signal's low
+        and high medians where it lies inside the hysteresis band, else ``threshold_v``.
 
     Returns
     -------

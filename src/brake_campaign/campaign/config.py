@@ -155,7 +155,32 @@ def _fail(path: str, detail: str) -> PydanticCustomError:
 class CampaignConfig(BaseModel):
     """The contents of ``campaign.toml`` (see the campaign-folder contract).
 
-    Units are those of the key names: degrees from north, km/h, metres, seconds.
+    Units are those of the key names: degrees from north, km/h, metres, seconds. Frozen and
+    strict: an unknown key or a value of the wrong type is an error.
+
+    Attributes
+    ----------
+    campaign_id : str
+        E.g. ``"2026-06-03_griesheim"``; a safe id.
+    site, vehicle : str
+        Where, and with which car.
+    track_heading_deg : float
+        Direction of travel [deg from north], in [0, 360).
+    nominal_speed_kmh : float
+        Speed the distances are corrected to [km/h].
+    reflector_gap_m : float
+        First reflector to the braking reflector [m].
+    baseline_strategy : str
+        One of ``strategies``: what the others are compared with.
+    can_time_offset_s : float
+        CAN log time minus Autobox time [s].
+    channel_map : str
+        A shipped map's name or a path relative to the campaign folder.
+    strategies : dict of str to Strategy
+        Damper strategy name -> its description.
+    held_constant : dict
+        Table 2.1 parameter -> allowed window (``[low, high]`` in the parameter's unit) or
+        allowed values.
     """
 
     model_config = ConfigDict(frozen=True, strict=True, extra="forbid", allow_inf_nan=False)
@@ -243,6 +268,17 @@ def parse_campaign_config(data: dict[str, Any], *, file: str | PathLike[str]) ->
 
 def load_campaign_config(path: str | PathLike[str]) -> CampaignConfig:
     """Read and validate a ``campaign.toml``.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+
+    Returns
+    -------
+    CampaignConfig
+        Units those of the key names (``reflector_gap_m`` [m], ``nominal_speed_kmh`` [km/h],
+        ``track_heading_deg`` [deg from north], ``can_time_offset_s`` [s]).
 
     Raises
     ------

@@ -186,6 +186,17 @@ def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | 
 def discover_campaign(campaign_dir: str | PathLike[str]) -> CampaignLayout:
     """Read a campaign folder's config and run sheet, and find every run's files.
 
+    Parameters
+    ----------
+    campaign_dir : path-like
+        The campaign folder (holding ``campaign.toml``).
+
+    Returns
+    -------
+    CampaignLayout
+        Paths of every shared file, the parsed config and run sheet, each run's files, the
+        problems of single runs (a missing file, an invalid id) and campaign-level warnings.
+
     Raises
     ------
     CampaignLayoutError

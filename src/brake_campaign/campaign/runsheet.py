@@ -210,6 +210,13 @@ def read_runsheet(path: str | PathLike[str], config: CampaignConfig | None) -> R
         The campaign's config: strategies are checked against it. ``None`` skips that check
         (for validating a folder whose ``campaign.toml`` is itself broken).
 
+    Returns
+    -------
+    RunSheet
+        The typed table (``start_utc`` UTC, ``tire_pressure_bar`` [bar], ``tire_temp_degc``
+        [degC], ``pavement_temp_degc`` [degC], ``slope_pct`` [%], ...) and, by run id, the
+        problems of runs that cannot be trusted.
+
     Raises
     ------
     InputFileError

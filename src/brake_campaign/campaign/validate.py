@@ -57,7 +57,20 @@ _HEAD_BYTES = 64
 
 @dataclass(frozen=True)
 class Problem:
-    """One finding: ``file`` is relative to the campaign folder (``None``: the folder itself)."""
+    """One finding of :func:`validate_campaign`.
+
+    Attributes
+    ----------
+    severity : {"error", "warning"}
+        An error fails ``brake-campaign validate``; a warning fails it only with
+        ``--strict``.
+    file : str or None
+        Relative to the campaign folder; None: the folder itself.
+    run_id : str or None
+        The run the finding is about, if one.
+    message : str
+        What is wrong: expected against found.
+    """
 
     severity: Severity
     file: str | None

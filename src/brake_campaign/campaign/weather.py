@@ -57,6 +57,12 @@ def _fail(problem: str, path: Path, line: int | None = None, column: str | None 
 def read_weather(path: str | PathLike[str]) -> pd.DataFrame:
     """Read ``weather.csv``.
 
+    Parameters
+    ----------
+    path : path-like
+        The campaign's weather-station log (``time_utc, wind_speed_mps, wind_dir_deg,
+        air_temp_degc, air_pressure_hpa, rel_humidity_pct``).
+
     Returns
     -------
     pandas.DataFrame

@@ -24,7 +24,22 @@ INSTRUMENTS = ("autobox", "rim", "can")
 
 @dataclass(frozen=True)
 class ChannelMapping:
-    """How one raw channel becomes one canonical channel."""
+    """How one raw channel becomes one canonical channel.
+
+    Attributes
+    ----------
+    instrument : str
+        The map's table (``"autobox"``, ``"rim"``, ``"can"``).
+    raw_name : str
+        The channel's name in the instrument's file (``"v_correvit"``; for CAN
+        ``"<Message>.<Signal>"`` of the DBC).
+    canonical : str
+        The canonical channel (``data_schema/channels.toml``), e.g. ``"speed_correvit_mps"``.
+    raw_unit : str
+        The unit the instrument writes (``"km/h"``).
+    conversion : LinearConversion
+        Raw unit to the canonical unit (``data_schema/units.toml``), e.g. x 1/3.6.
+    """
 
     instrument: str
     raw_name: str
@@ -35,17 +50,56 @@ class ChannelMapping:
 
 @dataclass(frozen=True)
 class ChannelMap:
+    """Raw instrument channel names to canonical channels, per instrument, with their units.
+
+    Made by :func:`load_channel_map` from a TOML file with one table per instrument::
+
+        [autobox]
+        "v_correvit" = { canonical = "speed_correvit_mps", unit = "km/h" }
+
+    Attributes
+    ----------
+    name : str
+        The map's ``name`` key (or its file).
+    description : str
+        The map's ``description`` key.
+    source : str
+        The file it was read from, for messages.
+    mappings : dict of str to dict of str to ChannelMapping
+        Instrument -> raw name -> mapping.
+    """
+
     name: str
     description: str
     source: str
     mappings: dict[str, dict[str, ChannelMapping]] = field(default_factory=dict)
 
     def for_instrument(self, instrument: str) -> dict[str, ChannelMapping]:
-        """Raw name -> mapping for one instrument (empty if the map has none)."""
+        """Raw name -> mapping for one instrument (empty if the map has none).
+
+        Parameters
+        ----------
+        instrument : str
+            ``"autobox"``, ``"rim"`` or ``"can"``.
+
+        Returns
+        -------
+        dict of str to ChannelMapping
+        """
         return self.mappings.get(instrument, {})
 
     def by_canonical(self, instrument: str) -> dict[str, ChannelMapping]:
-        """Canonical name -> mapping for one instrument (for writers and simulators)."""
+        """Canonical name -> mapping for one instrument (for writers and simulators).
+
+        Parameters
+        ----------
+        instrument : str
+            ``"autobox"``, ``"rim"`` or ``"can"``.
+
+        Returns
+        -------
+        dict of str to ChannelMapping
+        """
         return {m.canonical: m for m in self.for_instrument(instrument).values()}
 
     @classmethod
@@ -104,14 +158,48 @@ class ChannelMap:
 
 
 def shipped_maps() -> list[str]:
-    """Names of the channel maps shipped with the package."""
+    """Names of the channel maps shipped with the package (``data_schema/channel_maps/``).
+
+    Returns
+    -------
+    list of str
+        Sorted, e.g. ``["default"]``; each loads with :func:`load_channel_map`.
+    """
     return sorted(p.stem for p in (resource_dir("data_schema") / "channel_maps").glob("*.toml"))
 
 
 def load_channel_map(
     name_or_path: str | PathLike[str] = "default", *, base_dir: str | PathLike[str] | None = None
 ) -> ChannelMap:
-    """Load a shipped map by name, or a map file (relative paths against ``base_dir``)."""
+    """Load a shipped map by name, or a map file (relative paths against ``base_dir``).
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A shipped map's name (``"default"``, see :func:`shipped_maps`) or a TOML file.
+    base_dir : path-like, optional
+        Folder that a relative path is taken against (the campaign folder, for the
+        ``channel_map`` key of ``campaign.toml``).
+
+    Returns
+    -------
+    ChannelMap
+        Checked: every canonical name exists, none is mapped twice, every raw unit converts
+        to the canonical one.
+
+    Raises
+    ------
+    ConfigError
+        No such file or shipped map, invalid TOML, an unknown table, canonical channel or
+        unit (with a "did you mean ...?" hint), a channel mapped twice.
+
+    Examples
+    --------
+    >>> from brake_campaign.core.channel_map import load_channel_map
+    >>> m = load_channel_map("default").for_instrument("autobox")["v_correvit"]
+    >>> m.canonical, m.raw_unit
+    ('speed_correvit_mps', 'km/h')
+    """
     text = str(name_or_path)
     shipped = resource_dir("data_schema") / "channel_maps" / f"{text}.toml"
     if "/" not in text and not text.endswith(".toml") and shipped.is_file():

@@ -95,7 +95,24 @@ def nuisance_parameters() -> dict[str, NuisanceSpec]:
 
 @cache
 def table_columns(table: str) -> dict[str, ColumnSpec]:
-    """The columns of a warehouse table (``runs``, ``signals``, ``ingest_log`` ...)."""
+    """The columns of a warehouse table (``runs``, ``signals``, ``ingest_log`` ...).
+
+    Parameters
+    ----------
+    table : str
+        A table of ``data_schema/tables.toml``.
+
+    Returns
+    -------
+    dict of str to ColumnSpec
+        Column name -> dtype, unit (``""`` where none, ``"1"`` dimensionless), description
+        and the pipeline step that writes it, in the file's order.
+
+    Raises
+    ------
+    ConfigError
+        No such table.
+    """
     tables = _load_toml("tables.toml")
     if table not in tables:
         raise ConfigError(f"unknown warehouse table {table!r}; known: {sorted(tables)}")

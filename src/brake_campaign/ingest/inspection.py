@@ -142,7 +142,31 @@ def inspector(format_name: str) -> Inspector:
 
 
 def inspect_file(path: str | PathLike[str], *, format: str | None = None) -> InspectionReport:
-    """Inspect a file of any registered format (detected unless ``format`` is given)."""
+    """Inspect a file of any registered format (detected unless ``format`` is given).
+
+    What ``brake-campaign inspect FILE`` prints: the first thing to run on a new file, to
+    write its channel map.
+
+    Parameters
+    ----------
+    path : path-like
+        MDF4, rim CSV, ASC or BLF file; read only.
+    format : str, optional
+        Read the file as this format instead of telling it from its first bytes or its
+        extension.
+
+    Returns
+    -------
+    InspectionReport
+        One row per channel (raw name, unit, samples, raster [s], group, comment), the
+        start time [UTC] and notes; ``.to_text()`` is the terminal table.
+
+    Raises
+    ------
+    InputFileError
+        Missing or unreadable file, an unknown format, or a file that is not what its format
+        says.
+    """
     path = Path(path)
     return inspector(format or detect_format(path))(path)
 

@@ -365,6 +365,13 @@ def run_nightly(root: str | PathLike[str], warehouse: str | PathLike[str], *,
         ``on_start(n_runs, executor_description)`` before the runs start,
         ``on_run(record)`` after each.
 
+    Returns
+    -------
+    NightlyResult
+        Every campaign's and run's record (redone, unchanged, failed, quarantined, with the
+        reason), the night's notes, its duration [s], the path of its JSON summary and the
+        command's ``exit_status`` (0 all done, 1 some runs, steps or campaigns failed).
+
     Raises
     ------
     WarehouseLockedError

@@ -54,11 +54,29 @@ class RunOutcome:
 
     @property
     def error(self) -> str:
+        """Why the run failed (ingestion's reason first), ``""`` for a run that is ok."""
         return str(self.fields.get("ingest_error") or self.fields.get("process_error") or "")
 
 
 @dataclass
 class CampaignResult:
+    """What :func:`run_campaign` did to one campaign.
+
+    Attributes
+    ----------
+    campaign_id : str
+        From ``campaign.toml``.
+    runs : pandas.DataFrame
+        The runs table as written to the warehouse, one row per run of the run sheet.
+    outcomes : list of RunOutcome
+        One per run, in run-sheet order: status ``"ok"`` or ``"failed"`` and the reason.
+    notes : list of str
+        Campaign-level notes that stopped nothing (a DBC under another name, no weather
+        log, ...).
+    config : CampaignConfig
+        The campaign's ``campaign.toml``.
+    """
+
     campaign_id: str
     runs: pd.DataFrame
     outcomes: list[RunOutcome]
@@ -67,6 +85,7 @@ class CampaignResult:
 
     @property
     def failed(self) -> list[RunOutcome]:
+        """The outcomes of the runs that failed, each with its :attr:`RunOutcome.error`."""
         return [o for o in self.outcomes if o.status != "ok"]
 
 
@@ -189,7 +208,43 @@ def runsheet_fields(ctx: CampaignContext) -> pd.DataFrame:
 def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLike[str], *,
                  process: bool = True, progress: ProgressCallback | None = None
                  ) -> CampaignResult:
-    """Ingest and process every run of one campaign; write its runs, events and log tables."""
+    """Ingest and process every run of one campaign; write its runs, events and log tables.
+
+    What ``brake-campaign process`` (and, with ``process=False``, ``ingest``) does. Each run's
+    Autobox MDF4, rim CSV and CAN log are read, the rim aligned onto the Autobox clock and the
+    signals stored on the run's 2 kHz grid; then :func:`brake_campaign.process.process_run`
+    measures the run. A run that fails is recorded with the file and the reason, and the
+    others go on.
+
+    Parameters
+    ----------
+    campaign_dir : path-like
+        The campaign folder (holding ``campaign.toml``; see the campaign-folder contract).
+    warehouse_root : path-like
+        The warehouse folder; created if absent. The campaign's partitions are replaced.
+    process : bool
+        False: ingest only (signals, runs table, ingest log), no processing.
+    progress : callable, optional
+        Called as ``progress(run_id, status, done, total)`` after every run.
+
+    Returns
+    -------
+    CampaignResult
+        The runs table written, every run's outcome, the campaign's notes and config.
+
+    Raises
+    ------
+    CampaignLayoutError, ConfigError, InputFileError
+        The folder, its ``campaign.toml`` or its ``runsheet.csv`` cannot be used at all.
+    WarehouseError
+        The warehouse cannot be written.
+
+    Examples
+    --------
+    >>> from brake_campaign.pipeline.campaign import run_campaign
+    >>> result = run_campaign("drops/2026-06-03_griesheim", "warehouse")  # doctest: +SKIP
+    >>> [(o.run_id, o.error) for o in result.failed]                      # doctest: +SKIP
+    """
     ctx = load_context(campaign_dir)
     writer = WarehouseWriter(warehouse_root)
     sheet = runsheet_fields(ctx)

@@ -214,6 +214,20 @@ def build_index(warehouse_root: str | PathLike[str], out_path: str | PathLike[st
     Campaigns of the warehouse without a report in ``reports`` are listed as such, so a
     campaign whose report failed does not vanish from the page. Links are relative to the
     index's folder where the report lies below it.
+
+    Parameters
+    ----------
+    warehouse_root : path-like
+        The warehouse (every campaign of its runs table is listed).
+    out_path : path-like
+        The index file to write (atomically).
+    reports : sequence of ReportInfo
+        The reports written this night (:func:`build_campaign_report`).
+
+    Returns
+    -------
+    Path
+        The index written.
     """
     out = Path(out_path)
     base = out.parent.resolve()

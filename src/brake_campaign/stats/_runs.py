@@ -61,7 +61,18 @@ class StatisticsError(BrakeCampaignError):
 
 
 def column_unit(column: str) -> str:
-    """Unit of a runs-table column: Table 2.1 registry, warehouse registry, or name suffix."""
+    """Unit of a runs-table column: Table 2.1 registry, warehouse registry, or name suffix.
+
+    Parameters
+    ----------
+    column : str
+        A runs-table column, e.g. ``"braking_distance_corrected_m"``.
+
+    Returns
+    -------
+    str
+        E.g. ``"m"``; ``""`` where neither a registry nor the name's suffix says.
+    """
     for spec in schema.nuisance_parameters().values():
         if spec.column == column:
             return spec.unit
@@ -78,7 +89,18 @@ def column_unit(column: str) -> str:
 
 
 def column_label(column: str) -> str:
-    """Human label of a runs-table column (Table 2.1 label, registry description, or the name)."""
+    """Human label of a runs-table column (Table 2.1 label, registry description, or the name).
+
+    Parameters
+    ----------
+    column : str
+        A runs-table column, e.g. ``"initial_speed_kmh"``.
+
+    Returns
+    -------
+    str
+        E.g. ``"Initial velocity v_x,0"``; the column name itself where no registry has it.
+    """
     for spec in schema.nuisance_parameters().values():
         if spec.column == column:
             return spec.label

@@ -118,5 +118,19 @@ def describe_selection(selection: RunSelection, confidence: float = 0.95) -> pd.
 
 
 def excluded_runs(runs: pd.DataFrame, response: str = DEFAULT_RESPONSES[0]) -> pd.DataFrame:
-    """The runs not compared for ``response``, one row each: ``run_id, strategy, reason``."""
+    """The runs not compared for ``response``, one row each: ``run_id, strategy, reason``.
+
+    Parameters
+    ----------
+    runs : DataFrame
+        The warehouse runs table (or any frame with its columns).
+    response : str
+        The response column, e.g. ``braking_distance_corrected_m`` [m].
+
+    Returns
+    -------
+    DataFrame
+        ``run_id, strategy, reason``: discarded on the track (``valid = 0``), aborted,
+        ingest or processing failed, QC failed, or no value of ``response``.
+    """
     return select_runs(runs, response).excluded

@@ -73,7 +73,25 @@ def runs_needed(
 
 
 def power_of_contrast(difference: float, se: float, df: float, *, alpha: float = 0.05) -> float:
-    """Power of a two-sided t test of a contrast with standard error ``se`` on ``df`` df."""
+    """Power of a two-sided t test of a contrast with standard error ``se`` on ``df`` df.
+
+    Parameters
+    ----------
+    difference : float
+        True difference to detect [unit of the response].
+    se : float
+        Standard error of the contrast [same unit].
+    df : float
+        Its degrees of freedom.
+    alpha : float
+        Two-sided significance level [1].
+
+    Returns
+    -------
+    float
+        The chance [1] of rejecting "no difference": noncentral t with noncentrality
+        ``difference / se``.
+    """
     q = sps.t.ppf(1 - alpha / 2, df)
     ncp = abs(difference) / se
     return float(sps.nct.sf(q, df, ncp) + sps.nct.cdf(-q, df, ncp))

@@ -112,6 +112,18 @@ def bootstrap_contrasts(
 ) -> pd.DataFrame:
     """Stratified case-bootstrap percentile intervals of each contrast [unit] and [%].
 
+    Parameters
+    ----------
+    comparison : Comparison
+        From :func:`brake_campaign.stats.compare_strategies`; its model is refitted on every
+        resample.
+    n_resamples : int
+        Bootstrap resamples (runs drawn with replacement within each strategy).
+    seed : int
+        Seed of the resampling.
+    confidence : float
+        Coverage of the percentile intervals [1].
+
     Returns
     -------
     DataFrame
@@ -166,6 +178,11 @@ def covariate_residuals(comparison: Comparison) -> np.ndarray:
 def rank_tests(comparison: Comparison) -> pd.DataFrame:
     """Kruskal-Wallis (raw response, covariate residuals) and Mann-Whitney against the baseline.
 
+    Parameters
+    ----------
+    comparison : Comparison
+        From :func:`brake_campaign.stats.compare_strategies`.
+
     Returns
     -------
     DataFrame
@@ -205,6 +222,21 @@ def robustness_table(
     (Welch), the stratified bootstrap, the Freedman-Lane permutation test, the Mann-Whitney
     test of the covariate residuals and, for a mixed model, OLS with fixed day effects.
     Methods without an interval leave it NaN.
+
+    Parameters
+    ----------
+    comparison : Comparison
+        From :func:`brake_campaign.stats.compare_strategies`.
+    n_resamples : int
+        Resamples of the bootstrap and the permutation test.
+    seed : int
+        Seed of both, so that a report is reproducible.
+
+    Returns
+    -------
+    DataFrame
+        One row per contrast and method: estimate, interval and p-value in the response's
+        unit [e.g. m].
     """
     d = comparison.design
     unit = comparison.unit

@@ -39,7 +39,20 @@ COLLINEAR_VIF = 10.0
 
 
 def variance_decomposition(comparison: Comparison) -> pd.DataFrame:
-    """Type II ANOVA of the comparison's model (columns :data:`VARIANCE_COLUMNS`)."""
+    """Type II ANOVA of the comparison's model (columns :data:`VARIANCE_COLUMNS`).
+
+    Parameters
+    ----------
+    comparison : Comparison
+        From :func:`brake_campaign.stats.compare_strategies`.
+
+    Returns
+    -------
+    DataFrame
+        One row per term (strategy, each covariate, residual): ``sum_sq`` [unit^2], ``df``,
+        ``F``, ``p_value``, ``share_of_total`` and ``partial_r2`` [1], ``sd_from_spread``
+        [unit] and ``vif``; the response's unit in ``attrs["response_unit"]``.
+    """
     d = comparison.design
     frame = pd.DataFrame({"y": d.y, "strategy": d.frame["strategy"].astype(str).to_numpy()})
     terms = ["C(strategy)"]
@@ -93,6 +106,21 @@ def variance_decomposition(comparison: Comparison) -> pd.DataFrame:
 
 def scatter_advice(table: pd.DataFrame, *, unit: str = "m", notable_r2: float = 0.1) -> list[str]:
     """Sentences on which nuisance parameter to hold tighter, from :func:`variance_decomposition`.
+
+    Parameters
+    ----------
+    table : DataFrame
+        :func:`variance_decomposition`'s table.
+    unit : str
+        The response's unit, for the sentences (``"m"``).
+    notable_r2 : float
+        Partial R^2 [1] from which a covariate (significant at 5 %) is worth holding tighter.
+
+    Returns
+    -------
+    list of str
+        One sentence per such covariate, largest share first (saying so where it moves
+        together with others), then one on the share left to what was not measured.
     """
     advice = []
     cov = table[table["kind"] == "covariate"].sort_values("partial_r2", ascending=False)

@@ -126,6 +126,31 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
                            sensor_noise: bool = False) -> tuple[Path, list[ExampleRun]]:
     """Write an analytic example campaign folder; return its path and the per-run truth.
 
+    Parameters
+    ----------
+    out_dir : path-like
+        Folder that receives ``<campaign_id>/``.
+    n_runs : int
+        Runs, the strategies taken in turn.
+    duration_s : float
+        Length of every recording [s]; the braking starts about 3.2 s in and the car stands
+        about 3 s later.
+    seed : int
+        Seed of every draw.
+    campaign_id : str
+        The campaign's id and folder name.
+    strategies : tuple of str
+        Strategy names; the first is the baseline.
+    sensor_noise : bool
+        Add measured-looking noise (see below).
+
+    Returns
+    -------
+    tuple of (Path, list of ExampleRun)
+        The campaign folder and each run's closed-form truth (initial speed [m/s],
+        deceleration [m/s^2], braking distance [m], the rim's clock offset [s] and drift
+        [ppm], ...).
+
     ``sensor_noise`` adds white noise to the channels that are otherwise exact and often
     constant (the rim's forces and moments at the simulator's noise levels, the disc
     temperature, the damper currents) and lets the rim's angle turn with the wheel: files with

@@ -366,7 +366,26 @@ def can_log_format(path: str | PathLike[str], *, run_id: str | None = None) -> s
 
 
 def read_can_frames(path: str | PathLike[str], *, run_id: str | None = None) -> CanFrames:
-    """Read a CAN log of any supported format (dispatch through :data:`READERS`)."""
+    """Read a CAN log of any supported format (dispatch through :data:`READERS`).
+
+    Parameters
+    ----------
+    path : path-like
+        Vector ASC, Vector BLF or ASAM MDF4 bus logging; the format is told by the file's
+        first bytes.
+    run_id : str, optional
+        The run the file belongs to, for messages.
+
+    Returns
+    -------
+    CanFrames
+        Every frame: timestamp [s since the log's start], id, bus channel, data.
+
+    Raises
+    ------
+    InputFileError
+        Missing, unreadable or truncated file, or none of the supported formats.
+    """
     fmt = can_log_format(path, run_id=run_id)
     module, func = READERS[fmt]
     reader = getattr(importlib.import_module(module), func)
@@ -376,7 +395,31 @@ def read_can_frames(path: str | PathLike[str], *, run_id: str | None = None) -> 
 def read_can_log(path: str | PathLike[str], db: Database, channel_map: ChannelMap, *,
                  required_messages: Iterable[str] | None = None, time_offset_s: float = 0.0,
                  run_id: str | None = None, bus_channel: int | None = None) -> Recording:
-    """Read a CAN log (ASC, BLF or MDF4 bus logging) and decode it: see :func:`decode`."""
+    """Read a CAN log (ASC, BLF or MDF4 bus logging) and decode it: see :func:`decode`.
+
+    Parameters
+    ----------
+    path : path-like
+        The log; its format is told by its first bytes (:func:`read_can_frames`).
+    db : cantools Database
+        The campaign DBC.
+    channel_map : ChannelMap
+        Its ``[can]`` table maps ``"<Message>.<Signal>"`` to canonical channels.
+    required_messages : names, optional
+        Messages that must have a frame; default every message the channel map refers to.
+    time_offset_s : float
+        CAN log time minus Autobox time [s].
+    run_id : str, optional
+        For error messages.
+    bus_channel : int, optional
+        Decode only this bus channel (1-based); all by default.
+
+    Returns
+    -------
+    Recording
+        Canonical channels in SI units (wheel speeds [m/s], damper currents [A], ...), each
+        on its message's timestamps [s since the Autobox start].
+    """
     frames = read_can_frames(path, run_id=run_id)
     return decode(frames, db, channel_map, required_messages=required_messages,
                   time_offset_s=time_offset_s, run_id=run_id, bus_channel=bus_channel)

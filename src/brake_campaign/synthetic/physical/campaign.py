@@ -115,7 +115,24 @@ PROGRESS = Callable[[int, int, str], None]
 
 @dataclass(frozen=True)
 class CampaignTruth:
-    """What :func:`simulate_campaign` wrote and the truth of every run."""
+    """What :func:`simulate_campaign` wrote and the truth of every run.
+
+    Attributes
+    ----------
+    campaign_id : str
+        The simulated campaign's id.
+    campaign_dir : Path
+        The campaign folder, exactly as the test track delivers one.
+    truth_dir : Path
+        ``<out_dir>/_truth/<campaign_id>/``, where no pipeline code looks.
+    runs : pandas.DataFrame
+        The truth table, one row per run (see the module docstring): nuisance values drawn,
+        true initial speed [m/s] and braking distance [m], sensor truths, spoiled runs.
+    timings_s : dict of str to float
+        Time spent per stage [s].
+    rim_model : RimModel or None
+        The measuring rim's true dynamics and outboard mass.
+    """
 
     campaign_id: str
     campaign_dir: Path
