@@ -7,7 +7,8 @@ vehicle's. Nothing in the code knows raw names; a *channel map* (a small TOML fi
 raw channel becomes which canonical channel, and in which unit it was recorded. Here we write
 such a file with :func:`brake_campaign.synthetic.writers.mdf4.write_mdf4` (the same writer
 the simulator uses), look at it as ``brake-campaign inspect`` would, and read it with
-:func:`brake_campaign.ingest.mdf.reader.read_mdf4`.
+``brake_campaign.read_recording``, which reads any supported file (MDF4, rim CSV, CAN logs)
+through a channel map.
 """
 
 # %%
@@ -19,9 +20,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+import brake_campaign
 from brake_campaign.core.channel_map import load_channel_map
 from brake_campaign.ingest.inspection import inspect_file
-from brake_campaign.ingest.mdf.reader import read_mdf4
 from brake_campaign.synthetic.writers.mdf4 import write_mdf4
 
 folder = Path("_gallery_data") / "foreign"
@@ -46,7 +47,8 @@ print(inspect_file(path).to_text())
 # One line per raw channel: its canonical name (``data_schema/channels.toml``) and the unit
 # the instrument writes. The conversion to the canonical SI unit comes from
 # ``data_schema/units.toml`` (km/h to m/s, g to m/s², ...). A campaign names its map in
-# ``campaign.toml`` (``channel_map = "other_vehicle.toml"``).
+# ``campaign.toml`` (``channel_map = "other_vehicle.toml"``); ``read_recording`` takes the
+# file's path, a shipped map's name or a loaded map.
 
 map_file = folder / "other_vehicle.toml"
 map_file.write_text('''
@@ -58,7 +60,9 @@ description = "an Autobox with the model's own signal paths"
 "Model Root/Brake/p_master" = { canonical = "p_bmc_bar", unit = "bar" }
 "Model Root/Body/acc_x" = { canonical = "a_x_body_mps2", unit = "g" }
 ''', encoding="utf-8")
-channel_map = load_channel_map(map_file)
+channel_map = load_channel_map(map_file)  # checked: canonical names, units, conversions
+for raw_name, mapping in channel_map.for_instrument("autobox").items():
+    print(f"{raw_name!r} [{mapping.raw_unit}] -> {mapping.canonical}")
 
 # %%
 # Reading it
@@ -66,8 +70,8 @@ channel_map = load_channel_map(map_file)
 # The reader returns a :class:`~brake_campaign.core.recording.Recording` of canonical channels
 # in SI units, each on its own time base [s since the recording start].
 
-recording = read_mdf4(path, channel_map)
-print(recording.source_format, recording.start_time_utc)
+recording = brake_campaign.read_recording(path, channel_map)
+print(recording)
 for name, channel in recording.channels.items():
     print(f"{name:20s} [{channel.unit:6s}] from {channel.raw_name!r}, "
           f"{channel.values.size} samples, max {np.nanmax(np.abs(channel.values)):.2f}")
@@ -79,7 +83,7 @@ for name, channel in recording.channels.items():
 from brake_campaign.errors import MissingChannelError  # noqa: E402
 
 try:
-    read_mdf4(path, load_channel_map("default"))
+    brake_campaign.read_recording(path, "default")
 except MissingChannelError as err:
     print(err)
 
