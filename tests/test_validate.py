@@ -150,8 +150,9 @@ def test_campaign_id_and_folder_name_differ(tmp_path):
 
 @pytest.mark.parametrize(("instrument", "content", "expected"), [
     ("autobox", b"MDF     4.10    \x00", None),
-    ("autobox", b"MDF     3.30    \x00", ("error", "not MDF version 4; expected version 4.x, "
-                                                   "found '3.30    '")),
+    ("autobox", b"MDF     3.30    \x00", None),  # an MDF 3 archive
+    ("autobox", b"MDF     2.00    \x00", ("error", "not MDF version 3 or 4; expected version 4.x "
+                                                   "(autobox.mf4) or 3.x")),
     ("autobox", b"UnFinMF 4.10    \x00", ("warning", "was not finalised by its recorder")),
     ("autobox", b"mdf     4.10    ", ("error", "not the expected format")),
     ("rim", "\ufeff# Kistler RoaDyn export\r\n".encode(), None),

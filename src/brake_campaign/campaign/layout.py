@@ -32,8 +32,15 @@ WEATHER_FILE = "weather.csv"
 DBC_FILE = "can/vehicle.dbc"
 TRANSFER_FILE = "transfer/rim_fz_frf.csv"
 RUNS_DIR = "runs"
-#: Instrument -> file name inside ``runs/<run_id>/``.
+#: Instrument -> file name inside ``runs/<run_id>/`` (the contract's first choice).
 RUN_FILES: dict[str, str] = {"autobox": "autobox.mf4", "rim": "rim.csv", "can": "can.asc"}
+#: Instrument -> the file names it may deliver, of which a run holds exactly one (the Autobox:
+#: MDF 4, or an MDF 3 archive of an older ControlDesk as ``autobox.mdf`` or ``autobox.dat``).
+RUN_FILE_CHOICES: dict[str, tuple[str, ...]] = {
+    "autobox": ("autobox.mf4", "autobox.mdf", "autobox.dat"),
+    "rim": ("rim.csv",),
+    "can": ("can.asc",),
+}
 
 
 def default_dbc_path() -> Path:
@@ -48,10 +55,13 @@ class RunLayout:
     run_id: str
     folder: Path
     missing: tuple[str, ...]  # file names of RUN_FILES that are absent
+    #: instrument -> the file name found where it is another of RUN_FILE_CHOICES
+    #: (``{"autobox": "autobox.mdf"}``); RUN_FILES otherwise
+    files: dict[str, str] = field(default_factory=dict)
 
     def path(self, instrument: str) -> Path:
         """Path of an instrument's file (``"autobox"``, ``"rim"``, ``"can"``)."""
-        return self.folder / RUN_FILES[instrument]
+        return self.folder / self.files.get(instrument, RUN_FILES[instrument])
 
     @property
     def autobox_path(self) -> Path:
@@ -136,7 +146,34 @@ def _file_hint(name: str, present: set[str]) -> str:
     by_lower = {p.lower(): p for p in present if p != name}
     if name.lower() in by_lower:
         return f"; found {by_lower[name.lower()]!r} (file names are case-sensitive)"
-    return did_you_mean(name, set(by_lower.values()) - set(RUN_FILES.values()))
+    known = {n for names in RUN_FILE_CHOICES.values() for n in names}
+    return did_you_mean(name, set(by_lower.values()) - known)
+
+
+def run_files(folder: Path, present: set[str], note) -> tuple[tuple[str, ...], dict[str, str]]:
+    """The missing file names and the instrument files found of one run folder.
+
+    An instrument with none of its :data:`RUN_FILE_CHOICES` is missing, one with more than one
+    is a problem naming them (which one is the recording cannot be guessed); ``note(message,
+    path)`` records the problems.
+    """
+    missing: list[str] = []
+    files: dict[str, str] = {}
+    for instrument, choices in RUN_FILE_CHOICES.items():
+        found = [name for name in choices if (folder / name).is_file()]
+        if not found:
+            missing.append(RUN_FILES[instrument])
+            hint = next((h for h in (_file_hint(name, present) for name in choices) if h), "")
+            if not hint and len(choices) > 1:
+                hint = f" (nor {' or '.join(choices[1:])})"
+            note("missing file" + hint, folder / RUN_FILES[instrument])
+        elif len(found) > 1:
+            note(f"{' and '.join(found)} are both present: a run holds one {instrument} file; "
+                 "remove the others", folder / found[0])
+            files[instrument] = found[0]
+        elif found[0] != RUN_FILES[instrument]:
+            files[instrument] = found[0]
+    return tuple(missing), files
 
 
 def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | None
@@ -176,10 +213,9 @@ def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | 
         if run_id not in on_sheet:
             note(run_id, f"run folder without a row in {RUNSHEET_FILE}", folder)
         present = {p.name for p in folder.iterdir()}
-        missing = tuple(name for name in RUN_FILES.values() if not (folder / name).is_file())
-        for name in missing:
-            note(run_id, "missing file" + _file_hint(name, present), folder / name)
-        runs[run_id] = RunLayout(run_id, folder, missing)
+        missing, files = run_files(folder, present,
+                                   lambda msg, path, key=run_id: note(key, msg, path))
+        runs[run_id] = RunLayout(run_id, folder, missing, files)
     return runs, problems
 
 

@@ -40,6 +40,7 @@ from brake_campaign.errors import BrakeCampaignError, describe
 from brake_campaign.ingest.formats import (
     FORMATS,
     INSTRUMENT_FORMATS,
+    detect_format,
     format_by_extension,
     read_head,
 )
@@ -87,12 +88,24 @@ def check_file_start(path: Path, instrument: str, *, run_id: str | None = None
         what = " or ".join(fmt.magic_text for fmt in expected)
         return "error", describe("not the expected format", file=path, run_id=run_id,
                                  expected=what, found=repr(head[:24]))
+    if instrument == "autobox":
+        version = head[8:16].decode("latin-1")
+        if not version.startswith(("3.", "4.")):
+            return "error", describe("not MDF version 3 or 4", file=path, run_id=run_id,
+                                     expected="version 4.x (autobox.mf4) or 3.x (autobox.mdf, "
+                                              "autobox.dat)", found=repr(version))
+        try:  # the extension and the version agree (an MDF 3 archive is no autobox.mf4)
+            fmt = detect_format(path, among=allowed, head=head, strict=True, run_id=run_id,
+                                what="Autobox recording")
+        except BrakeCampaignError as err:
+            return "error", str(err)
+        if fmt.name == "mdf3" and head.startswith(_MDF_UNFINISHED):
+            return "error", describe("MDF 3 file was not finalised by its recorder "
+                                     "('UnFinMF '): its cycle counts cannot be trusted",
+                                     file=path, run_id=run_id)
     if head.startswith(_MDF_UNFINISHED):
         return "warning", describe("MDF file was not finalised by its recorder ('UnFinMF ')",
                                    file=path, run_id=run_id)
-    if instrument == "autobox" and not head[8:16].startswith(b"4."):
-        return "error", describe("not MDF version 4", file=path, run_id=run_id,
-                                 expected="version 4.x", found=repr(head[8:16].decode("latin-1")))
     return None
 
 
@@ -203,11 +216,11 @@ def _deep_readers(cmap: ChannelMap, db: Database | None, config: CampaignConfig
                   ) -> dict[str, Callable[[Path, str], Recording]]:
     """Instrument -> ``read(path, run_id)`` through the project's ingestors."""
     from brake_campaign.ingest.can.frames import read_can_log
-    from brake_campaign.ingest.mdf.reader import read_mdf4
+    from brake_campaign.ingest.mdf.reader import read_autobox
     from brake_campaign.ingest.rim_csv.reader import read_rim_csv
 
     readers: dict[str, Callable[[Path, str], Recording]] = {
-        "autobox": lambda p, r: read_mdf4(p, cmap, run_id=r),
+        "autobox": lambda p, r: read_autobox(p, cmap, run_id=r),
         "rim": lambda p, r: read_rim_csv(p, cmap, run_id=r),
     }
     if db is not None:

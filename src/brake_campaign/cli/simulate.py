@@ -7,10 +7,13 @@ import sys
 
 from brake_campaign.errors import ConfigError, describe
 
+#: ``--mdf-version`` -> the MDF version the Autobox recordings are written in
+MDF_VERSIONS = {"4": "4.10", "3": "3.30"}
+
 HELP = """Simulate a campaign of ABS full brakings and write it below OUT exactly as the test
 track delivers one (OUT/<campaign_id>/: campaign.toml, runsheet.csv, weather.csv, the DBC, the
-rim transfer function and runs/<run_id>/{autobox.mf4, rim.csv, can.asc}), with the ground
-truth beside it in OUT/_truth/<campaign_id>/ (runs.parquet, signals/<run_id>.parquet), where
+rim transfer function and runs/<run_id>/{autobox.mf4 (or .mdf), rim.csv, can.asc}), with the
+ground truth beside it in OUT/_truth/<campaign_id>/ (runs.parquet, signals/<run_id>.parquet), where
 the pipeline does not look. The same seed gives byte-identical files."""
 
 
@@ -58,6 +61,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="campaign id (default: <first day>_griesheim-sim<seed>)")
     parser.add_argument("--no-frf", action="store_true",
                         help="do not write transfer/rim_fz_frf.csv")
+    parser.add_argument("--mdf-version", choices=("4", "3"), default="4",
+                        help="Autobox recordings as MDF 4.10 (autobox.mf4, the default) or as "
+                             "MDF 3.30 archives of older ControlDesk versions (autobox.mdf)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an existing campaign of the same id")
 
@@ -83,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
             road_condition=road, days=args.days, nuisance_spread=args.spread,
             bad_run_share=args.bad_share, order=args.order, campaign_id=args.campaign_id,
             violation_share=args.violation_share, write_frf=not args.no_frf,
-            overwrite=args.overwrite,
+            mdf_version=MDF_VERSIONS[args.mdf_version], overwrite=args.overwrite,
             progress=progress)
     print(f"simulated {args.runs} run(s): campaign {truth.campaign_dir}, "
           f"truth {truth.truth_dir}")

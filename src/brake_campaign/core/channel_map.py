@@ -1,10 +1,13 @@
 """Channel maps: raw instrument channel names to canonical channels, with unit conversion.
 
 A channel map is a TOML file with one table per instrument (``autobox``, ``rim``, ``can``),
-each mapping a raw name to ``{ canonical = "...", unit = "<raw unit>" }``. The canonical unit
-comes from ``data_schema/channels.toml``; the conversion from ``data_schema/units.toml``.
-The maps shipped with the package live in ``data_schema/channel_maps/``; a campaign can name
-one of them or a file of its own. Nothing outside a channel map mentions a raw name.
+each mapping a raw name to ``{ canonical = "...", unit = "<raw unit>" }``, with
+``optional = true`` for a channel that a recording may lack (its absence is a note, not an
+error: the steering angle and the clutch switch of vehicles that have them on the bus).
+The canonical unit comes from ``data_schema/channels.toml``; the conversion from
+``data_schema/units.toml``. The maps shipped with the package live in
+``data_schema/channel_maps/``; a campaign can name one of them or a file of its own. Nothing
+outside a channel map mentions a raw name.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ class ChannelMapping:
     canonical: str
     raw_unit: str
     conversion: LinearConversion
+    optional: bool = False  # a recording may lack it: not required by default
 
 
 @dataclass(frozen=True)
@@ -67,11 +71,13 @@ class ChannelMap:
             seen: dict[str, str] = {}
             out = {}
             for raw_name, row in table.items():
-                bad = not isinstance(row, dict) or set(row) - {"canonical", "unit"}
-                if bad or "canonical" not in row:
+                bad = not isinstance(row, dict) or set(row) - {"canonical", "unit", "optional"}
+                if bad or "canonical" not in row or not isinstance(row.get("optional", False),
+                                                                   bool):
                     raise ConfigError(
                         f"{source} [{instrument}] {raw_name!r}: expected "
-                        "{ canonical = \"...\", unit = \"...\" }, found " + repr(row)
+                        "{ canonical = \"...\", unit = \"...\" } (and optionally "
+                        "optional = true), found " + repr(row)
                     )
                 canonical = row["canonical"]
                 if canonical not in registry:
@@ -93,6 +99,7 @@ class ChannelMap:
                     canonical=canonical,
                     raw_unit=raw_unit,
                     conversion=conversion(raw_unit, registry[canonical].unit),
+                    optional=bool(row.get("optional", False)),
                 )
             mappings[instrument] = out
         return cls(

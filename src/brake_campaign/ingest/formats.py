@@ -57,6 +57,10 @@ class FileFormat:
     extensions : tuple of str
         Lower-case file extensions with the dot; empty where the extension says nothing (a
         rim export is a ``.csv`` like many other files).
+    loose_extensions : tuple of str
+        Extensions that name this format where the content has no other format's magic, but
+        that many tools write for other content too (``.dat``): another format's magic wins
+        without an error.
     magic : tuple of bytes
         What the file starts with, any one of them; empty where the format has none.
     magic_text : str
@@ -90,6 +94,7 @@ class FileFormat:
     frames_reader: str | None = None
     inspector: str | None = None
     instrument: str = ""
+    loose_extensions: tuple[str, ...] = ()
 
     def starts_like(self, head: bytes) -> bool:
         """Whether ``head`` (the first bytes of a file) starts with this format's magic."""
@@ -127,6 +132,11 @@ FORMATS: dict[str, FileFormat] = {f.name: f for f in (
                frames_reader="brake_campaign.ingest.can.mdf4:read_mdf4_bus_frames",
                inspector="brake_campaign.ingest.mdf.inspector:inspect_mdf4",
                instrument="autobox"),
+    FileFormat("mdf3", "ASAM MDF 3", (".mdf",), (b"MDF     3.", b"UnFinMF 3."),
+               "the MDF identifier 'MDF     ' and version '3.'",
+               reader="brake_campaign.ingest.mdf.reader:read_mdf3",
+               inspector="brake_campaign.ingest.mdf.inspector:inspect_mdf3",
+               instrument="autobox", loose_extensions=(".dat",)),
     FileFormat("rim_csv", "Kistler RoaDyn CSV export", (), (b"# Kistler RoaDyn",),
                "the line '# Kistler RoaDyn export'", text=True,
                reader="brake_campaign.ingest.rim_csv.reader:read_rim_csv",
@@ -143,7 +153,7 @@ FORMATS: dict[str, FileFormat] = {f.name: f for f in (
 
 #: campaign instrument -> the formats its run file may be in (the campaign-folder contract)
 INSTRUMENT_FORMATS: dict[str, tuple[str, ...]] = {
-    "autobox": ("mdf4",),
+    "autobox": ("mdf4", "mdf3"),
     "rim": ("rim_csv",),
     "can": ("asc", "blf", "mdf4"),
 }
@@ -170,18 +180,26 @@ def read_head(path: str | PathLike[str], *, what: str = "file", run_id: str | No
 
 
 def format_by_magic(head: bytes, among: Iterable[str] | None = None) -> FileFormat | None:
-    """The format whose magic ``head`` starts with, or None."""
+    """The format whose magic ``head`` starts with, or None; the longest magic wins (an MDF 3
+    file starts with the MDF identifier of every MDF file, and then with ``3.``)."""
     names = FORMATS if among is None else among
-    return next((FORMATS[n] for n in names
-                 if not FORMATS[n].weak_magic and FORMATS[n].starts_like(head)), None)
+    hits = [FORMATS[n] for n in names if not FORMATS[n].weak_magic and FORMATS[n].starts_like(head)]
+    return max(hits, key=lambda f: _magic_length(f, head), default=None)
+
+
+def _magic_length(fmt: FileFormat, head: bytes) -> int:
+    if fmt.text:
+        head = head.removeprefix(_BOM).lstrip()
+    return max(len(m) for m in fmt.magic if head.startswith(m))
 
 
 def format_by_extension(path: str | PathLike[str], among: Iterable[str] | None = None
                         ) -> FileFormat | None:
     """The format that the extension of ``path`` names, or None."""
     suffix = Path(path).suffix.lower()
-    names = FORMATS if among is None else among
-    return next((FORMATS[n] for n in names if suffix in FORMATS[n].extensions), None)
+    names = tuple(FORMATS if among is None else among)
+    return next((FORMATS[n] for n in names if suffix in FORMATS[n].extensions),
+                next((FORMATS[n] for n in names if suffix in FORMATS[n].loose_extensions), None))
 
 
 def detect_format(path: str | PathLike[str], *, among: Iterable[str] | None = None,
@@ -228,7 +246,9 @@ def detect_format(path: str | PathLike[str], *, among: Iterable[str] | None = No
         if by_ext is not None:
             return by_ext  # its reader says it is empty, naming what it should have held
     if by_magic is not None:
-        if by_ext is not None and by_ext.name != by_magic.name:
+        if (by_ext is not None and by_ext.name != by_magic.name
+                and suffix.lower() not in by_magic.extensions  # .mdf: MDF 3 or MDF 4
+                and suffix.lower() not in by_ext.loose_extensions):
             raise InputFileError(describe(
                 f"extension {suffix!r} says {by_ext.name} but the content is {by_magic.name}",
                 file=path, run_id=run_id))

@@ -20,7 +20,7 @@ from brake_campaign.core.hashing import sha256_file
 from brake_campaign.core.recording import Recording
 from brake_campaign.errors import BrakeCampaignError, RunFailure, SignalError, describe
 from brake_campaign.ingest.can.frames import read_can_log
-from brake_campaign.ingest.mdf.reader import read_mdf4
+from brake_campaign.ingest.mdf.reader import read_autobox
 from brake_campaign.ingest.rim_csv.reader import read_rim_csv
 from brake_campaign.pipeline.context import CampaignContext
 
@@ -97,7 +97,7 @@ def ingest_run(ctx: CampaignContext, run_id: str) -> RunSignals:
     except BrakeCampaignError as err:
         can_error = err
     try:
-        autobox = read_mdf4(run.autobox_path, cmap, instrument="autobox", run_id=run_id)
+        autobox = read_autobox(run.autobox_path, cmap, run_id=run_id)
     except BrakeCampaignError as err:
         raise RunFailure(str(err), file=_rel(ctx, run.autobox_path)) from err
     warnings += autobox.warnings
@@ -132,7 +132,7 @@ def ingest_run(ctx: CampaignContext, run_id: str) -> RunSignals:
 
     registry = schema.channels()
     for name, values in channels.items():
-        if registry[name].dtype.startswith("float"):
+        if registry[name].dtype == "float32":
             channels[name] = values.astype(np.float32, copy=False)
     return RunSignals(run_id=run_id, time_s=grid, channels=channels, fields=fields,
                       warnings=warnings)

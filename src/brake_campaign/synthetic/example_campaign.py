@@ -28,7 +28,7 @@ from brake_campaign.synthetic.writers.campaign_files import (
     write_weather,
 )
 from brake_campaign.synthetic.writers.can_asc import frames_from_canonical, write_asc
-from brake_campaign.synthetic.writers.mdf4 import write_autobox_mdf4
+from brake_campaign.synthetic.writers.mdf4 import autobox_file_name, write_autobox_mdf4
 from brake_campaign.synthetic.writers.rim_csv import write_rim_from_canonical
 
 WHEELS = ("fl", "fr", "rl", "rr")
@@ -123,8 +123,12 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
                            duration_s: float = 12.0, seed: int = 0,
                            campaign_id: str = "example_campaign",
                            strategies: tuple[str, ...] = ("hard", "soft"),
-                           sensor_noise: bool = False) -> tuple[Path, list[ExampleRun]]:
+                           sensor_noise: bool = False, mdf_version: str = "4.10"
+                           ) -> tuple[Path, list[ExampleRun]]:
     """Write an analytic example campaign folder; return its path and the per-run truth.
+
+    ``mdf_version="3.30"`` writes each Autobox recording as the MDF 3 archive
+    ``autobox.mdf`` (the same channels and samples) instead of ``autobox.mf4``.
 
     ``sensor_noise`` adds white noise to the channels that are otherwise exact and often
     constant (the rim's forces and moments at the simulator's noise levels, the disc
@@ -170,7 +174,8 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
         sig = autobox_signals(run, t, rng, config.reflector_gap_m)
         if sensor_noise:
             sig["t_disc_fl_degc"] = sig["t_disc_fl_degc"] + noise_rng.normal(0, 0.3, t.size)
-        write_autobox_mdf4(folder / "autobox.mf4", t, sig, cmap, start_time_utc=start)
+        write_autobox_mdf4(folder / autobox_file_name(mdf_version), t, sig, cmap,
+                           start_time_utc=start, version=mdf_version)
         # the rim: its own clock, started run.rim_offset_s after the Autobox, drifting
         fs_rim = 2500.0
         t_rim = np.arange(int((duration_s - 0.1) * fs_rim)) / fs_rim

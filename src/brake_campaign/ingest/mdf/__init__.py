@@ -1,2 +1,3 @@
-"""MDF files of the Autobox (ASAM MDF 4): the read-only open and block check (structure), channels
-and masters (contents), the reader that returns a Recording, and its inspector."""
+"""MDF files of the Autobox (ASAM MDF 4, and MDF 3 archives): the read-only open and block check
+(structure for MDF 4, structure3 for MDF 3), channels and masters (contents), the reader that
+returns a Recording, and its inspector."""

@@ -1,4 +1,5 @@
-"""The inspector of MDF 4 files: what :func:`inspect_mdf4` shows for ``brake-campaign inspect``."""
+"""The inspectors of MDF files: what :func:`inspect_mdf4` and :func:`inspect_mdf3` show for
+``brake-campaign inspect``."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 
 from brake_campaign.ingest.inspection import ChannelRow, InspectionReport
 from brake_campaign.ingest.mdf import reader as mdf4
+from brake_campaign.ingest.mdf.contents import is_mdf3
 
 
 def inspect_mdf4(path: str | PathLike[str]) -> InspectionReport:
@@ -17,11 +19,22 @@ def inspect_mdf4(path: str | PathLike[str]) -> InspectionReport:
     Value-to-text tables are appended to the comment; each channel group and the events
     get a note. The file is read as :func:`brake_campaign.ingest.mdf.reader.open_mdf4` reads it.
     """
-    path = Path(path)
+    return _inspect(Path(path), mdf4.open_mdf4, "mdf4")
+
+
+def inspect_mdf3(path: str | PathLike[str]) -> InspectionReport:
+    """Channels of an MDF 3 file, as :func:`inspect_mdf4` lists them (MDF 3 has no events).
+
+    The file is read as :func:`brake_campaign.ingest.mdf.reader.open_mdf3` reads it.
+    """
+    return _inspect(Path(path), mdf4.open_mdf3, "mdf3")
+
+
+def _inspect(path: Path, opener, format_name: str) -> InspectionReport:
     rows: list[ChannelRow] = []
     notes: list[str] = []
-    with mdf4.open_mdf4(path, notes=notes) as mdf:
-        start, local = mdf4.start_time_utc(mdf)
+    with opener(path, notes=notes) as mdf:
+        start, local = mdf4.start_time_utc(mdf, file=path)
         notes.append(f"MDF {mdf.version}, {len(mdf.groups)} channel group(s)")
         if local:
             notes.append("start time is local time without a time zone (shown as UTC)")
@@ -51,9 +64,9 @@ def inspect_mdf4(path: str | PathLike[str]) -> InspectionReport:
                 comment = f"{comment}; {table}" if comment else table
             rows.append(ChannelRow(name=ch.name, unit=ch.unit, samples=samples, raster_s=raster,
                                    group=ch.group, comment=comment))
-        if mdf.events:
+        if not is_mdf3(mdf) and mdf.events:
             names = [mdf4.comment_text(e.name) for e in mdf.events]
             named = ", ".join(repr(n) for n in names if n)
             notes.append(f"{len(names)} event(s)" + (f": {named}" if named else ""))
-    return InspectionReport(file=path, format="mdf4", start_time_utc=start, rows=rows,
+    return InspectionReport(file=path, format=format_name, start_time_utc=start, rows=rows,
                             notes=notes)

@@ -1,4 +1,5 @@
-"""Read ASAM MDF 4 recordings (the dSPACE Autobox's ``autobox.mf4``) into a :class:`Recording`.
+"""Read ASAM MDF 4 recordings (the dSPACE Autobox's ``autobox.mf4``) and MDF 3 archives
+(``autobox.mdf`` / ``autobox.dat`` of older ControlDesk versions) into a :class:`Recording`.
 
 The file is opened once, read-only, and checked block by block before asammdf sees it: an
 empty, truncated or foreign file is an :class:`~brake_campaign.errors.InputFileError` naming
@@ -13,6 +14,11 @@ MDF start time. Linear and other numeric conversions stored in the file are appl
 values); value-to-text conversions keep the numeric code and put the text table in
 ``Recording.metadata["value_table.<canonical>"]``. The channel map then converts the raw unit
 to the canonical one and the values are cast to the registry dtype.
+
+:func:`read_mdf4` and :func:`read_mdf3` differ only in how the file is opened and checked: MDF 4
+in :mod:`brake_campaign.ingest.mdf.structure` (the ``##`` block walk), MDF 3 in
+:mod:`brake_campaign.ingest.mdf.structure3` (its identification and header blocks, the data group
+chains, records within the file). The same channel map gives the same Recording from both.
 
 Opening and the block check live in :mod:`brake_campaign.ingest.mdf.structure`, listing what the
 file holds (channels, masters, start time) in :mod:`brake_campaign.ingest.mdf.contents`; their
@@ -61,16 +67,18 @@ from brake_campaign.ingest.mdf.structure import (
     open_mdf4,
     read_bytes,
 )
+from brake_campaign.ingest.mdf.structure3 import open_mdf3
 
 __all__ = [
     "MDF_MAGIC", "SOURCE_FORMAT", "TEXT_CONVERSIONS", "MdfChannel", "channel_unit",
     "check_structure", "check_time_master", "comment_text", "group_time_s", "list_channels",
     "master_channel", "master_values", "match_raw_name", "nan_bursts", "non_increasing_index",
-    "open_mdf4", "read_bytes", "read_mdf4", "start_time_utc", "sync_type_name",
-    "to_registry_dtype", "value_table_text",
+    "open_mdf3", "open_mdf4", "read_autobox", "read_bytes", "read_mdf3", "read_mdf4",
+    "start_time_utc", "sync_type_name", "to_registry_dtype", "value_table_text",
 ]
 
 SOURCE_FORMAT = "mdf4"
+SOURCE_FORMAT_MDF3 = "mdf3"
 
 _LISTED_NAMES = 40  # raw names listed in a missing-channel message before "... and N more"
 #: asammdf reads a channel group's records this many bytes at a time: the records of a
@@ -174,7 +182,8 @@ def read_mdf4(
         Table of the channel map to use (``"autobox"``).
     required : iterable of str, optional
         Canonical names that must be present. Default: every channel the map lists for
-        ``instrument``. Mapped channels that are not required are read when present.
+        ``instrument`` that it does not mark ``optional``. Mapped channels that are not
+        required are read when present.
     run_id : str, optional
         Run the file belongs to, for messages.
 
@@ -194,6 +203,49 @@ def read_mdf4(
     SignalError
         Non-increasing or duplicated timestamps; values the registry dtype cannot hold.
     """
+    return _read_mdf(path, channel_map, open_mdf4, SOURCE_FORMAT, instrument=instrument,
+                     required=required, run_id=run_id)
+
+
+def read_mdf3(
+    path: str | PathLike[str],
+    channel_map: ChannelMap,
+    *,
+    instrument: str = "autobox",
+    required: Iterable[str] | None = None,
+    run_id: str | None = None,
+) -> Recording:
+    """Read an MDF 3.x file into canonical channels, exactly as :func:`read_mdf4` reads MDF 4.
+
+    The file's structure is checked first (:func:`brake_campaign.ingest.mdf.structure3.
+    check_structure3`): an empty, cut-off, foreign, big-endian or unfinalised file is an
+    :class:`~brake_campaign.errors.InputFileError`. The start time is the header's time stamp
+    (MDF 3.2 and later: local time minus the header's UTC offset; MDF 3.0/3.1: the date and
+    time fields, taken as UTC with a warning). Parameters, returns and raises: as
+    :func:`read_mdf4`; ``source_format`` is ``"mdf3"``.
+    """
+    return _read_mdf(path, channel_map, open_mdf3, SOURCE_FORMAT_MDF3, instrument=instrument,
+                     required=required, run_id=run_id)
+
+
+def read_autobox(path: str | PathLike[str], channel_map: ChannelMap, *,
+                 required: Iterable[str] | None = None, run_id: str | None = None) -> Recording:
+    """Read an Autobox recording in whichever format the campaign-folder contract allows.
+
+    The format (MDF 4 or MDF 3) is the file's content, checked against its extension
+    (:func:`brake_campaign.ingest.formats.detect_format`: an MDF 3 archive named ``.mf4`` is an
+    error naming both); then :func:`read_mdf4` or :func:`read_mdf3`.
+    """
+    from brake_campaign.ingest.formats import INSTRUMENT_FORMATS, detect_format
+
+    fmt = detect_format(path, among=INSTRUMENT_FORMATS["autobox"], what="Autobox recording",
+                        run_id=run_id)
+    return fmt.read(path, channel_map, instrument="autobox", required=required, run_id=run_id)
+
+
+def _read_mdf(path: str | PathLike[str], channel_map: ChannelMap, opener, source_format: str, *,
+              instrument: str, required: Iterable[str] | None, run_id: str | None
+              ) -> Recording:
     path = Path(path)
     mappings = channel_map.for_instrument(instrument)
     if not mappings:
@@ -201,8 +253,8 @@ def read_mdf4(
     wanted = _required(mappings, required, channel_map, instrument)
     warnings: list[str] = []
     metadata: dict[str, str] = {}
-    with open_mdf4(path, run_id=run_id, notes=warnings) as mdf:
-        start, local = start_time_utc(mdf)
+    with opener(path, run_id=run_id, notes=warnings) as mdf:
+        start, local = start_time_utc(mdf, file=path, run_id=run_id)
         if local:
             warnings.append(describe("MDF start time is local time without a time zone; "
                                      "taken as UTC", file=path, run_id=run_id))
@@ -215,7 +267,7 @@ def read_mdf4(
         if missing:
             raise MissingChannelError(_missing_message(path, run_id, missing, mappings, mdf))
         channels = _load(mdf, found, path, run_id, warnings, metadata)
-    return Recording(source_path=path, source_format=SOURCE_FORMAT, instrument=instrument,
+    return Recording(source_path=path, source_format=source_format, instrument=instrument,
                      start_time_utc=start, channels=channels, metadata=metadata,
                      warnings=warnings)
 
@@ -224,7 +276,7 @@ def _required(mappings: dict[str, ChannelMapping], required: Iterable[str] | Non
               channel_map: ChannelMap, instrument: str) -> set[str]:
     mapped = {m.canonical for m in mappings.values()}
     if required is None:
-        return mapped
+        return {m.canonical for m in mappings.values() if not m.optional}
     wanted = set(required)
     unmapped = sorted(wanted - mapped)
     if unmapped:

@@ -9,6 +9,8 @@ campaign-folder contract::
     <out_dir>/<campaign_id>/campaign.toml, runsheet.csv, weather.csv, can/vehicle.dbc,
                             transfer/rim_fz_frf.csv, runs/<run_id>/{autobox.mf4, rim.csv, can.asc}
 
+(``mdf_version="3.30"``: ``autobox.mdf``, the same channels as an MDF 3 archive)
+
 and the ground truth outside it, where no pipeline code looks::
 
     <out_dir>/_truth/<campaign_id>/runs.parquet             one row per run
@@ -80,7 +82,7 @@ from brake_campaign.synthetic.writers.campaign_files import (
     write_weather,
 )
 from brake_campaign.synthetic.writers.can_asc import frames_from_canonical, write_asc
-from brake_campaign.synthetic.writers.mdf4 import write_autobox_mdf4
+from brake_campaign.synthetic.writers.mdf4 import autobox_file_name, write_autobox_mdf4
 from brake_campaign.synthetic.writers.rim_csv import write_rim_from_canonical
 
 if TYPE_CHECKING:
@@ -160,15 +162,16 @@ def _write_parquet(path: Path, df: pd.DataFrame, units: dict[str, str]) -> None:
         pq.write_table(table, tmp)
 
 
-def _spoil(kind: str, run_dir: Path, rng: np.random.Generator) -> str:
+def _spoil(kind: str, run_dir: Path, rng: np.random.Generator,
+           autobox_name: str = "autobox.mf4") -> str:
     """Damage a written run's files for ``kind``; return how (for the truth table)."""
     if kind == "truncated_mdf4":
-        path = run_dir / "autobox.mf4"
+        path = run_dir / autobox_name
         data = path.read_bytes()
         keep = int(len(data) * rng.uniform(0.3, 0.8))
         with atomic_path(path) as tmp:
             tmp.write_bytes(data[:keep])
-        return f"autobox.mf4 cut to {keep} of {len(data)} bytes"
+        return f"{autobox_name} cut to {keep} of {len(data)} bytes"
     if kind == "garbage_rim_csv":
         path = run_dir / "rim.csv"
         head = b"".join(path.read_bytes().splitlines(keepends=True)[:2])
@@ -200,8 +203,8 @@ def _reflector_passes(phys: PhysicsRun, widths_m: np.ndarray, skip_first: bool
 
 def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: Path,
                   rng: np.random.Generator, cmap: ChannelMap, db: Database,
-                  timings: dict[str, float], rim_model: sensors.RimModel
-                  ) -> tuple[dict[str, object], pd.DataFrame]:
+                  timings: dict[str, float], rim_model: sensors.RimModel,
+                  mdf_version: str = "4.10") -> tuple[dict[str, object], pd.DataFrame]:
     """Simulate, instrument and write one run; return its truth row and true signals."""
     t0 = time.perf_counter()
     cond = RunConditions(**run_conditions_kwargs(row))
@@ -237,14 +240,16 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
     rim_start = (row["start_utc"] + pd.Timedelta(seconds=clock.offset_s + clock.start_error_s)
                  ).round("ms").to_pydatetime()
     run_dir.mkdir(parents=True, exist_ok=True)
-    write_autobox_mdf4(run_dir / "autobox.mf4", t, autobox, cmap, start_time_utc=start)
+    autobox_name = autobox_file_name(mdf_version)
+    write_autobox_mdf4(run_dir / autobox_name, t, autobox, cmap, start_time_utc=start,
+                       version=mdf_version)
     write_rim_from_canonical(run_dir / "rim.csv", t_rim, rim, cmap, start_time_utc=rim_start,
                              sample_rate_hz=RIM_SAMPLE_RATE_HZ)
     can_sel = t >= can_phase_s
     frames = frames_from_canonical(db, cmap, t[can_sel], {k: v[can_sel] for k, v in can.items()},
                                    period_s=CAN_PERIOD_S)
     write_asc(run_dir / "can.asc", frames, start_time_utc=start)
-    bad_detail = _spoil(bad_kind, run_dir, rng) if bad_kind else ""
+    bad_detail = _spoil(bad_kind, run_dir, rng, autobox_name) if bad_kind else ""
     t3 = time.perf_counter()
     timings["physics"] += t1 - t0
     timings["sensors"] += t2 - t1
@@ -359,6 +364,7 @@ def simulate_campaign(
     campaign_id: str | None = None,
     violation_share: float = 0.05,
     write_frf: bool = True,
+    mdf_version: str = "4.10",
     overwrite: bool = False,
     progress: PROGRESS | None = None,
 ) -> CampaignTruth:
@@ -392,6 +398,10 @@ def simulate_campaign(
     write_frf : bool
         Write ``transfer/rim_fz_frf.csv``, the 4-post rig's measurement of the rim's true
         dynamics (else the folder has none and the processing falls back to its default).
+    mdf_version : str
+        ``"4.10"`` (``autobox.mf4``) or an MDF 3 version such as ``"3.30"`` (``autobox.mdf``,
+        the archive format of older ControlDesk versions): the same channels, samples and
+        start time either way, so that the same seed gives twin campaigns.
     overwrite : bool
         Replace an existing campaign folder and truth of the same id (else it is an error).
     progress : callable, optional
@@ -407,6 +417,7 @@ def simulate_campaign(
         raise ConfigError(describe("unknown strategy", expected=", ".join(STRATEGY_DESCRIPTIONS),
                                    found=", ".join(unknown)))
     strategies = tuple(strategies)
+    autobox_file_name(mdf_version)  # an unknown version fails before anything is written
     seq = np.random.SeedSequence(seed)
     plan_seq, nuisance_seq, runs_seq, rim_seq = seq.spawn(4)
     plan_rng = np.random.default_rng(plan_seq)
@@ -471,7 +482,7 @@ def simulate_campaign(
         truth_row, true_signals = _simulate_run(row, kind, correvit_base,
                                                 campaign_dir / "runs" / rid,
                                                 np.random.default_rng(run_seqs[int(i)]),
-                                                cmap, db, timings, rim_model)
+                                                cmap, db, timings, rim_model, mdf_version)
         t0 = time.perf_counter()
         _write_parquet(truth_dir / "signals" / f"{rid}.parquet", true_signals, _TRUTH_UNITS)
         timings["writing"] += time.perf_counter() - t0

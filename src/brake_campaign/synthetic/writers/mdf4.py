@@ -1,4 +1,5 @@
-"""Write MDF 4.10 files as the dSPACE Autobox does, for the simulator and for tests.
+"""Write MDF 4.10 files as the dSPACE Autobox does (and MDF 3.30 archives as older ControlDesk
+versions did), for the simulator and for tests.
 
 :func:`write_mdf4` writes named raw channels on one raster (one channel group), or on
 several rasters (``groups``), optionally with value-to-text conversions, so that tests can
@@ -7,14 +8,21 @@ under the raw names and raw units of a channel map: the simulator's ``autobox.mf
 Arrays are written in the dtype they come in (``write_autobox_mdf4`` casts to the registry
 dtype: float32, bits as uint8). Timestamps are written as given, even when they do not
 increase, so that tests can make faulty files.
+
+``version="3.30"`` (or any ``3.x``) writes the same content as MDF 3: the file is built as MDF
+4.10 and converted by asammdf (``MDF.convert``), with the header's time stamp set to the exact
+start (UTC offset 0) and no wall-clock text, so that the same input gives the same bytes.
 """
 
 from __future__ import annotations
 
+import re
+import time
 from collections.abc import Mapping, Sequence
 from datetime import UTC, datetime, timedelta
 from os import PathLike
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -36,6 +44,16 @@ _MICROSECOND = timedelta(microseconds=1)
 Group = tuple[npt.ArrayLike, Mapping[str, npt.ArrayLike]]
 
 
+def autobox_file_name(mdf_version: str) -> str:
+    """``autobox.mf4`` for MDF 4, ``autobox.mdf`` for an MDF 3 archive (campaign-folder spec)."""
+    if mdf_version.startswith("4."):
+        return "autobox.mf4"
+    if mdf_version.startswith("3."):
+        return "autobox.mdf"
+    raise ConfigError(describe("unknown MDF version", expected="4.10 or 3.x",
+                               found=repr(mdf_version)))
+
+
 def write_mdf4(
     path: str | PathLike[str],
     time_s: npt.ArrayLike,
@@ -46,8 +64,9 @@ def write_mdf4(
     comments: Mapping[str, str] | None = None,
     groups: Sequence[Group] | None = None,
     value_tables: Mapping[str, Mapping[int, str]] | None = None,
+    version: str = MDF_VERSION,
 ) -> Path:
-    """Write an MDF 4.10 file atomically.
+    """Write an MDF 4.10 (or MDF 3, ``version="3.30"``) file atomically.
 
     Parameters
     ----------
@@ -68,6 +87,8 @@ def write_mdf4(
         Further channel groups, each with its own master [s] (other rasters).
     value_tables : mapping of str to mapping of int to str, optional
         Raw channel name -> code -> text: a value-to-text conversion on that channel.
+    version : str
+        ``"4.10"``, or an MDF 3 version (``"3.30"``): the same channels converted to MDF 3.
 
     Returns
     -------
@@ -75,6 +96,8 @@ def write_mdf4(
         The file written.
     """
     path = Path(path)
+    if not version.startswith(("3.", "4.")):
+        raise ValueError(f"{path}: MDF version {version!r}: expected 4.x or 3.x")
     if start_time_utc.tzinfo is None or start_time_utc.utcoffset() is None:
         raise ValueError(f"{path}: start_time_utc must be timezone-aware, got {start_time_utc}")
     comments = comments or {}
@@ -98,6 +121,8 @@ def write_mdf4(
                 raise ValueError(f"{path}: channel group {number} has no channels")
             raster = f"{np.median(np.diff(t)) * 1e3:g} ms raster" if t.size > 1 else "raster"
             mdf.append(entries, comment=raster, common_timebase=True)
+        if version.startswith("3."):
+            return _save_mdf3_atomically(mdf, path, version, mdf.header.abs_time)
         return _save_atomically(mdf, path)
     finally:
         mdf.close()
@@ -110,8 +135,10 @@ def write_autobox_mdf4(
     channel_map: ChannelMap,
     *,
     start_time_utc: datetime,
+    version: str = MDF_VERSION,
 ) -> Path:
-    """Write canonical Autobox channels as ``autobox.mf4``: raw names, raw units, one raster.
+    """Write canonical Autobox channels as ``autobox.mf4``: raw names, raw units, one raster
+    (``version="3.30"``: as the MDF 3 archive ``autobox.mdf``).
 
     Parameters
     ----------
@@ -125,6 +152,8 @@ def write_autobox_mdf4(
         Its ``autobox`` table gives each channel's raw name and raw unit.
     start_time_utc : datetime
         Recording start, timezone-aware.
+    version : str
+        MDF version: ``"4.10"`` or an MDF 3 version (see :func:`write_mdf4`).
 
     Returns
     -------
@@ -150,7 +179,7 @@ def write_autobox_mdf4(
         units[mapping.raw_name] = mapping.raw_unit
         comments[mapping.raw_name] = spec.description
     return write_mdf4(path, time_s, raw_signals, units, start_time_utc=start_time_utc,
-                      comments=comments)
+                      comments=comments, version=version)
 
 
 def _signal(path: Path, name: str, values: np.ndarray, time_s: np.ndarray,
@@ -191,3 +220,45 @@ def _save_atomically(mdf: MDF, path: Path) -> Path:
         if written != tmp:
             raise OSError(f"asammdf wrote {written} instead of {tmp}")
     return path
+
+
+def _save_mdf3_atomically(mdf: MDF, path: Path, version: str, abs_time_ns: int) -> Path:
+    """Convert to MDF ``version`` (3.x) and save to a temporary file beside ``path``, renamed
+    over it."""
+    mdf3 = mdf.convert(version)
+    try:
+        header: Any = mdf3.header  # the MDF 3 header block
+        header.comment = "written by brake_campaign"
+        header.author = ""  # asammdf puts the login name here (and in the HD block itself)
+        header.author_field = b""
+        header.abs_time = abs_time_ns  # the exact start, UTC offset 0 (asammdf goes via float)
+        header.tz_offset = 0
+        # asammdf forces an .mdf suffix on MDF 3: give it a fresh .mdf name
+        with atomic_path(path, suffix=".tmp.mdf") as tmp:
+            written = Path(mdf3.save(tmp, overwrite=True))
+            if written != tmp:
+                raise OSError(f"asammdf wrote {written} instead of {tmp}")
+            _stamp_history(tmp, abs_time_ns)
+    finally:
+        mdf3.close()
+    return path
+
+
+# asammdf's MDF 3 save appends "<time.asctime()>: updated by asammdf <version>" to the header
+# comment, whatever the comment is; the stamp has a fixed width of 24 characters
+_ASCTIME_STAMP = re.compile(rb"\n([A-Z][a-z]{2} [A-Z][a-z]{2} [ \d]\d \d\d:\d\d:\d\d \d{4})"
+                            rb": updated by ")
+
+
+def _stamp_history(path: Path, abs_time_ns: int) -> None:
+    """Replace the wall-clock stamp asammdf wrote into the MDF 3 header comment by the
+    recording start (the same width: no block moves), so that two writes give the same bytes."""
+    data = bytearray(path.read_bytes())
+    match = _ASCTIME_STAMP.search(data)
+    if match is None:
+        return
+    start = datetime.fromtimestamp(abs_time_ns // 10**9, UTC)
+    stamp = time.asctime(start.timetuple()).encode("ascii")
+    if len(stamp) == len(match.group(1)):
+        data[match.start(1):match.end(1)] = stamp
+        path.write_bytes(bytes(data))
