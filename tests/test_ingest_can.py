@@ -261,9 +261,10 @@ CANOE_STYLE = "\r\n".join([
 
 
 def _assert_same_as_python_can(frames: CanFrames, path: Path, *, t0: float = 0.0):
-    ref = [m for m in can.LogReader(str(path))
-           if not (m.is_remote_frame or m.is_error_frame or m.is_fd)]
+    ref = [m for m in can.LogReader(str(path)) if not (m.is_remote_frame or m.is_error_frame)]
     assert len(frames) == len(ref)
+    np.testing.assert_array_equal(frames.is_fd, [m.is_fd for m in ref])
+    np.testing.assert_array_equal(frames.bitrate_switch, [m.bitrate_switch for m in ref])
     np.testing.assert_array_equal(frames.timestamps_s, [m.timestamp - t0 for m in ref])
     np.testing.assert_array_equal(frames.arbitration_id, [m.arbitration_id for m in ref])
     np.testing.assert_array_equal(frames.is_extended, [m.is_extended_id for m in ref])
@@ -278,10 +279,12 @@ def test_asc_reader_equals_python_can_on_canoe_style_lines(tmp_path):
     path = tmp_path / "can.asc"
     path.write_bytes(CANOE_STYLE.encode("ascii"))
     frames = read_asc_frames(path)
-    assert len(frames) == 4
+    assert len(frames) == 5
     _assert_same_as_python_can(frames, path)
     assert frames.start_time_utc == START
-    assert frames.is_extended.tolist() == [False, True, False, False]
+    assert frames.is_extended.tolist() == [False, True, False, False, False]
+    assert frames.is_fd.tolist() == [False, False, False, True, False]
+    assert bytes(frames.data[3, :8]) == bytes.fromhex("0011223344556677")
 
 
 def test_asc_reader_equals_python_can_on_random_frames(tmp_path):

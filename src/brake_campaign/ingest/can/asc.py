@@ -7,8 +7,11 @@ ids and data bytes) without a Python loop over lines, a few times faster
 
 What it reads: the standard header (``date ...``, ``base hex  timestamps absolute``), classic CAN
 data frames ``<time> <channel> <id>[x] Rx|Tx d <dlc> <bytes...>`` with any trailing CANoe columns
-(``Length = ... BitCount = ... ID = ...``), and ``End TriggerBlock``. Remote frames, error frames,
-CAN FD frames, comments and statistics lines are skipped. Refused, with the file named: an empty
+(``Length = ... BitCount = ... ID = ...``), CAN FD frames ``<time> CANFD <channel> Rx|Tx <id>[x]
+[<symbolic name>] <brs> <esi> <dlc> <data length> <bytes...> <trailing columns>`` (up to 64 data
+bytes, as CANoe and python-can write them), and ``End TriggerBlock``. Remote frames (an FD frame
+of data length 0 is one, as python-can reads it), error frames, comments and statistics lines are
+skipped. Refused, with the file named: an empty
 file, a file without the ``base`` header line, ``base dec`` or ``timestamps relative`` logs (not
 written by the campaign's loggers), a log without ``End TriggerBlock`` (cut off), and a frame line
 with fewer data bytes than its DLC. The ``date`` line has no time zone; it is taken as UTC (as
@@ -18,6 +21,7 @@ with fewer data bytes than its DLC. The ``date`` line has no time zone; it is ta
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from os import PathLike
 from pathlib import Path
@@ -26,7 +30,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from brake_campaign.errors import InputFileError, describe
-from brake_campaign.ingest.can.frames import MAX_CLASSIC_LENGTH, CanFrames, empty_frames
+from brake_campaign.ingest.can.frames import (
+    MAX_CLASSIC_LENGTH,
+    MAX_FD_LENGTH,
+    CanFrames,
+    empty_frames,
+    payload_width,
+)
 
 if TYPE_CHECKING:
     from brake_campaign.ingest.inspection import InspectionReport
@@ -98,17 +108,21 @@ def parse_asc_bytes(raw: bytes, *, path: Path | None = None, run_id: str | None 
     buf = np.frombuffer(raw, np.uint8)
     if buf.size == 0:
         return empty_frames(path, SOURCE_FORMAT)
-    start, length, ntok = _tokens(buf)
+    tokens = _tokens(buf)
+    start, length, ntok = tokens.start, tokens.length, tokens.ntok
 
     def first_byte(col: int, off: int = 0) -> np.ndarray:
         return buf[np.minimum(start[:, col] + off, buf.size - 1)]
 
+    canfd = (length[:, 1] == 5) & _is_text(buf, start[:, 1], b"CANFD")
     rxtx = ((ntok >= 5) & (length[:, 3] == 2) & (first_byte(3, 1) == ord("x"))
             & ((first_byte(3) == ord("R")) | (first_byte(3) == ord("T"))))
-    is_frame = rxtx & (length[:, 4] == 1) & (first_byte(4) == ord("d"))
+    is_frame = rxtx & ~canfd & (length[:, 4] == 1) & (first_byte(4) == ord("d"))
+    fd = _fd_frames(raw, buf, tokens, np.flatnonzero(canfd & rxtx), path, run_id)
+    classic_lines = np.flatnonzero(is_frame)
     start, length, ntok = start[is_frame], length[is_frame], ntok[is_frame]
     if start.shape[0] == 0:
-        return empty_frames(path, SOURCE_FORMAT)
+        return fd[0] if fd is not None else empty_frames(path, SOURCE_FORMAT)
 
     timestamps, ok = _decimal(buf, start[:, 0], length[:, 0])
     channel, ok_chan = _unsigned(buf, start[:, 1], length[:, 1], base=10)
@@ -145,11 +159,135 @@ def parse_asc_bytes(raw: bytes, *, path: Path | None = None, run_id: str | None 
             f"{short.size} CAN frame line(s) have fewer data bytes than their DLC, first line "
             f"{line}: {text!r}", file=path, run_id=run_id,
             expected=f"{int(n_bytes[k])} bytes", found=f"{int(ntok[k]) - 6}"))
-    return CanFrames(timestamps, arbitration_id.astype(np.uint32), is_extended, n_bytes, data,
-                     channel.astype(np.int16), path, SOURCE_FORMAT)
+    classic = CanFrames(timestamps, arbitration_id.astype(np.uint32), is_extended, n_bytes, data,
+                        channel.astype(np.int16), path, SOURCE_FORMAT)
+    if fd is None:
+        return classic
+    return _merged(classic, classic_lines, *fd)
 
 
-def _tokens(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _is_text(buf: np.ndarray, start: np.ndarray, text: bytes) -> np.ndarray:
+    """Whether the bytes at ``start`` spell ``text``, case-insensitive (vectorised)."""
+    out = np.ones(start.shape, bool)
+    for k, char in enumerate(text.lower()):
+        out &= (buf[np.minimum(start + k, buf.size - 1)] | 0x20) == char
+    return out
+
+
+def _fd_frames(raw: bytes, buf: np.ndarray, tokens: _Tokens, lines: np.ndarray,
+               path: Path | None, run_id: str | None) -> tuple[CanFrames, np.ndarray] | None:
+    """The CAN FD data frames on ``lines`` (rows of ``tokens``) and the lines they are on, or
+    None where there are none.
+
+    Fields are read from the dense token columns; the data bytes, up to 64, from the file's
+    token list itself (their positions follow from each line's first token).
+    """
+    if lines.size == 0:
+        return None
+    start, length, ntok = tokens.start[lines], tokens.length[lines], tokens.ntok[lines]
+    error = _is_text(buf, start[:, 4], b"errorframe") & (length[:, 4] >= 10)
+    keep = ~error
+    lines, start, length, ntok = lines[keep], start[keep], length[keep], ntok[keep]
+    if lines.size == 0:
+        return None
+    # a symbolic name between the id and the BRS flag shifts the fields by one (python-can
+    # tells them apart the same way: the BRS flag is a digit)
+    name5 = ~((length[:, 5] == 1) & np.isin(buf[start[:, 5]], np.frombuffer(b"01", np.uint8)))
+    col = 5 + name5.astype(np.int64)
+    rows = np.arange(lines.size)
+
+    def at(offset: int) -> tuple[np.ndarray, np.ndarray]:
+        c = col + offset
+        return start[rows, c], length[rows, c]
+
+    ok = ntok >= col + 4
+    timestamps, ok_t = _decimal(buf, start[:, 0], length[:, 0])
+    channel, ok_c = _unsigned(buf, start[:, 2], length[:, 2], base=10)
+    id_start, id_len = start[:, 4], length[:, 4]
+    last = buf[id_start + id_len - 1]
+    is_extended = (last == ord("x")) | (last == ord("X"))
+    id_len = id_len - is_extended
+    arbitration_id, ok_id = _unsigned(buf, id_start, id_len, base=16)
+    brs_s, brs_l = at(0)
+    n_len_s, n_len_l = at(3)
+    data_length, ok_n = _unsigned(buf, n_len_s, n_len_l, base=10)
+    ok &= ok_t & ok_c & ok_id & ok_n & (id_len >= 1) & (id_len <= 8) & (brs_l == 1)
+    ok &= data_length <= MAX_FD_LENGTH
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        line, text = _line_at(raw, int(start[bad[0], 0]))
+        raise InputFileError(describe(
+            f"{bad.size} malformed CAN FD frame line(s), first line {line}: {text!r}", file=path,
+            run_id=run_id, expected="'<time> CANFD <channel> Rx|Tx <id>[x] [<name>] <brs> <esi> "
+                                    "<dlc> <data length> <data bytes>'"))
+    data_length = data_length.astype(np.int64)
+    remote = data_length == 0
+    first_data = tokens.first[lines] + col + 4  # index of the first data byte in the token list
+    short = np.flatnonzero(ntok < col + 4 + data_length)
+    if short.size:
+        k = int(short[0])
+        line, text = _line_at(raw, int(start[k, 0]))
+        raise InputFileError(describe(
+            f"{short.size} CAN FD frame line(s) have fewer data bytes than their data length, "
+            f"first line {line}: {text!r}", file=path, run_id=run_id,
+            expected=f"{int(data_length[k])} bytes", found=f"{int(ntok[k] - col[k] - 4)}"))
+    width = payload_width(int(data_length.max()))
+    data = np.zeros((lines.size, width), np.uint8)
+    ok = np.ones(lines.size, bool)
+    for k in range(int(data_length.max())):
+        wanted = np.flatnonzero(k < data_length)
+        pos = tokens.starts[first_data[wanted] + k]
+        hi = _HEX_DIGIT[buf[pos]]
+        lo = _HEX_DIGIT[buf[np.minimum(pos + 1, buf.size - 1)]]
+        good = ((tokens.ends[first_data[wanted] + k] - pos) == 2) & (hi != 255) & (lo != 255)
+        ok[wanted] &= good
+        data[wanted, k] = (hi << 4) | lo
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        line, text = _line_at(raw, int(start[bad[0], 0]))
+        raise InputFileError(describe(
+            f"{bad.size} CAN FD frame line(s) with malformed data bytes, first line {line}: "
+            f"{text!r}", file=path, run_id=run_id, expected="two hex digits per byte"))
+    keep = ~remote
+    frames = CanFrames(timestamps[keep], arbitration_id[keep].astype(np.uint32),
+                       is_extended[keep], data_length[keep].astype(np.uint8), data[keep],
+                       channel[keep].astype(np.int16), path, SOURCE_FORMAT,
+                       is_fd=np.ones(int(keep.sum()), bool),
+                       bitrate_switch=(buf[brs_s] == ord("1"))[keep])
+    return frames, lines[keep]
+
+
+def _merged(classic: CanFrames, classic_lines: np.ndarray, fd: CanFrames, fd_lines: np.ndarray
+            ) -> CanFrames:
+    """Classic and FD frames of one log, back in file order."""
+    order = np.argsort(np.concatenate([classic_lines, fd_lines]), kind="stable")
+    width = max(classic.data.shape[1], fd.data.shape[1])
+    data = np.zeros((len(classic) + len(fd), width), np.uint8)
+    data[:len(classic), :classic.data.shape[1]] = classic.data
+    data[len(classic):, :fd.data.shape[1]] = fd.data
+
+    def cat(name: str) -> np.ndarray:
+        return np.concatenate([getattr(classic, name), getattr(fd, name)])[order]
+
+    return CanFrames(cat("timestamps_s"), cat("arbitration_id"), cat("is_extended"), cat("dlc"),
+                     data[order], cat("channel"), classic.source_path, SOURCE_FORMAT,
+                     is_fd=cat("is_fd"), bitrate_switch=cat("bitrate_switch"))
+
+
+@dataclass(frozen=True)
+class _Tokens:
+    """The tokens of a log: dense columns of the first :data:`_MAX_TOKENS` per line, and the
+    file's whole token list (``starts``, ``ends``) with each line's first token (``first``)."""
+
+    start: np.ndarray
+    length: np.ndarray
+    ntok: np.ndarray
+    starts: np.ndarray
+    ends: np.ndarray
+    first: np.ndarray
+
+
+def _tokens(buf: np.ndarray) -> _Tokens:
     """Start and length of the first tokens of every non-blank line, and each line's token count.
 
     Bytes up to 0x20 (space, tab, CR, LF) separate tokens; a newline ends a line.
@@ -176,7 +314,7 @@ def _tokens(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     length = np.zeros((first.size, _MAX_TOKENS), np.int64)
     start[row, column[keep]] = starts[keep]
     length[row, column[keep]] = (ends - starts)[keep]
-    return start, length, ntok
+    return _Tokens(start, length, ntok, starts, ends, first)
 
 
 def _chars(buf: np.ndarray, start: np.ndarray, length: np.ndarray

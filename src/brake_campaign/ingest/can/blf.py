@@ -5,7 +5,8 @@ fields into arrays (BLF is compressed object by object, there is no column to re
 Timestamps become seconds since the BLF header's start time, which is also the log's
 ``start_time_utc`` (python-can reads the header's SYSTEMTIME as UTC); the subtraction from an
 absolute POSIX time leaves them good to about 0.5 us. Channels are BLF's own 1-based numbers.
-Remote frames, error frames and CAN FD frames are left out.
+CAN FD frames (BLF's CAN_FD_MESSAGE and CAN_FD_MESSAGE_64 objects) keep their up to 64 data
+bytes and their FD and bit-rate-switch flags; remote frames and error frames are left out.
 
 Refused with the file named: an empty file, a file that does not start with ``LOGG``, a file
 shorter than its header says (cut off), and objects python-can cannot parse.
@@ -23,7 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from brake_campaign.errors import InputFileError, describe
-from brake_campaign.ingest.can.frames import MAX_CLASSIC_LENGTH, CanFrames
+from brake_campaign.ingest.can.frames import CanFrames, payload_width
 
 if TYPE_CHECKING:
     from brake_campaign.ingest.inspection import InspectionReport
@@ -52,34 +53,39 @@ def read_blf_frames(path: str | PathLike[str], *, run_id: str | None = None) -> 
 
     path = Path(path)
     _check_header(path, run_id)
-    ts, ids, ext, dlc, chan = [], [], [], [], []
-    payload = bytearray()
+    ts, ids, ext, dlc, chan, fd, brs = [], [], [], [], [], [], []
+    payloads: list[bytes] = []
     try:
         reader = can.BLFReader(str(path))
         with reader:
             start = float(reader.start_timestamp)
             for msg in reader:
-                if msg.is_error_frame or msg.is_remote_frame or msg.dlc > MAX_CLASSIC_LENGTH:
+                if msg.is_error_frame or msg.is_remote_frame:
                     continue
                 ts.append(msg.timestamp)
                 ids.append(msg.arbitration_id)
                 ext.append(msg.is_extended_id)
                 dlc.append(len(msg.data))
                 chan.append(msg.channel)
-                payload += bytes(msg.data).ljust(MAX_CLASSIC_LENGTH, b"\0")
+                fd.append(msg.is_fd)
+                brs.append(msg.bitrate_switch)
+                payloads.append(bytes(msg.data))
     except (can.io.blf.BLFParseError, struct.error, zlib.error, ValueError) as err:
         raise InputFileError(describe(f"BLF log does not parse: {err!r}", file=path,
                                       run_id=run_id)) from err
     n = len(ts)
+    width = payload_width(max(dlc, default=0))
+    data = b"".join(p.ljust(width, b"\0") for p in payloads)
     return CanFrames(
         timestamps_s=np.asarray(ts, np.float64) - start,
         arbitration_id=np.asarray(ids, np.uint32),
         is_extended=np.asarray(ext, bool),
         dlc=np.asarray(dlc, np.uint8),
-        data=np.frombuffer(bytes(payload), np.uint8).reshape(n, MAX_CLASSIC_LENGTH),
+        data=np.frombuffer(data, np.uint8).reshape(n, width),
         channel=np.asarray(chan, np.int16) + 1,
         source_path=path, source_format=SOURCE_FORMAT,
         start_time_utc=datetime.fromtimestamp(start, tz=UTC),
+        is_fd=np.asarray(fd, bool), bitrate_switch=np.asarray(brs, bool),
     )
 
 

@@ -11,8 +11,10 @@ Rules that the readers and the decoder share:
 
 - ``channel`` is the bus channel as the logger numbers it (1-based, as Vector and ASAM MDF write
   it; python-can counts from 0).
-- ``dlc`` is the data length in bytes (0 to 8). Frames with more than 8 data bytes (CAN FD),
-  remote frames and error frames are not data frames of a classic bus and are left out.
+- ``dlc`` is the data length in bytes (0 to 8, CAN FD up to 64; not the 4-bit DLC code).
+  ``data`` is zero-padded to a width of 8 bytes for a log of classic frames, to a multiple of 8
+  up to 64 where the log holds CAN FD frames (``is_fd``, with ``bitrate_switch``). Remote
+  frames and error frames are left out.
 - Frames match a DBC message by extended flag and frame id, masked as cantools'
   ``get_message_by_frame_id`` masks it. Messages of a J1939 DBC (cantools ``protocol ==
   "j1939"``) match by parameter group number instead, as J1939 receivers and asammdf do:
@@ -20,6 +22,13 @@ Rules that the readers and the decoder share:
 - Within one required message timestamps must not decrease (equal is allowed): a step back
   means two recordings in one file or a logger clock reset, and sorting it away would hide a
   broken time base, so :func:`decode` raises :class:`~brake_campaign.errors.SignalError`.
+- A frame shorter than its DBC message is an error (its signals are not all there); a CAN FD
+  frame longer than its DBC message (beyond the FD length the message is padded to) is an
+  error too: the DBC does not describe what the bus carries. A classic frame may be longer
+  (ECUs pad to DLC 8).
+- A multiplexed signal has its own time base, the frames whose multiplexer names it. A frame
+  whose multiplexer carries a value the DBC does not define is skipped and counted, with a
+  note in ``Recording.warnings`` (cantools refuses to decode it), never an error.
 """
 
 from __future__ import annotations
@@ -43,11 +52,19 @@ from brake_campaign.errors import (
     describe,
 )
 from brake_campaign.ingest.can.dbc_bits import (
+    FD_LENGTHS,
     MAX_CLASSIC_LENGTH,
+    MAX_FD_LENGTH,
+    PayloadWords,
     SignalLayout,
     decode_payload,
+    decode_words,
     encode_payload,
     extract_raw,
+    fd_frame_length,
+    multiplexing,
+    multiplexing_words,
+    payload_width,
     payload_words,
     raw_to_physical,
     signal_layout,
@@ -60,10 +77,11 @@ if TYPE_CHECKING:
     from brake_campaign.ingest.inspection import InspectionReport
 
 __all__ = [
-    "INSTRUMENT", "MAX_CLASSIC_LENGTH", "CanFrames",
+    "FD_LENGTHS", "INSTRUMENT", "MAX_CLASSIC_LENGTH", "MAX_FD_LENGTH", "CanFrames",
     "SignalLayout", "can_log_format", "decode", "decode_payload", "empty_frames", "encode",
     "encode_payload", "extract_raw", "inspection_report", "j1939_pgn", "message_frames",
-    "payload_words", "raw_to_physical", "read_can_frames", "read_can_log", "signal_layout",
+    "multiplexing", "payload_width", "payload_words", "raw_to_physical", "read_can_frames",
+    "read_can_log", "signal_layout",
 ]
 
 INSTRUMENT = "can"
@@ -73,7 +91,7 @@ _PDU1_LIMIT = 240  # PDU format below this: PDU1, the PS byte is a destination a
 
 @dataclass
 class CanFrames:
-    """Classic CAN data frames of one log, one array per field, in file order.
+    """CAN and CAN FD data frames of one log, one array per field, in file order.
 
     Parameters
     ----------
@@ -84,13 +102,18 @@ class CanFrames:
     is_extended : bool (N,)
         29-bit identifier.
     dlc : uint8 (N,)
-        Data length [bytes], 0 to 8.
-    data : uint8 (N, 8)
-        Payload, zero-padded beyond ``dlc``.
+        Data length [bytes], 0 to 8 (CAN FD: up to 64).
+    data : uint8 (N, W)
+        Payload, zero-padded beyond ``dlc``; ``W`` is 8, or a multiple of 8 up to 64 for a log
+        with CAN FD frames (narrower arrays are padded on construction).
     channel : int16 (N,)
         Bus channel, 1-based as the logger numbers it.
     source_path, source_format, start_time_utc
         Where the frames came from and the wall-clock time of the log's zero (if known).
+    is_fd : bool (N,), optional
+        CAN FD frame (EDL); all False by default.
+    bitrate_switch : bool (N,), optional
+        CAN FD frame sent with bit-rate switch (BRS); all False by default.
     """
 
     timestamps_s: np.ndarray
@@ -103,6 +126,8 @@ class CanFrames:
     source_format: str = ""
     start_time_utc: datetime | None = None
     metadata: dict[str, str] = field(default_factory=dict)
+    is_fd: np.ndarray | None = None
+    bitrate_switch: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.timestamps_s = np.ascontiguousarray(self.timestamps_s, dtype=np.float64)
@@ -112,25 +137,43 @@ class CanFrames:
         self.data = np.ascontiguousarray(self.data, dtype=np.uint8)
         self.channel = np.ascontiguousarray(self.channel, dtype=np.int16)
         n = self.timestamps_s.shape[0]
-        for name in ("arbitration_id", "is_extended", "dlc", "channel"):
+        self.is_fd = (np.zeros(n, bool) if self.is_fd is None
+                      else np.ascontiguousarray(self.is_fd, dtype=bool))
+        self.bitrate_switch = (np.zeros(n, bool) if self.bitrate_switch is None
+                               else np.ascontiguousarray(self.bitrate_switch, dtype=bool))
+        for name in ("arbitration_id", "is_extended", "dlc", "channel", "is_fd",
+                     "bitrate_switch"):
             if getattr(self, name).shape != (n,):
                 raise InputFileError(describe(
                     f"CAN frame field {name} has the wrong shape", file=self.source_path,
                     expected=f"({n},)", found=str(getattr(self, name).shape)))
-        if self.data.shape != (n, MAX_CLASSIC_LENGTH):
+        if (self.data.ndim != 2 or self.data.shape[0] != n
+                or self.data.shape[1] > MAX_FD_LENGTH):
             raise InputFileError(describe(
                 "CAN frame payload has the wrong shape", file=self.source_path,
-                expected=f"({n}, 8)", found=str(self.data.shape)))
+                expected=f"({n}, 8) or up to ({n}, {MAX_FD_LENGTH})", found=str(self.data.shape)))
+        if self.data.shape[1] % 8 or self.data.shape[1] == 0:
+            padded = np.zeros((n, payload_width(self.data.shape[1])), np.uint8)
+            padded[:, :self.data.shape[1]] = self.data
+            self.data = padded
 
     def __len__(self) -> int:
         return int(self.timestamps_s.shape[0])
 
     def take(self, index: np.ndarray) -> CanFrames:
         """The frames at ``index`` (integer or boolean array), same source."""
+        assert self.is_fd is not None and self.bitrate_switch is not None
         return CanFrames(
             self.timestamps_s[index], self.arbitration_id[index], self.is_extended[index],
             self.dlc[index], self.data[index], self.channel[index], self.source_path,
-            self.source_format, self.start_time_utc, dict(self.metadata))
+            self.source_format, self.start_time_utc, dict(self.metadata), self.is_fd[index],
+            self.bitrate_switch[index])
+
+    @property
+    def fd(self) -> np.ndarray:
+        """``is_fd`` as an array (always set after construction)."""
+        assert self.is_fd is not None
+        return self.is_fd
 
     def id_summary(self, limit: int = 20) -> str:
         """``"0x1A0 (2000), 0x18FEF1FEx (50)"``: the ids in the log with their frame counts."""
@@ -146,7 +189,7 @@ class CanFrames:
 
 def empty_frames(source_path: str | PathLike[str] | None = None, source_format: str = ""
                  ) -> CanFrames:
-    """A :class:`CanFrames` with no frame."""
+    """A :class:`CanFrames` with no frame (payload width 8)."""
     return CanFrames(np.empty(0), np.empty(0, np.uint32), np.empty(0, bool), np.empty(0, np.uint8),
                      np.empty((0, 8), np.uint8), np.empty(0, np.int16),
                      Path(source_path) if source_path is not None else None, source_format)
@@ -159,7 +202,8 @@ def _format_id(frame_id: int, extended: bool) -> str:
 # --- encoding whole messages ------------------------------------------------------------------
 
 def encode(db: Database, message_name: str, signals: Mapping[str, np.ndarray]) -> np.ndarray:
-    """Encode physical values of one message of ``db`` into payloads ``(N, 8) uint8``.
+    """Encode physical values of one message of ``db`` into payloads ``(N, W) uint8`` (``W`` 8
+    for a classic message, :func:`payload_width` of a CAN FD one).
 
     See :func:`encode_payload` for the quantisation; checked against cantools'
     ``encode_message`` in the tests.
@@ -272,12 +316,26 @@ def decode(frames: CanFrames, db: Database, channel_map: ChannelMap, *,
         _check_frames(frames, idx, message, run_id)
         if msg_name not in per_message:
             continue
-        time_s = frames.timestamps_s[idx] - time_offset_s
-        time_s.flags.writeable = False
-        values = decode_payload(frames.data[idx], message, [s for s, _ in per_message[msg_name]])
+        words = PayloadWords(frames.data, rows=idx, width=payload_width(message.length))
+        mux = multiplexing_words(words, message)
+        if mux is not None and mux.undefined.any():
+            skipped = int(mux.undefined.sum())
+            counts[f"frames_skipped_{msg_name}"] = str(skipped)
+            shown = "; ".join(f"{m} = {', '.join(map(str, v))}"
+                              for m, v in mux.undefined_values.items())
+            warnings.append(describe(
+                f"{skipped} of {idx.size} frame(s) of CAN message {msg_name} ({where}) carry a "
+                f"multiplexer value the DBC does not define ({shown}); skipped",
+                file=frames.source_path, run_id=run_id))
+        time_all = frames.timestamps_s[idx] - time_offset_s
+        time_all.flags.writeable = False
+        values = decode_words(words, message, [s for s, _ in per_message[msg_name]])
         for sig_name, mapping in per_message[msg_name]:
             spec = registry[mapping.canonical]
-            scaled = mapping.conversion.raw_to_scaled(values[sig_name])
+            keep = _kept(mux, sig_name)
+            time_s, raw = (time_all, values[sig_name]) if keep is None else (
+                time_all[keep], values[sig_name][keep])
+            scaled = mapping.conversion.raw_to_scaled(raw)
             channels[mapping.canonical] = Channel(
                 name=mapping.canonical, time_s=time_s, values=_cast(scaled, spec.dtype),
                 unit=spec.unit, raw_name=mapping.raw_name,
@@ -290,6 +348,17 @@ def decode(frames: CanFrames, db: Database, channel_map: ChannelMap, *,
         warnings=warnings)
 
 
+def _kept(mux, signal: str) -> np.ndarray | None:
+    """Frames that carry ``signal`` (None: all of them)."""
+    if mux is None:
+        return None
+    keep = ~mux.undefined
+    present = mux.present.get(signal)
+    if present is not None:
+        keep &= present
+    return None if keep.all() else keep
+
+
 def _cast(values: np.ndarray, dtype: str) -> np.ndarray:
     target = np.dtype(dtype)
     if target.kind in "iub":
@@ -299,7 +368,8 @@ def _cast(values: np.ndarray, dtype: str) -> np.ndarray:
 
 def _check_frames(frames: CanFrames, idx: np.ndarray, message: Message, run_id: str | None
                   ) -> None:
-    short = frames.dlc[idx] < message.length
+    dlc = frames.dlc[idx]
+    short = dlc < message.length
     if short.any():
         k = int(np.flatnonzero(short)[0])
         raise InputFileError(describe(
@@ -307,6 +377,16 @@ def _check_frames(frames: CanFrames, idx: np.ndarray, message: Message, run_id: 
             f"message (first at t = {frames.timestamps_s[idx[k]]:.6f} s)",
             file=frames.source_path, run_id=run_id,
             expected=f"DLC >= {message.length}", found=f"DLC {int(frames.dlc[idx[k]])}"))
+    allowed = fd_frame_length(message.length)
+    long = frames.fd[idx] & (dlc > allowed)
+    if long.any():
+        k = int(np.flatnonzero(long)[0])
+        raise InputFileError(describe(
+            f"{int(long.sum())} CAN FD frame(s) of message {message.name} are longer than the "
+            f"DBC message (first at t = {frames.timestamps_s[idx[k]]:.6f} s): the DBC does not "
+            "describe what the bus carries", file=frames.source_path, run_id=run_id,
+            expected=f"data length <= {allowed} bytes (the message's {message.length})",
+            found=f"{int(dlc[k])} bytes"))
     t = frames.timestamps_s[idx]
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:

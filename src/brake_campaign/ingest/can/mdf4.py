@@ -2,12 +2,14 @@
 
 CAN loggers that write MDF4 (CSS Electronics CANedge, dSPACE, Vector) store each data frame
 as one record of a ``CAN_DataFrame`` channel group, with the fields as channels
-``CAN_DataFrame.ID``, ``.IDE``, ``.DLC``, ``.DataLength``, ``.DataBytes``, ``.BusChannel``.
+``CAN_DataFrame.ID``, ``.IDE``, ``.DLC``, ``.DataLength``, ``.DataBytes``, ``.BusChannel``, and
+for CAN FD ``.EDL`` (an FD frame) and ``.BRS`` (bit-rate switch), with up to 64 data bytes.
 This reader takes those columns whole through asammdf (no loop over frames). The ID may carry
 the extended flag in bit 31 (as some writers store it) or in ``.IDE``; either is understood.
-Frames of several groups are merged in time order. Frames with more than 8 data bytes (CAN FD)
-are left out. Unfinalised files (``UnFinMF``, as CANedge loggers leave them) are read as
-asammdf reads them.
+``DataBytes`` may be a fixed-width byte array or variable-length data (one ``bytes`` per
+frame); either becomes the zero-padded payload. Frames of several groups are merged in time
+order. Unfinalised files (``UnFinMF``, as CANedge loggers leave them) are read as asammdf reads
+them.
 
 The file is opened as :func:`brake_campaign.ingest.mdf.reader.open_mdf4` opens it (read-only, its
 block structure checked first, so a cut-off file is reported before asammdf parses it). Refused with
@@ -23,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from brake_campaign.errors import InputFileError, describe
-from brake_campaign.ingest.can.frames import MAX_CLASSIC_LENGTH, CanFrames, empty_frames
+from brake_campaign.ingest.can.frames import MAX_FD_LENGTH, CanFrames, empty_frames, payload_width
 
 SOURCE_FORMAT = "mdf4"
 FRAME_GROUP = "CAN_DataFrame"
@@ -74,6 +76,8 @@ def read_mdf4_bus_frames(path: str | PathLike[str], *, run_id: str | None = None
             "MDF4 file holds no CAN bus logging", file=path, run_id=run_id,
             expected=f"a {FRAME_GROUP} channel group with {FRAME_GROUP}.ID",
             found=f"channel groups with data: {group_names}"))
+    width = max(p[4].shape[1] for p in parts)
+    parts = [(*p[:4], _widen(p[4], width), *p[5:]) for p in parts]
     columns = [np.concatenate(col) for col in zip(*parts, strict=True)]
     if len(parts) > 1:
         order = np.argsort(columns[0], kind="stable")
@@ -82,9 +86,27 @@ def read_mdf4_bus_frames(path: str | PathLike[str], *, run_id: str | None = None
         frames = empty_frames(path, SOURCE_FORMAT)
         frames.start_time_utc = start_time
         return frames
-    ts, ident, ext, length, data, chan = columns
+    ts, ident, ext, length, data, chan, fd, brs = columns
     return CanFrames(ts, ident, ext, length, data, chan, path, SOURCE_FORMAT, start_time,
-                     {"notes": "; ".join(notes)} if notes else {})
+                     {"notes": "; ".join(notes)} if notes else {}, is_fd=fd, bitrate_switch=brs)
+
+
+def _widen(data: np.ndarray, width: int) -> np.ndarray:
+    if data.shape[1] == width:
+        return data
+    out = np.zeros((data.shape[0], width), np.uint8)
+    out[:, :data.shape[1]] = data
+    return out
+
+
+def _payload(samples: np.ndarray, n: int) -> np.ndarray:
+    """``DataBytes`` as ``(n, W) uint8``: a fixed-width array, or one bytes object per frame."""
+    if samples.dtype.kind == "O" or samples.dtype.kind == "S":
+        rows = [bytes(x)[:MAX_FD_LENGTH] for x in samples.tolist()]
+        width = payload_width(max((len(r) for r in rows), default=0))
+        joined = b"".join(r.ljust(width, b"\0") for r in rows)
+        return np.frombuffer(joined, np.uint8).reshape(n, width)
+    return np.asarray(samples, np.uint8).reshape(n, -1)
 
 
 def _field(mdf, group: int, name: str) -> tuple[np.ndarray, np.ndarray] | None:
@@ -110,19 +132,20 @@ def _group_frames(mdf, group: int) -> tuple[np.ndarray, ...]:
     if length_field is None:
         length_field = _field(mdf, group, "DLC")
     data_field = _field(mdf, group, "DataBytes")
-    if data_field is None:
-        payload = np.zeros((n, 0), np.uint8)
-    else:
-        payload = np.asarray(data_field[0], np.uint8).reshape(n, -1)
+    payload = (np.zeros((n, 0), np.uint8) if data_field is None
+               else _payload(data_field[0], n)[:, :MAX_FD_LENGTH])
     length = (length_field[0].astype(np.int64) if length_field is not None
               else np.full(n, payload.shape[1], np.int64))
+    length = np.minimum(length, payload.shape[1])
     channel_field = _field(mdf, group, "BusChannel")
     channel = (channel_field[0].astype(np.int16) if channel_field is not None
                else np.ones(n, np.int16))
-    classic = length <= MAX_CLASSIC_LENGTH
-    data = np.zeros((n, MAX_CLASSIC_LENGTH), np.uint8)
-    width = min(payload.shape[1], MAX_CLASSIC_LENGTH)
-    data[:, :width] = payload[:, :width]
-    data[np.arange(MAX_CLASSIC_LENGTH)[None, :] >= length[:, None]] = 0
-    return (timestamps[classic], ident[classic], is_extended[classic],
-            length[classic].astype(np.uint8), data[classic], channel[classic])
+    edl, brs = _field(mdf, group, "EDL"), _field(mdf, group, "BRS")
+    is_fd = edl[0].astype(bool) if edl is not None else length > 8
+    switch = brs[0].astype(bool) if brs is not None else np.zeros(n, bool)
+    width = payload_width(int(length.max()) if n else 0)
+    data = np.zeros((n, width), np.uint8)
+    data[:, :min(width, payload.shape[1])] = payload[:, :width]
+    data[np.arange(width)[None, :] >= length[:, None]] = 0
+    return (timestamps, ident, is_extended, length.astype(np.uint8), data, channel, is_fd,
+            switch)

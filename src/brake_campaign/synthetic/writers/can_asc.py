@@ -12,7 +12,10 @@ in the layout python-can's ``ASCWriter`` and CANoe use::
     End TriggerBlock
 
 Timestamps are written to the microsecond. The date line carries ``start_time_utc`` (ASC has
-no time zone field; :mod:`brake_campaign.ingest.can.asc` reads it back as UTC).
+no time zone field; :mod:`brake_campaign.ingest.can.asc` reads it back as UTC). CAN FD frames
+get CANoe's FD line (``<time> CANFD <channel> Rx <id> <brs> <esi> <dlc> <length> <bytes>`` and
+its trailing columns, as python-can's ``ASCWriter`` writes it), formatted one by one (the
+campaign's own logs are classic).
 
 :func:`frames_from_canonical` is what the simulator calls: canonical signals in, the DBC
 messages of the channel map's ``[can]`` table out, every ``period_s``, quantised as the DBC
@@ -33,6 +36,7 @@ from brake_campaign.core import schema
 from brake_campaign.core.atomic import atomic_write_bytes
 from brake_campaign.errors import ConfigError, SignalError, describe
 from brake_campaign.ingest.can.frames import (
+    FD_LENGTHS,
     INSTRUMENT,
     MAX_CLASSIC_LENGTH,
     CanFrames,
@@ -66,6 +70,9 @@ def format_asc_lines(frames: CanFrames) -> bytes:
     if (frames.timestamps_s < 0).any() or not np.isfinite(frames.timestamps_s).all():
         raise SignalError(describe("CAN timestamps must be finite and >= 0 for an ASC log",
                                    file=frames.source_path))
+    fd = frames.fd
+    if fd.any():
+        return _with_fd_lines(frames, fd)
     micros = np.rint(frames.timestamps_s * 1e6).astype(np.int64)
     seconds, fraction = np.divmod(micros, 1_000_000)
     int_width = max(4, len(str(int(seconds.max()))))
@@ -83,8 +90,9 @@ def format_asc_lines(frames: CanFrames) -> bytes:
     ]
     hex_bytes = np.empty((n, MAX_CLASSIC_LENGTH, 3), np.uint8)
     hex_bytes[:, :, 0] = _SPACE
-    hex_bytes[:, :, 1] = _HEX_CHARS[frames.data >> 4]
-    hex_bytes[:, :, 2] = _HEX_CHARS[frames.data & 0x0F]
+    data = frames.data[:, :MAX_CLASSIC_LENGTH]
+    hex_bytes[:, :, 1] = _HEX_CHARS[data >> 4]
+    hex_bytes[:, :, 2] = _HEX_CHARS[data & 0x0F]
     prefix = np.concatenate(fields, axis=1)
     matrix = np.concatenate(
         [prefix, hex_bytes.reshape(n, 3 * MAX_CLASSIC_LENGTH), _const(n, b"\n")], axis=1)
@@ -92,6 +100,28 @@ def format_asc_lines(frames: CanFrames) -> bytes:
     matrix[np.arange(n), line_end] = _NEWLINE
     keep = np.arange(matrix.shape[1])[None, :] <= line_end[:, None]
     return matrix[keep].tobytes()
+
+
+def _with_fd_lines(frames: CanFrames, fd: np.ndarray) -> bytes:
+    """The lines of a log with CAN FD frames: the classic ones vectorised, the FD ones each."""
+    lines: list[bytes] = [b""] * len(frames)
+    classic = np.flatnonzero(~fd)
+    if classic.size:
+        text = format_asc_lines(frames.take(classic))
+        for k, line in zip(classic.tolist(), text.splitlines(keepends=True), strict=True):
+            lines[k] = line
+    brs = np.asarray(frames.bitrate_switch)
+    for k in np.flatnonzero(fd).tolist():
+        length = int(frames.dlc[k])
+        ident = f"{int(frames.arbitration_id[k]):X}" + ("x" if frames.is_extended[k] else "")
+        flags = (1 << 12) | (1 << 13 if brs[k] else 0)
+        data = bytes(frames.data[k, :length]).hex(" ").upper()
+        code = int(np.searchsorted(np.array(FD_LENGTHS), length))
+        lines[k] = (f"{frames.timestamps_s[k]: 9.6f} CANFD {int(frames.channel[k]):>3} Rx   "
+                    f"{ident:>8}  {'':>32} {int(brs[k])} 0 {code:x} {length:>2} {data} "
+                    f"{0:>8} {0:>4} {flags:>8X} {0:>8} {0:>8} {0:>8} {0:>8} {0:>8}\n"
+                    ).encode("ascii")
+    return b"".join(lines)
 
 
 def write_asc(path: str | PathLike[str], frames: CanFrames, *, start_time_utc: datetime) -> Path:
@@ -163,6 +193,7 @@ def frames_from_canonical(
     db: Database, channel_map: ChannelMap, time_s: np.ndarray,
     canonical: Mapping[str, np.ndarray], *, period_s: float = 0.01, time_offset_s: float = 0.0,
     counters: Collection[str] = ("damper_alive",), channel: int = 1, stagger_s: float = 0.0002,
+    message_periods_s: Mapping[str, float] | None = None,
 ) -> CanFrames:
     """CAN frames of the channel map's DBC messages, sent every ``period_s``, from canonical
     signals (for the simulator).
@@ -180,7 +211,7 @@ def frames_from_canonical(
         Canonical name -> values on ``time_s`` in the canonical unit. A message is sent when
         all its mapped canonical channels are given (or are counters); partly given is an error.
     period_s : float
-        Send period of every message [s].
+        Send period of every message [s] not in ``message_periods_s``.
     time_offset_s : float
         CAN log time minus Autobox time [s], added to the frame times.
     counters : canonical names
@@ -189,11 +220,14 @@ def frames_from_canonical(
         Bus channel of the frames (1-based).
     stagger_s : float
         Delay of the n-th message after the first within each period [s] (bus serialisation).
+    message_periods_s : mapping, optional
+        Message name -> its own send period [s] (``PT_ClutchGear``: 0.02).
 
     Returns
     -------
     CanFrames
         All messages' frames in time order. Unmapped signals of a message carry raw 0.
+        Messages longer than 8 bytes (or marked CAN FD in the DBC) are CAN FD frames.
     """
     time_s = np.asarray(time_s, np.float64)
     if time_s.ndim != 1 or time_s.size == 0 or (np.diff(time_s) <= 0).any():
@@ -204,8 +238,7 @@ def frames_from_canonical(
         per_message.setdefault(msg_name, {})[sig_name] = mapping.canonical
     registry = schema.channels()
     by_canonical = channel_map.by_canonical(INSTRUMENT)
-    n_frames = int(np.floor((time_s[-1] - time_s[0]) / period_s + 1e-9)) + 1
-    base_t = time_s[0] + period_s * np.arange(n_frames)
+    periods = dict(message_periods_s or {})
     parts = []
     for k, (msg_name, signals) in enumerate(per_message.items()):
         given = [c for c in signals.values() if c in canonical]
@@ -216,7 +249,9 @@ def frames_from_canonical(
             raise ConfigError(f"CAN message {msg_name}: canonical signal(s) {missing} missing "
                               f"(given: {given})")
         message = db.get_message_by_name(msg_name)
-        send_t = base_t + k * stagger_s
+        period = float(periods.get(msg_name, period_s))
+        n_frames = int(np.floor((time_s[-1] - time_s[0]) / period + 1e-9)) + 1
+        send_t = time_s[0] + period * np.arange(n_frames) + k * stagger_s
         physical: dict[str, np.ndarray] = {}
         for sig in message.signals:
             name = signals.get(sig.name)
@@ -238,21 +273,29 @@ def frames_from_canonical(
                 sampled = _sample(time_s, values, send_t, hold=hold)
                 physical[sig.name] = by_canonical[name].conversion.scaled_to_raw(sampled)
         data = encode_payload(message, physical)
+        fd = bool(message.is_fd) or message.length > MAX_CLASSIC_LENGTH
         parts.append((send_t + time_offset_s, message.frame_id, message.is_extended_frame,
-                      message.length, data))
+                      message.length, data, fd))
     if not parts:
         raise ConfigError("frames_from_canonical: no CAN message has its canonical signals "
                           f"given (given: {sorted(canonical)})")
     ts = np.concatenate([p[0] for p in parts])
     order = np.argsort(ts, kind="stable")
+    width = max(p[4].shape[1] for p in parts)
+    data = np.zeros((ts.size, width), np.uint8)
+    row = 0
+    for p in parts:
+        data[row:row + p[4].shape[0], :p[4].shape[1]] = p[4]
+        row += p[4].shape[0]
+
+    def column(k: int, dtype) -> np.ndarray:
+        return np.concatenate([np.full(p[0].size, p[k], dtype) for p in parts])[order]
+
     return CanFrames(
-        timestamps_s=ts[order],
-        arbitration_id=np.concatenate([np.full(n_frames, p[1], np.uint32) for p in parts])[order],
-        is_extended=np.concatenate([np.full(n_frames, p[2], bool) for p in parts])[order],
-        dlc=np.concatenate([np.full(n_frames, p[3], np.uint8) for p in parts])[order],
-        data=np.concatenate([p[4] for p in parts])[order],
-        channel=np.full(ts.size, channel, np.int16),
-    )
+        timestamps_s=ts[order], arbitration_id=column(1, np.uint32),
+        is_extended=column(2, bool), dlc=column(3, np.uint8), data=data[order],
+        channel=np.full(ts.size, channel, np.int16), is_fd=column(5, bool),
+        bitrate_switch=column(5, bool))
 
 
 def _sample(t_src: np.ndarray, values: np.ndarray, t_dst: np.ndarray, *, hold: bool

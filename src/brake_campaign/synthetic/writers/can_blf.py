@@ -1,4 +1,5 @@
-"""Write Vector BLF CAN logs through python-can's ``BLFWriter`` (for tests and the simulator).
+"""Write Vector BLF CAN logs through python-can's ``BLFWriter`` (for tests and the simulator),
+CAN FD frames (up to 64 bytes, with their bit-rate-switch flag) included.
 
 The BLF header's start time is ``start_time_utc`` (to the millisecond, as BLF stores it), so
 that :func:`brake_campaign.ingest.can.blf.read_blf_frames` gives back the frames' timestamps
@@ -10,6 +11,8 @@ from __future__ import annotations
 from datetime import datetime
 from os import PathLike
 from pathlib import Path
+
+import numpy as np
 
 from brake_campaign.core.atomic import atomic_path
 from brake_campaign.ingest.can.frames import CanFrames
@@ -24,11 +27,12 @@ def write_blf(path: str | PathLike[str], frames: CanFrames, *, start_time_utc: d
         writer = can.BLFWriter(str(tmp))
         writer.start_timestamp = start  # the header's start: the log's zero, not frame 1
         with writer:
-            for t, ident, ext, dlc, data, chan in zip(
+            for t, ident, ext, dlc, data, chan, fd, brs in zip(
                     frames.timestamps_s.tolist(), frames.arbitration_id.tolist(),
                     frames.is_extended.tolist(), frames.dlc.tolist(), frames.data,
-                    frames.channel.tolist(), strict=True):
+                    frames.channel.tolist(), frames.fd.tolist(),
+                    np.asarray(frames.bitrate_switch).tolist(), strict=True):
                 writer.on_message_received(can.Message(
                     timestamp=start + t, arbitration_id=ident, is_extended_id=ext, dlc=dlc,
-                    data=bytes(data[:dlc]), channel=chan - 1))
+                    data=bytes(data[:dlc]), channel=chan - 1, is_fd=fd, bitrate_switch=brs))
     return Path(path)
