@@ -342,3 +342,43 @@ def test_classic_logs_keep_eight_byte_payloads(tmp_path, db):
     for writer, name in ((write_asc, "c.asc"), (write_blf, "c.blf"), (write_mdf4_bus_log, "c.mf4")):
         back = read_can_frames(writer(tmp_path / name, classic, start_time_utc=START))
         assert back.data.shape == (len(classic), 8) and not back.is_fd.any()
+
+
+def test_asc_fd_lines_with_symbolic_names_error_frames_and_remote_frames(tmp_path):
+    from brake_campaign.ingest.can.asc import read_asc_frames
+
+    tail = "   130000  174 00203000 3d2e7a0e 00000000 00000000 00000000 00000000"
+    path = tmp_path / "fd.asc"
+    path.write_text("\n".join([
+        "date Wed Jun 3 09:14:02.125 am 2026",
+        "base hex  timestamps absolute",
+        "Begin Triggerblock Wed Jun 3 09:14:02.125 am 2026",
+        "   0.010000 CANFD   1 Rx        1A1  ChassisMsg                    1 0 d 32 "
+        + " ".join(f"{k:02X}" for k in range(32)) + tail,
+        "   0.011000 CANFD   2 Tx   18FEF1FEx                                  0 0 9 12 "
+        + " ".join(f"{255 - k:02X}" for k in range(12)) + tail,
+        "   0.012000 CANFD   1 Rx ErrorFrame ECC: 10100010",
+        "   0.013000 CANFD   1 Rx        1A2                                   1 0 0  0" + tail,
+        "   0.014000 1  1A0             Rx   d 2 AA BB",
+        "End TriggerBlock", ""]))
+    frames = read_asc_frames(path)
+    ref = [m for m in can.LogReader(str(path)) if not (m.is_remote_frame or m.is_error_frame)]
+    assert len(frames) == len(ref) == 3
+    for k, m in enumerate(ref):
+        assert (frames.timestamps_s[k], int(frames.arbitration_id[k])) == (m.timestamp,
+                                                                          m.arbitration_id)
+        assert bytes(frames.data[k, :frames.dlc[k]]) == bytes(m.data)
+        assert (bool(frames.is_fd[k]), bool(frames.bitrate_switch[k])) == (m.is_fd,
+                                                                           m.bitrate_switch)
+        assert int(frames.channel[k]) == m.channel + 1
+    assert frames.dlc.tolist() == [32, 12, 2] and frames.is_extended.tolist() == [False, True,
+                                                                                  False]
+    cut = tmp_path / "short.asc"  # a byte missing: the trailing columns take its place
+    cut.write_text(path.read_text().replace(" 1F" + tail, tail))
+    with pytest.raises(InputFileError, match=r"short\.asc: 1 CAN FD frame line\(s\) with "
+                                             r"malformed data bytes, first line 4"):
+        read_asc_frames(cut)
+    cut.write_text(path.read_text().replace(" 1F" + tail, ""))  # no trailing columns
+    with pytest.raises(InputFileError, match=r"short\.asc: 1 CAN FD frame line\(s\) have fewer "
+                                             r"data bytes than their data length, first line 4"):
+        read_asc_frames(cut)
