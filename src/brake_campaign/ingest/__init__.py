@@ -8,7 +8,7 @@ The formats, how each is recognised and which function reads it, are the one tab
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from os import PathLike
 from typing import TYPE_CHECKING
 
@@ -28,7 +28,7 @@ def read_recording(
     channel_map: str | PathLike[str] | ChannelMap = "default",
     *,
     instrument: str | None = None,
-    dbc: str | PathLike[str] | Database | None = None,
+    dbc: str | PathLike[str] | Database | Sequence[str | PathLike[str]] | None = None,
     required: Iterable[str] | None = None,
     run_id: str | None = None,
 ) -> Recording:
@@ -48,10 +48,11 @@ def read_recording(
         campaign-folder contract), a TOML file, or a loaded map.
     instrument : str, optional
         The channel-map table to use: ``"autobox"``, ``"rim"`` or ``"can"``. By default the
-        format's own (an MDF 4 file is an Autobox recording unless ``instrument="can"``
-        says it is a bus log).
-    dbc : path-like or cantools Database, optional
-        The DBC of a CAN log; the shipped ``data_schema/vehicle.dbc`` by default.
+        format's own (an MDF 4 file is an Autobox recording unless ``instrument="can"``, or a
+        ``dbc``, says it is a bus log).
+    dbc : path-like, sequence of path-like, or cantools Database, optional
+        The DBC of a CAN log, or several (a J1939 DBC and a logger's: their messages must not
+        collide); the shipped ``data_schema/vehicle.dbc`` by default.
     required : iterable of str, optional
         Canonical channels (for CAN logs: DBC messages) that must be present; by default
         everything the channel map lists for the instrument. ``()`` reads what is there.
@@ -81,6 +82,8 @@ def read_recording(
 
     cmap = channel_map if isinstance(channel_map, ChannelMap) else load_channel_map(channel_map)
     fmt = detect_format(path, run_id=run_id)
+    if instrument is None and dbc is not None and fmt.frames_reader is not None:
+        instrument = "can"  # a DBC makes an MDF 4 file a bus log
     instrument = instrument or fmt.instrument
     if instrument != "can":
         return fmt.read(path, cmap, instrument=instrument, required=required, run_id=run_id)
@@ -90,12 +93,15 @@ def read_recording(
                   required_messages=required, run_id=run_id)
 
 
-def _database(dbc: str | PathLike[str] | Database | None) -> Database:
+def _database(dbc: str | PathLike[str] | Database | Sequence[str | PathLike[str]] | None
+              ) -> Database:
     from brake_campaign.core.resources import resource_dir
-    from brake_campaign.ingest.can.dbc import load_dbc
+    from brake_campaign.ingest.can.dbc import load_dbc, load_dbcs
 
     if dbc is None:
         return load_dbc(resource_dir("data_schema") / "vehicle.dbc")
     if isinstance(dbc, str | PathLike):
         return load_dbc(dbc, strict=False)
+    if isinstance(dbc, Sequence):
+        return load_dbcs(list(dbc), strict=False)
     return dbc

@@ -1,8 +1,15 @@
-"""Loading a DBC: the one place that turns cantools' failures into a named error."""
+"""Loading a DBC: the one place that turns cantools' failures into a named error.
+
+:func:`load_dbcs` loads several DBCs of one bus log into one database (a J1939 DBC for the
+vehicle's messages and a logger's DBC for its GNSS/IMU messages): their messages must not
+collide, by name or by identifier.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from os import PathLike
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from brake_campaign.errors import ConfigError, describe
@@ -36,4 +43,34 @@ def load_dbc(path: str | PathLike[str], *, strict: bool = True) -> Database:
         raise ConfigError(describe(f"cannot load DBC: {err}", file=path)) from err
     if not isinstance(db, cantools.database.can.Database):
         raise ConfigError(describe("not a CAN database", file=path))
+    return db
+
+
+def load_dbcs(paths: Sequence[str | PathLike[str]], *, strict: bool = True) -> Database:
+    """Load one or more DBC files into one cantools database (see :func:`load_dbc`).
+
+    Raises
+    ------
+    ConfigError
+        A file that does not load, no file at all, or two files that define a message of the
+        same name or the same identifier (which one a frame belongs to would be a guess).
+    """
+    if not paths:
+        raise ConfigError("no DBC given")
+    db = load_dbc(paths[0], strict=strict)
+    owner = {m.name: Path(paths[0]).name for m in db.messages}
+    ids = {(m.frame_id, m.is_extended_frame): m.name for m in db.messages}
+    for path in paths[1:]:
+        other = load_dbc(path, strict=strict)
+        for m in other.messages:
+            key = (m.frame_id, m.is_extended_frame)
+            clash = m.name if m.name in owner else ids.get(key)
+            if clash is not None:
+                raise ConfigError(describe(
+                    f"message {m.name} (id 0x{m.frame_id:X}) collides with {clash} of "
+                    f"{owner[clash]}: one frame, two meanings", file=path))
+            owner[m.name] = Path(path).name
+            ids[key] = m.name
+        db.messages.extend(other.messages)
+        db.refresh()
     return db
