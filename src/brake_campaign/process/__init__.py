@@ -12,6 +12,7 @@ Pure functions of arrays, one idea per module:
 * :mod:`brake_campaign.process.rim_inverse` contact-patch forces from the measuring rim
 * :mod:`brake_campaign.process.wheel_load` wheel-load statistics during braking
 * :mod:`brake_campaign.process.nuisance` Table 2.1 parameters and the held-constant check
+* :mod:`brake_campaign.process.driver` steering-wheel angle, clutch time and gear (Table 2.1)
 * :mod:`brake_campaign.process.uncertainty`, :mod:`brake_campaign.process.abort`,
   :mod:`brake_campaign.process.qc` error budget, abort reasons, QC codes
 * :mod:`brake_campaign.process.rim_transfer` the rim's transfer function (measured or model)

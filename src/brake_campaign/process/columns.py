@@ -49,6 +49,8 @@ EVENT_KINDS: dict[str, str] = {
     **{f"abs_first_release_{w}": f"first ABS release at {w.upper()}; value: delay from the "
        "trigger [s]" for w in WHEELS},
     "correvit_dropout": "start of a Correvit dropout; value: its duration [s]",
+    "clutch_uncoupled": "the clutch pedal pressed (uncoupled); value: time from the brake "
+                        "pressure rise [s]",
 }
 
 

@@ -87,6 +87,9 @@ class ProcessOptions:
 
     # nuisance parameters
     disc_temp_window_s: float = 0.5
+    # the clutch's uncoupling: its first edge from clutch_window_before_s before the brake
+    # pressure rise to standstill, relative to the pressure rise
+    clutch_window_before_s: float = 1.0
 
     def to_dict(self) -> dict[str, Any]:
         """The options as a plain dict (for config files and cache keys)."""

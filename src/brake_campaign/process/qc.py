@@ -35,6 +35,7 @@ QC_CODES: dict[str, tuple[Severity, str]] = {
     "damper_fault": ("warn", "damper controller reported a fault"),
     "damper_mode_current_mismatch": ("warn", "damper mode and currents disagree"),
     "strategy_mismatch": ("fail", "the strategy run differs from the run sheet"),
+    "gear_mismatch": ("warn", "the gear engaged on the CAN bus differs from the run sheet"),
     "held_constant_violation": ("warn", "a held-constant parameter outside its window"),
     "held_constant_unknown": ("warn", "a held-constant parameter could not be determined"),
     "weather_missing": ("warn", "no weather values at the run start"),

@@ -25,6 +25,7 @@ from brake_campaign.process.chain.braking import (
 )
 from brake_campaign.process.chain.budget import uncertainty_step
 from brake_campaign.process.chain.conditions import nuisance_step
+from brake_campaign.process.chain.driver import driver_step
 from brake_campaign.process.chain.wheels import abs_step, damper_step, rim_step, slip_step
 from brake_campaign.process.columns import empty_metrics
 from brake_campaign.process.nuisance import NuisanceValue
@@ -107,7 +108,8 @@ def process_run(
     rim = rim_step(inp, cal, kin, rim_frf=rim_frf)
     budget = uncertainty_step(inp, edges, cal, kin, pressure, abs_,
                               reflector_gap_m=reflector_gap_m)
-    parts: list[Part] = [edges, cal, kin, pressure, abs_, slip, dampers, rim, budget]
+    driver = driver_step(inp, kin, pressure, runsheet_row=runsheet_row)
+    parts: list[Part] = [edges, cal, kin, pressure, abs_, slip, dampers, rim, budget, driver]
     metrics = _merged_metrics(parts)
     nuisance = nuisance_step(inp, kin, metrics, runsheet_row=runsheet_row, weather=weather,
                              held_constant=held_constant, track_heading_deg=track_heading_deg)

@@ -266,8 +266,9 @@ def decode(frames: CanFrames, db: Database, channel_map: ChannelMap, *,
         Its ``[can]`` table maps ``"<Message>.<Signal>"`` to canonical channels.
     required_messages : names, optional
         Messages that must have at least one frame; by default every message the channel map
-        refers to. Mapped messages that are not required and have no frame give no channel
-        (and a line in ``Recording.warnings``).
+        refers to with a mapping it does not mark ``optional``. Mapped messages that are not
+        required and have no frame, or that the DBC does not define, give no channel (and a
+        line in ``Recording.warnings``).
     time_offset_s : float
         CAN log time minus Autobox time [s]; channel times are ``timestamp - time_offset_s``.
     run_id : str, optional
@@ -290,7 +291,10 @@ def decode(frames: CanFrames, db: Database, channel_map: ChannelMap, *,
     for raw_name, mapping in mappings.items():
         msg_name, sig_name = _split_raw_name(raw_name, channel_map.source)
         per_message.setdefault(msg_name, []).append((sig_name, mapping))
-    required = list(per_message) if required_messages is None else list(required_messages)
+    if required_messages is None:
+        required = [m for m, maps in per_message.items() if not all(x.optional for _, x in maps)]
+    else:
+        required = list(required_messages)
     for name in required:
         _message(db, name)
     registry = schema.channels()
@@ -298,7 +302,12 @@ def decode(frames: CanFrames, db: Database, channel_map: ChannelMap, *,
     channels: dict[str, Channel] = {}
     warnings: list[str] = []
     counts: dict[str, str] = {}
+    known = {m.name for m in db.messages}
     for msg_name in dict.fromkeys([*required, *per_message]):
+        if msg_name not in required and msg_name not in known:
+            warnings.append(f"the DBC defines no CAN message {msg_name} (optional); its "
+                            "channels are absent")
+            continue
         message = _message(db, msg_name)
         idx = message_frames(frames, message, frame_id_mask=mask)
         counts[f"frames_{msg_name}"] = str(idx.size)

@@ -24,6 +24,10 @@ The order, and what each step reads:
                                                    friction use, wheel load
 :func:`.budget.uncertainty_step`                   the distance's uncertainty budget, the
                                                    abort reason
+:func:`.driver.driver_step`                        steering angle, clutch switch, gear code
+                                                   (optional CAN messages): the steering over
+                                                   the braking, the clutch's uncoupling time,
+                                                   the gear checked against the run sheet
 :func:`.conditions.nuisance_step`                  disc temperature, weather, run sheet: the
                                                    Table 2.1 parameters
 =================================================  ==========================================

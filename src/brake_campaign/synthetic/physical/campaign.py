@@ -25,10 +25,15 @@ positions, energy terms), the sensor truths (``correvit_scale``, ``rim_clock_off
 Autobox time of the rim's t = 0, ``rim_clock_drift_ppm``: positive when the rim clock runs
 fast, ``rim_start_error_s`` of its header time, the light-barrier levels), whether a
 held-constant window was violated (``violated_keys``) and whether and how the run was spoiled
-(``bad_kind``, ``bad_detail``). ``strategy`` is the strategy the physics ran; ``strategy_sheet``
-what the run sheet says. The signals files hold ``time_s``, ``x_m`` (rear bumper from the
-record start), ``speed_mps``, ``a_x_mps2``, ``fz_contact_fl_n``, ``fx_contact_fl_n`` (the
-braking force at FL, positive while braking) and ``slip_fl`` ... ``slip_rr``.
+(``bad_kind``, ``bad_detail``), and the driver's inputs
+(:mod:`brake_campaign.synthetic.physical.driver`): ``steering_angle_mean_deg``,
+``steering_angle_rms_deg``, ``steering_angle_max_dev_deg`` between the trigger and standstill,
+``t_clutch_s`` and ``clutch_time_s`` (relative to the true brake onset ``t_brake_onset_s``) and
+``gear_can``, the gear sent on the bus. ``strategy`` is the strategy the physics ran;
+``strategy_sheet`` what the run sheet says. The signals files hold ``time_s``, ``x_m`` (rear
+bumper from the record start), ``speed_mps``, ``a_x_mps2``, ``fz_contact_fl_n``,
+``fx_contact_fl_n`` (the braking force at FL, positive while braking) and ``slip_fl`` ...
+``slip_rr``.
 
 The measuring rim's true dynamics are drawn once per campaign
 (:func:`brake_campaign.synthetic.physical.rim_dynamics.draw_rim_dynamics`, deliberately not the
@@ -68,6 +73,7 @@ from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import ConfigError, describe
 from brake_campaign.process.rim_transfer import write_frf_csv
 from brake_campaign.synthetic.physical import sensors
+from brake_campaign.synthetic.physical.driver import driver_inputs, driver_truth
 from brake_campaign.synthetic.physical.nuisance import (
     CampaignDraws,
     NuisanceConfig,
@@ -91,6 +97,8 @@ if TYPE_CHECKING:
 SAMPLE_RATE_HZ = 2000.0
 RIM_SAMPLE_RATE_HZ = 2500.0
 CAN_PERIOD_S = 0.010
+#: send periods of the messages that are not sent every CAN_PERIOD_S (campaign-folder spec)
+CAN_PERIODS_S = {"PT_ClutchGear": 0.020}
 TRUTH_FOLDER = "_truth"
 SITE = "Standard Road, Griesheim airfield"
 VEHICLE = "Opel Astra H 2.0T IDS-plus"
@@ -204,7 +212,8 @@ def _reflector_passes(phys: PhysicsRun, widths_m: np.ndarray, skip_first: bool
 def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: Path,
                   rng: np.random.Generator, cmap: ChannelMap, db: Database,
                   timings: dict[str, float], rim_model: sensors.RimModel,
-                  mdf_version: str = "4.10") -> tuple[dict[str, object], pd.DataFrame]:
+                  mdf_version: str = "4.10", driver_rng: np.random.Generator | None = None
+                  ) -> tuple[dict[str, object], pd.DataFrame]:
     """Simulate, instrument and write one run; return its truth row and true signals."""
     t0 = time.perf_counter()
     cond = RunConditions(**run_conditions_kwargs(row))
@@ -234,6 +243,10 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
                                       rng, model=rim_model)
     can = sensors.can_channels(sig, rng)
     can_phase_s = float(np.round(rng.uniform(0.0, CAN_PERIOD_S), 4))
+    # the driver's own draws (steering, clutch): the other draws of the run stay as they were
+    hands = driver_inputs(t, float(truth["t_brake_onset_s"]), str(row["gear"]),
+                          driver_rng if driver_rng is not None else np.random.default_rng(0))
+    can.update(hands.can_channels())
     t2 = time.perf_counter()
 
     start = row["start_utc"].to_pydatetime()
@@ -247,7 +260,7 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
                              sample_rate_hz=RIM_SAMPLE_RATE_HZ)
     can_sel = t >= can_phase_s
     frames = frames_from_canonical(db, cmap, t[can_sel], {k: v[can_sel] for k, v in can.items()},
-                                   period_s=CAN_PERIOD_S)
+                                   period_s=CAN_PERIOD_S, message_periods_s=CAN_PERIODS_S)
     write_asc(run_dir / "can.asc", frames, start_time_utc=start)
     bad_detail = _spoil(bad_kind, run_dir, rng, autobox_name) if bad_kind else ""
     t3 = time.perf_counter()
@@ -280,6 +293,9 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
         "rim_start_utc": pd.Timestamp(rim_start),
         "rim_n_samples": n_rim,
         "can_first_frame_s": can_phase_s,
+        **driver_truth(t, hands, t_trigger_s=float(truth["t_trigger_s"]),
+                       t_standstill_s=float(truth["t_standstill_s"]),
+                       t_brake_onset_s=float(truth["t_brake_onset_s"])),
         "autobox_start_utc": row["start_utc"],
         "duration_s": float(t[-1] - t[0]),
         "n_samples": int(t.size),
@@ -419,7 +435,8 @@ def simulate_campaign(
     strategies = tuple(strategies)
     autobox_file_name(mdf_version)  # an unknown version fails before anything is written
     seq = np.random.SeedSequence(seed)
-    plan_seq, nuisance_seq, runs_seq, rim_seq = seq.spawn(4)
+    # the first four children are those of spawn(4): the driver's draws came later
+    plan_seq, nuisance_seq, runs_seq, rim_seq, driver_seq = seq.spawn(5)
     plan_rng = np.random.default_rng(plan_seq)
     bad = _plan_bad_runs(n_runs, bad_run_share, plan_rng)
     config = NuisanceConfig(
@@ -475,6 +492,7 @@ def simulate_campaign(
     correvit_base = float(plan_rng.uniform(0.97, 1.03))
     timings = {"physics": 0.0, "sensors": 0.0, "writing": 0.0}
     run_seqs = runs_seq.spawn(n_runs)
+    driver_seqs = driver_seq.spawn(n_runs)
     rows = []
     for i, row in draws.runs.iterrows():
         rid = str(row["run_id"])
@@ -482,7 +500,8 @@ def simulate_campaign(
         truth_row, true_signals = _simulate_run(row, kind, correvit_base,
                                                 campaign_dir / "runs" / rid,
                                                 np.random.default_rng(run_seqs[int(i)]),
-                                                cmap, db, timings, rim_model, mdf_version)
+                                                cmap, db, timings, rim_model, mdf_version,
+                                                np.random.default_rng(driver_seqs[int(i)]))
         t0 = time.perf_counter()
         _write_parquet(truth_dir / "signals" / f"{rid}.parquet", true_signals, _TRUTH_UNITS)
         timings["writing"] += time.perf_counter() - t0
