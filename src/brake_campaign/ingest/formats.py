@@ -77,7 +77,8 @@ class FileFormat:
     frames_reader : str, optional
         ``"module:function"`` reading a bus log into CanFrames: ``f(path, *, run_id)``.
     inspector : str, optional
-        ``"module:function"``: ``f(path) -> InspectionReport``.
+        ``"module:function"``: ``f(path) -> InspectionReport``; a bus log's also takes
+        ``dbc=[paths]``.
     instrument : str
         The channel-map table a recording of this format uses by default (``"autobox"``,
         ``"rim"``, ``"can"``).
@@ -117,11 +118,12 @@ class FileFormat:
                                           run_id=run_id))
         return _resolve(self.frames_reader)(path, run_id=run_id)
 
-    def inspect(self, path: str | PathLike[str]) -> InspectionReport:
-        """What the file holds (see ``inspector``)."""
+    def inspect(self, path: str | PathLike[str], **options: Any) -> InspectionReport:
+        """What the file holds (see ``inspector``); ``options`` go to the inspector (``dbc``
+        for a bus log)."""
         if self.inspector is None:
             raise InputFileError(describe(f"no inspector for {self.title} files", file=path))
-        return _resolve(self.inspector)(Path(path))
+        return _resolve(self.inspector)(Path(path), **options)
 
 
 #: every format brake_campaign reads, by name; one entry per format

@@ -7,12 +7,13 @@ one table of formats, :data:`brake_campaign.ingest.formats.FORMATS`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 from os import PathLike
 from pathlib import Path
 
-from brake_campaign.errors import describe
+from brake_campaign.errors import InputFileError, describe
 
 
 @dataclass(frozen=True)
@@ -25,6 +26,8 @@ class ChannelRow:
     raster_s: float | None  # median sample interval [s]; None with fewer than two samples
     group: int = 0  # channel group (MDF), message (CAN) ...; 0 where the format has one
     comment: str = ""
+    minimum: float | None = None  # smallest value in the file (a decoded CAN signal), if known
+    maximum: float | None = None  # largest value in the file, if known
 
     @property
     def sample_rate_hz(self) -> float | None:
@@ -56,12 +59,14 @@ class InspectionReport:
         lines = [f"file:   {self.file}", f"format: {self.format}", f"start:  {start} (UTC)",
                  f"channels: {len(self.rows)}"]
         lines += [f"  {note}" for note in self.notes]
-        header = ("group", "channel", "unit", "rate [Hz]", "raster [ms]", "samples", "comment")
+        ranges = any(r.minimum is not None for r in self.rows)
+        header = ("group", "channel", "unit", "rate [Hz]", "raster [ms]", "samples",
+                  *(("range",) if ranges else ()), "comment")
         table = [header] + [
             (str(r.group), r.name, r.unit or "-",
              f"{r.sample_rate_hz:.6g}" if r.sample_rate_hz else "-",
              f"{r.raster_s * 1e3:.6g}" if r.raster_s else "-",
-             str(r.samples), _clip(r.comment, comment_width))
+             str(r.samples), *((_range(r),) if ranges else ()), _clip(r.comment, comment_width))
             for r in self.rows
         ]
         widths = [max(len(row[i]) for row in table) for i in range(len(header))]
@@ -74,12 +79,19 @@ class InspectionReport:
         return "\n".join(lines)
 
 
+def _range(row: ChannelRow) -> str:
+    if row.minimum is None or row.maximum is None:
+        return ""
+    return f"{row.minimum:.6g} .. {row.maximum:.6g}"
+
+
 def _clip(text: str, width: int) -> str:
     text = " ".join(text.split())
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
-def inspect_file(path: str | PathLike[str], *, format: str | None = None) -> InspectionReport:
+def inspect_file(path: str | PathLike[str], *, format: str | None = None,
+                 dbc: Sequence[str | PathLike[str]] | None = None) -> InspectionReport:
     """Inspect a file of any format in :data:`brake_campaign.ingest.formats.FORMATS`.
 
     Parameters
@@ -87,10 +99,25 @@ def inspect_file(path: str | PathLike[str], *, format: str | None = None) -> Ins
     path : path-like
         The file; read only.
     format : str, optional
-        A format name (``"mdf4"``, ``"rim_csv"``, ``"asc"``, ``"blf"``); detected from the
-        first bytes, else the extension, when not given.
+        A format name (``"mdf4"``, ``"mdf3"``, ``"rim_csv"``, ``"asc"``, ``"blf"``); detected
+        from the first bytes, else the extension, when not given.
+    dbc : paths, optional
+        DBC files for a CAN bus log (ASC, BLF, MDF 4 bus logging): every frame id gets its
+        message name and every signal its range over the log and its unit; ids that no DBC
+        defines are listed as such.
+
+    Raises
+    ------
+    InputFileError
+        ``dbc`` for a file that is no bus log, or what the format's inspector raises.
     """
     from brake_campaign.ingest.formats import detect_format, get_format
 
     fmt = get_format(format) if format is not None else detect_format(path)
-    return fmt.inspect(path)
+    if not dbc:
+        return fmt.inspect(path)
+    if fmt.frames_reader is None:
+        raise InputFileError(describe(
+            f"a DBC applies to CAN bus logs (ASC, BLF, MDF 4 bus logging), not to {fmt.title} "
+            "files", file=path))
+    return fmt.inspect(path, dbc=list(dbc))

@@ -21,6 +21,7 @@ with fewer data bytes than its DLC. The ``date`` line has no time zone; it is ta
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from os import PathLike
@@ -404,8 +405,10 @@ def parse_asc_date(text: str) -> datetime | None:
         return None
 
 
-def inspect_asc(path: str | PathLike[str]) -> InspectionReport:
-    """What a Vector ASC log holds: one row per bus channel and frame id."""
-    from brake_campaign.ingest.can.frames import inspection_report
+def inspect_asc(path: str | PathLike[str], *,
+                dbc: Sequence[str | PathLike[str]] | None = None) -> InspectionReport:
+    """What a Vector ASC log holds: one row per bus channel and frame id; with DBCs, the
+    message of each id and a row per signal with its range and unit."""
+    from brake_campaign.ingest.can.log_inspection import inspect_can_log
 
-    return inspection_report(read_asc_frames(path), SOURCE_FORMAT)
+    return inspect_can_log(path, read_asc_frames, SOURCE_FORMAT, dbc=dbc)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from collections.abc import Sequence
 from datetime import UTC, datetime
 from os import PathLike
 from pathlib import Path
@@ -109,8 +110,10 @@ def _check_header(path: Path, run_id: str | None) -> None:
             run_id=run_id, expected=f"{declared} bytes", found=f"{size}"))
 
 
-def inspect_blf(path: str | PathLike[str]) -> InspectionReport:
-    """What a Vector BLF log holds: one row per bus channel and frame id."""
-    from brake_campaign.ingest.can.frames import inspection_report
+def inspect_blf(path: str | PathLike[str], *,
+                dbc: Sequence[str | PathLike[str]] | None = None) -> InspectionReport:
+    """What a Vector BLF log holds: one row per bus channel and frame id; with DBCs, the
+    message of each id and a row per signal with its range and unit."""
+    from brake_campaign.ingest.can.log_inspection import inspect_can_log
 
-    return inspection_report(read_blf_frames(path), SOURCE_FORMAT)
+    return inspect_can_log(path, read_blf_frames, SOURCE_FORMAT, dbc=dbc)

@@ -46,8 +46,11 @@ def load_dbc(path: str | PathLike[str], *, strict: bool = True) -> Database:
     return db
 
 
-def load_dbcs(paths: Sequence[str | PathLike[str]], *, strict: bool = True) -> Database:
+def load_dbcs(paths: Sequence[str | PathLike[str]], *, strict: bool = True,
+              sources: dict[str, str] | None = None) -> Database:
     """Load one or more DBC files into one cantools database (see :func:`load_dbc`).
+
+    ``sources``, where given, receives the file name that defines each message.
 
     Raises
     ------
@@ -73,4 +76,6 @@ def load_dbcs(paths: Sequence[str | PathLike[str]], *, strict: bool = True) -> D
             ids[key] = m.name
         db.messages.extend(other.messages)
         db.refresh()
+    if sources is not None:
+        sources.update(owner)
     return db

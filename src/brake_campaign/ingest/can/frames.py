@@ -74,14 +74,13 @@ if TYPE_CHECKING:
     from cantools.database.can import Database, Message
 
     from brake_campaign.core.channel_map import ChannelMap, ChannelMapping
-    from brake_campaign.ingest.inspection import InspectionReport
 
 __all__ = [
     "FD_LENGTHS", "INSTRUMENT", "MAX_CLASSIC_LENGTH", "MAX_FD_LENGTH", "CanFrames",
     "SignalLayout", "can_log_format", "decode", "decode_payload", "empty_frames", "encode",
-    "encode_payload", "extract_raw", "inspection_report", "j1939_pgn", "message_frames",
-    "multiplexing", "payload_width", "payload_words", "raw_to_physical", "read_can_frames",
-    "read_can_log", "signal_layout",
+    "encode_payload", "extract_raw", "j1939_pgn", "message_frames", "multiplexing",
+    "payload_width", "payload_words", "raw_to_physical", "read_can_frames", "read_can_log",
+    "signal_layout",
 ]
 
 INSTRUMENT = "can"
@@ -434,30 +433,3 @@ def read_can_log(path: str | PathLike[str], db: Database, channel_map: ChannelMa
     frames = read_can_frames(path, run_id=run_id)
     return decode(frames, db, channel_map, required_messages=required_messages,
                   time_offset_s=time_offset_s, run_id=run_id, bus_channel=bus_channel)
-
-
-# --- inspection (``brake-campaign inspect``) --------------------------------------------------
-
-def inspection_report(frames: CanFrames, format_name: str) -> InspectionReport:
-    """An :class:`~brake_campaign.ingest.inspection.InspectionReport` of raw frames: one row per bus
-    channel and frame id (no DBC needed), with frame count, median period and DLCs."""
-    from brake_campaign.ingest.inspection import ChannelRow, InspectionReport
-
-    rows = []
-    key = (frames.channel.astype(np.int64) << 33) | (frames.is_extended.astype(np.int64) << 32) \
-        | frames.arbitration_id.astype(np.int64)
-    order = np.argsort(key, kind="stable")
-    keys, first = np.unique(key[order], return_index=True)
-    for k, sel in zip(keys, np.split(order, first[1:]), strict=True):
-        t = frames.timestamps_s[sel]
-        dlcs = ", ".join(str(d) for d in np.unique(frames.dlc[sel]))
-        rows.append(ChannelRow(
-            name=_format_id(int(k) & 0x1FFFFFFF, bool((int(k) >> 32) & 1)), unit="",
-            samples=int(sel.size), raster_s=float(np.median(np.diff(t))) if sel.size > 1 else None,
-            group=int(k) >> 33, comment=f"DLC {dlcs}"))
-    notes = [f"{len(frames)} classic CAN data frames, {len(rows)} (channel, id) pairs; "
-             "group = bus channel"]
-    if len(frames):
-        notes.append(f"time {frames.timestamps_s[0]:.6f} .. {frames.timestamps_s[-1]:.6f} s")
-    return InspectionReport(file=frames.source_path or Path(""), format=format_name,
-                            start_time_utc=frames.start_time_utc, rows=rows, notes=notes)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
 
@@ -13,13 +14,30 @@ from brake_campaign.ingest.mdf import reader as mdf4
 from brake_campaign.ingest.mdf.contents import is_mdf3
 
 
-def inspect_mdf4(path: str | PathLike[str]) -> InspectionReport:
+def inspect_mdf4(path: str | PathLike[str], *,
+                 dbc: Sequence[str | PathLike[str]] | None = None) -> InspectionReport:
     """Channels of an MDF 4 file: name, unit, raster, samples, group and comment of each.
 
     Value-to-text tables are appended to the comment; each channel group and the events
     get a note. The file is read as :func:`brake_campaign.ingest.mdf.reader.open_mdf4` reads it.
+    A file with CAN bus logging (``CAN_DataFrame``) is a bus log: it is listed per frame id as an
+    ASC or BLF log is, with the messages and signal ranges of ``dbc`` where given
+    (:func:`brake_campaign.ingest.can.log_inspection.inspect_can_log`).
     """
-    return _inspect(Path(path), mdf4.open_mdf4, "mdf4")
+    path = Path(path)
+    if dbc or _has_bus_logging(path):
+        from brake_campaign.ingest.can.log_inspection import inspect_can_log
+        from brake_campaign.ingest.can.mdf4 import read_mdf4_bus_frames
+
+        return inspect_can_log(path, read_mdf4_bus_frames, "mdf4", dbc=dbc)
+    return _inspect(path, mdf4.open_mdf4, "mdf4")
+
+
+def _has_bus_logging(path: Path) -> bool:
+    from brake_campaign.ingest.can.mdf4 import FRAME_GROUP
+
+    with mdf4.open_mdf4(path) as mdf:
+        return bool(mdf.whereis(f"{FRAME_GROUP}.ID"))
 
 
 def inspect_mdf3(path: str | PathLike[str]) -> InspectionReport:
