@@ -123,3 +123,15 @@ def test_the_report_shows_them_with_the_other_table_2_1_parameters(twins):
     assert steer["in this campaign"].startswith("2 runs, ") and "deg" in steer["in this campaign"]
     assert clutch["in this campaign"].startswith("2 runs, ") and clutch["in the model"] == (
         "candidate")
+
+
+def test_simulate_writes_mdf3_archives_from_the_command_line(tmp_path, capsys):
+    from brake_campaign.cli import main
+
+    assert main(["simulate", str(tmp_path), "--runs", "1", "--seed", "2", "--campaign-id", "c3",
+                 "--mdf-version", "3", "-q"]) == 0
+    run = tmp_path / "c3" / "runs" / "r001"
+    assert sorted(p.name for p in run.iterdir()) == ["autobox.mdf", "can.asc", "rim.csv"]
+    assert (run / "autobox.mdf").read_bytes()[:12] == b"MDF     3.30"
+    assert main(["inspect", str(run / "autobox.mdf")]) == 0
+    assert "format: mdf3" in capsys.readouterr().out
