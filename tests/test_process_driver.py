@@ -127,3 +127,25 @@ def test_the_columns_are_in_the_registry_with_units_and_table_2_1_classes():
     assert (clutch.column, clutch.time_class, clutch.control_class) == (
         "clutch_time_s", "short", "controllable")
     assert clutch.held_constant == "clutch_time_s" and clutch.covariate
+
+
+def test_the_clutch_time_can_be_held_in_a_window():
+    from brake_campaign.campaign.config import parse_campaign_config
+    from brake_campaign.process.nuisance import assemble_nuisance, check_held_constant
+
+    config = parse_campaign_config({
+        "campaign_id": "c", "site": "s", "vehicle": "v", "track_heading_deg": 0.0,
+        "nominal_speed_kmh": 100.0, "reflector_gap_m": 5.0, "baseline_strategy": "hard",
+        "can_time_offset_s": 0.0, "channel_map": "default",
+        "strategies": {"hard": {"description": "h"}},
+        "held_constant": {"clutch_time_s": [-0.2, 0.3]}}, file="campaign.toml")
+    window = config.held_constant["clutch_time_s"]
+    held = {"clutch_time_s": [window.lo, window.hi]}
+    for t_c, flagged in ((0.1, False), (0.45, True)):
+        values = assemble_nuisance(runsheet_row={}, weather={},
+                                   signal_values={"clutch_time_s": t_c})
+        assert values["clutch_time_s"].control_class == "controllable"
+        flags = check_held_constant(values, held, run_id="r1")
+        assert bool(flags) == flagged
+        if flagged:
+            assert flags == ["held_constant_violation: clutch_time_s = 0.45 outside [-0.2, 0.3]"]
