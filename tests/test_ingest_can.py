@@ -415,7 +415,8 @@ def test_corrupt_blf_is_an_error(tmp_path, spec_db, default_map):
     raw = bytearray(blf.read_bytes())
     raw[400:420] = b"\xff" * 20  # inside the first compressed container
     blf.write_bytes(bytes(raw))
-    with pytest.raises(InputFileError, match=r"can\.blf \(run r4\): BLF log does not parse"):
+    with pytest.raises(InputFileError,
+                       match=r"can\.blf \(run r4\): BLF log cannot be read: zlib\.error"):
         read_blf_frames(blf, run_id="r4")
 
 

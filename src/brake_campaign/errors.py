@@ -8,7 +8,10 @@ read the same way.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable
+import os
+import traceback
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from os import PathLike
 
 
@@ -49,12 +52,19 @@ class ProcessingError(BrakeCampaignError):
 
 
 class RunFailure(BrakeCampaignError):
-    """A run that could not be ingested; ``file`` is the file at fault, relative to the campaign."""
+    """A run that could not be ingested; ``file`` is the file at fault, relative to the campaign.
 
-    def __init__(self, message: str, *, file: str = "", step: str = "ingest"):
+    ``defect`` marks a failure that is not the run's data but an error of brake_campaign itself
+    (an exception outside this hierarchy while the file was handled): the run fails all the
+    same, and a nightly retries it rather than quarantining it.
+    """
+
+    def __init__(self, message: str, *, file: str = "", step: str = "ingest",
+                 defect: bool = False):
         super().__init__(message)
         self.file = file
         self.step = step
+        self.defect = defect
 
 
 class StatisticsError(BrakeCampaignError):
@@ -117,6 +127,92 @@ def describe(
     if found is not None:
         msg += f", found {found}" if expected is not None else f"; found {found}"
     return msg
+
+
+#: characters of untrusted input (file content, a parser's complaint) quoted in a message
+EXCERPT_CHARS = 40
+#: characters of a third-party parser's complaint kept in a message
+COMPLAINT_CHARS = 240
+
+
+def excerpt(value: str | bytes, limit: int = EXCERPT_CHARS) -> str:
+    """A short, escaped quote of untrusted input, for a message: ``repr`` of at most ``limit``
+    characters (bytes), ``...`` after it when cut.
+
+    Control characters, NUL and other unprintable characters come out escaped (``'\\x00'``),
+    so a message never carries raw binary or terminal escapes. Bytes that are not UTF-8 text
+    are quoted as a bytes literal (``b'\\xff\\xfe'``).
+    """
+    cut = len(value) > limit
+    head: str | bytes = value[:limit]
+    if isinstance(head, bytes):
+        raw = head
+        for trim in range(4):  # a character cut at the limit is left out, not shown as bytes
+            try:
+                head = raw[:len(raw) - trim].decode("utf-8")
+                break
+            except UnicodeDecodeError:
+                continue
+    return repr(head) + ("..." if cut else "")
+
+
+def complaint(err: BaseException, limit: int = COMPLAINT_CHARS) -> str:
+    """A third-party parser's exception as text for a message: ``"TypeError: ..."``, with
+    unprintable characters escaped and at most ``limit`` characters of its text."""
+    text = str(err)
+    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text[:limit * 2])
+    if len(text) > limit:
+        text = text[:limit] + "..."
+    kind = type(err)
+    # a class named only "error" (struct.error, zlib.error) says more with its module
+    name = kind.__qualname__ if kind.__name__.lower() != "error" else \
+        f"{kind.__module__}.{kind.__qualname__}"
+    return f"{name}: {text}" if text else name
+
+
+def parser_error(what: str, err: Exception, *, file: str | PathLike[str],
+                 run_id: str | None = None,
+                 error: type[BrakeCampaignError] = InputFileError) -> BrakeCampaignError:
+    """The error of this hierarchy for an exception a third-party parser raised on a file:
+    ``"<file> (run <id>): <what> cannot be read: <Type>: <complaint>"``; raise it ``from err``.
+    """
+    return error(describe(f"{what} cannot be read: {complaint(err)}", file=file,
+                          run_id=run_id))
+
+
+@contextmanager
+def reader_boundary(what: str, *, file: str | PathLike[str], run_id: str | None = None,
+                    error: type[BrakeCampaignError] = InputFileError) -> Iterator[None]:
+    """The boundary of a reader: whatever the third-party parser inside raises on its file
+    becomes an ``error`` (an :class:`InputFileError` by default) that names the file, the run
+    and the parser's complaint (:func:`parser_error`), chained with ``from``.
+
+    Errors of this hierarchy pass unchanged. ``BaseException`` that is not an ``Exception``
+    (``KeyboardInterrupt``, ``SystemExit``) is never caught.
+
+    This is the one place where ``except Exception`` is right: asammdf, pandas, python-can and
+    cantools raise whatever their code happens to hit on a corrupt file (``MemoryError`` for a
+    cycle count of 2**40, ``ExpatError`` for a control byte in an XML comment,
+    ``TypeError``, ``IndexError``, ``OverflowError`` ...), none of it documented, and a
+    corrupt file must fail its run with the file named, not the whole campaign with a
+    traceback. The original exception stays attached as ``__cause__`` for debugging.
+    """
+    try:
+        yield
+    except BrakeCampaignError:
+        raise
+    except Exception as err:  # the reader boundary: see above
+        raise parser_error(what, err, file=file, run_id=run_id, error=error) from err
+
+
+def defect_message(err: BaseException, *, doing: str) -> str:
+    """The message of a failure that is an error of brake_campaign, not of the data: an
+    exception outside this hierarchy that escaped while ``doing`` (``"processing the run"``),
+    with where it was raised, for the log and the runs table."""
+    frames = traceback.extract_tb(err.__traceback__)
+    at = f" (at {os.path.basename(frames[-1].filename)}:{frames[-1].lineno})" if frames else ""
+    return (f"internal error while {doing}: {complaint(err)}{at}; a defect of brake_campaign, "
+            "not of the run's data: please report it")
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str:

@@ -307,5 +307,6 @@ def open_warehouse(path: str | PathLike[str]) -> Warehouse:
     """Open a warehouse folder for reading (``.runs``, ``.signals(run_id)``, ``.campaigns``)."""
     root = Path(path)
     if not root.is_dir():
-        raise WarehouseError(describe("no such warehouse folder", file=root))
+        raise WarehouseError(describe("a file, not a warehouse folder" if root.exists()
+                                      else "no such warehouse folder", file=root))
     return Warehouse(root)

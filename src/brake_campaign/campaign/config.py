@@ -32,7 +32,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from brake_campaign.core import schema
-from brake_campaign.errors import ConfigError, describe, did_you_mean
+from brake_campaign.errors import ConfigError, describe, did_you_mean, excerpt
 
 #: A campaign id, run id or strategy name: what may name a folder of the campaign.
 ID_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"
@@ -52,9 +52,9 @@ def id_problem(text: str) -> str | None:
     a folder without leaving its parent.
     """
     if not _ID_RE.fullmatch(text):
-        return f"{text!r} does not match {ID_PATTERN}"
+        return f"{excerpt(text)} does not match {ID_PATTERN}"
     if ".." in text:
-        return f"{text!r} contains '..'"
+        return f"{excerpt(text)} contains '..'"
     return None
 
 
@@ -223,7 +223,9 @@ def _error_line(err: Any) -> str:
         return f"{path}: missing required key"
     msg = err["msg"]
     if kind not in {"campaign", "bad_id", "unknown_parameter", "window"}:
-        msg += f", found {err['input']!r}"
+        found = err["input"]
+        text = excerpt(found) if isinstance(found, str) else repr(found)
+        msg += f", found {text if len(text) <= 60 else text[:60] + '...'}"
     return f"{path}: {msg}"
 
 
@@ -260,3 +262,4 @@ def load_campaign_config(path: str | PathLike[str]) -> CampaignConfig:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise ConfigError(describe(f"not valid TOML: {err}", file=path)) from err
     return parse_campaign_config(data, file=path)
+

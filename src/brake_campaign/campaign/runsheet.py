@@ -43,7 +43,8 @@ from brake_campaign.campaign.config import (
     did_you_mean,
     id_problem,
 )
-from brake_campaign.errors import InputFileError, describe
+from brake_campaign.core.encoding import utf16_kind
+from brake_campaign.errors import InputFileError, describe, excerpt, reader_boundary
 
 #: Column -> how its cells are read, in the contract's order.
 COLUMN_KINDS: dict[str, str] = {
@@ -103,11 +104,17 @@ def read_text_file(path: Path) -> str:
         data = path.read_bytes()
     except OSError as err:
         raise InputFileError(describe(f"cannot read file: {err.strerror}", file=path)) from err
+    utf16 = utf16_kind(data)
+    if utf16:
+        raise InputFileError(describe(f"the file is UTF-16 text ({utf16}); save it as UTF-8",
+                                      file=path))
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as err:
         line = data[: err.start].count(b"\n") + 1
-        raise InputFileError(describe(f"line {line} is not UTF-8 text", file=path)) from err
+        begin = data.rfind(b"\n", 0, err.start) + 1
+        raise InputFileError(describe(f"line {line} is not UTF-8 text", file=path,
+                                      found=excerpt(data[begin:err.end + 8]))) from err
 
 
 def check_header(header: list[str], expected: tuple[str, ...], *, file: Path) -> None:
@@ -117,7 +124,8 @@ def check_header(header: list[str], expected: tuple[str, ...], *, file: Path) ->
     if missing:
         problems.append(f"missing columns {missing}")
     for name in dict.fromkeys(c for c in header if c not in expected):
-        problems.append(f"unknown column {name!r}{did_you_mean(name, missing or expected)}")
+        problems.append(f"unknown column {excerpt(name)}"
+                        f"{did_you_mean(name[:100], missing or expected)}")
     repeated = sorted({c for c in header if header.count(c) > 1})
     if repeated:
         problems.append(f"columns {repeated} appear more than once")
@@ -162,23 +170,23 @@ def _cell(kind: str, text: str, config: CampaignConfig | None, column: str
         try:
             value = float(text)
         except ValueError:
-            return math.nan, f"is not a number, found {text!r}"
+            return math.nan, f"is not a number, found {excerpt(text)}"
         if not math.isfinite(value):
-            return math.nan, f"is not a finite number, found {text!r}"
+            return math.nan, f"is not a finite number, found {excerpt(text)}"
         return value, None
     if kind == "flag":
         if text not in _FLAGS:
-            return None, f"expected 1 or 0, found {text!r}"
+            return None, f"expected 1 or 0, found {excerpt(text)}"
         return _FLAGS[text], None
     if kind == "category":
         allowed = CATEGORICAL_VALUES[column]
         if text not in allowed:
-            return None, (f"expected one of {list(allowed)}, found {text!r}"
+            return None, (f"expected one of {list(allowed)}, found {excerpt(text)}"
                           + did_you_mean(text, allowed))
         return text, None
     if kind == "strategy" and config is not None and text not in config.strategies:
         return text, (f"strategy not defined in campaign.toml; expected one of "
-                      f"{sorted(config.strategies)}, found {text!r}"
+                      f"{sorted(config.strategies)}, found {excerpt(text)}"
                       + did_you_mean(text, config.strategies))
     return text, None  # id, text, time (parsed for the whole column below)
 
@@ -216,6 +224,11 @@ def read_runsheet(path: str | PathLike[str], config: CampaignConfig | None) -> R
         For problems with the sheet as a whole (see the module docstring).
     """
     path = Path(path)
+    with reader_boundary("run sheet", file=path):
+        return _read(path, config)
+
+
+def _read(path: Path, config: CampaignConfig | None) -> RunSheet:
     header, records = _records(read_text_file(path), path)
     check_header(header, RUNSHEET_COLUMNS, file=path)
     if not records:
@@ -252,7 +265,7 @@ def read_runsheet(path: str | PathLike[str], config: CampaignConfig | None) -> R
     for pos in (times.isna() & table["start_utc"].notna()).to_numpy().nonzero()[0]:
         run_id = table["run_id"].iat[pos]
         note(run_id, f"line {lines[pos]}, column start_utc: not an ISO 8601 time, found "
-                     f"{table['start_utc'].iat[pos]!r}", run_id)
+                     f"{excerpt(table['start_utc'].iat[pos])}", run_id)
     table["start_utc"] = times
     for column, kind in COLUMN_KINDS.items():
         table[column] = table[column].astype(_DTYPES.get(kind, "string"))

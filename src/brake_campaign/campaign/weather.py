@@ -27,7 +27,13 @@ import numpy.typing as npt
 import pandas as pd
 
 from brake_campaign.campaign.runsheet import check_header, read_text_file
-from brake_campaign.errors import InputFileError, WeatherCoverageWarning, describe
+from brake_campaign.errors import (
+    InputFileError,
+    WeatherCoverageWarning,
+    describe,
+    excerpt,
+    reader_boundary,
+)
 from brake_campaign.process.air import air_density_kgpm3, wind_along_track_mps
 
 TIME_COLUMN = "time_utc"
@@ -66,6 +72,11 @@ def read_weather(path: str | PathLike[str]) -> pd.DataFrame:
         that do not increase; the message names the line and column.
     """
     path = Path(path)
+    with reader_boundary("weather log", file=path):
+        return _read(path)
+
+
+def _read(path: Path) -> pd.DataFrame:
     text = read_text_file(path)
     lines = text.splitlines()
     if not lines:
@@ -96,13 +107,13 @@ def read_weather(path: str | PathLike[str]) -> pd.DataFrame:
     if bad.any():
         i = int(bad.argmax())
         raise _fail("not an ISO 8601 time", path, int(line_of[i]), TIME_COLUMN,
-                    found=repr(stamps.iat[i]))
+                    found=excerpt(stamps.iat[i]))
     out[TIME_COLUMN] = times.dt.as_unit("us")
     not_later = np.diff(pd.DatetimeIndex(out[TIME_COLUMN]).asi8) <= 0
     if not_later.any():
         i = int(not_later.argmax()) + 1
         raise _fail("times must increase", path, int(line_of[i]), TIME_COLUMN,
-                    expected=f"after {stamps.iat[i - 1]}", found=repr(stamps.iat[i]))
+                    expected=f"after {stamps.iat[i - 1]}", found=excerpt(stamps.iat[i]))
 
     for column, (lo, hi) in VALID_RANGES.items():
         cells = raw[column].str.strip()
@@ -110,12 +121,13 @@ def read_weather(path: str | PathLike[str]) -> pd.DataFrame:
         bad = (values.isna() & (cells != "")).to_numpy()
         if bad.any():
             i = int(bad.argmax())
-            raise _fail("not a number", path, int(line_of[i]), column, found=repr(cells.iat[i]))
+            raise _fail("not a number", path, int(line_of[i]), column,
+                        found=excerpt(cells.iat[i]))
         outside = ~values.between(lo, hi) & values.notna()
         if outside.any():
             i = int(outside.to_numpy().argmax())
             raise _fail("value out of range", path, int(line_of[i]), column,
-                        expected=f"{lo:g} to {hi:g}", found=cells.iat[i])
+                        expected=f"{lo:g} to {hi:g}", found=f"{values.iat[i]:g}")
         out[column] = values
     return out
 

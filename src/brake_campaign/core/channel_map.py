@@ -128,6 +128,8 @@ def load_channel_map(
     try:
         with path.open("rb") as fh:
             data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as err:
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read channel map: {err.strerror or err}") from err
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise ConfigError(f"{path}: channel map is not valid TOML: {err}") from err
     return ChannelMap.from_dict(data, source=str(path))

@@ -27,6 +27,7 @@ from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from brake_campaign.core.encoding import utf16_kind
 from brake_campaign.errors import InputFileError, describe
 
 if TYPE_CHECKING:
@@ -240,6 +241,8 @@ def detect_format(path: str | PathLike[str], *, among: Iterable[str] | None = No
                 file=path, run_id=run_id, expected=by_ext.magic_text, found=repr(head[:16])))
         return by_ext
     known = ", ".join(f"{n} ({'/'.join(FORMATS[n].extensions) or 'by content'})" for n in names)
+    utf16 = utf16_kind(head)
     raise InputFileError(describe(
-        f"unknown {what} format", file=path, run_id=run_id, expected=known,
+        f"unknown {what} format" + (f" (UTF-16 text, {utf16}: export it as UTF-8)"
+                                    if utf16 else ""), file=path, run_id=run_id, expected=known,
         found=f"extension {suffix or 'none'!r}, first bytes {head[:8]!r}"))

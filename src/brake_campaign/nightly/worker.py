@@ -16,7 +16,7 @@ import os
 import socket
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
@@ -145,6 +145,9 @@ def run_task(task: RunTask) -> RunReport:
         return error_report(task, message, time.perf_counter() - t0, step="process")
     failpoint(f"worker:{task.run_id}")
     seconds = time.perf_counter() - t0
+    if outcome.defect:  # not the run's data (do_run recorded it): retried next night
+        step, _, file = _failure_of(outcome)
+        return replace(error_report(task, outcome.defect, seconds, step=step), file=file)
     if outcome.status == "ok" and outcome.fields.get("qc_status") == "fail":
         return RunReport(task.campaign_id, task.run_id, task.cache_key, "quarantined", outcome,
                          seconds, step="qc", error=qc_failure(outcome), file="")

@@ -4,7 +4,10 @@ Each run is done by :func:`do_run`, a function of the campaign folder, the run i
 warehouse root alone, so a process pool or a Dask worker can run it; it writes that run's
 signal tables and returns the run's row, events and log rows. :func:`run_campaign` gathers
 the rows and writes the campaign's runs, events and log tables. A failing run is recorded with
-its reason and the others go on; raw files are only ever read.
+its reason and the others go on; raw files are only ever read. That holds for any exception: a
+file that cannot be read fails its run naming the file, and an exception that is a defect of
+brake_campaign (not one of :mod:`brake_campaign.errors`) fails its run too, recorded as such
+(:attr:`RunOutcome.defect`), and never stops the campaign or its tables.
 
 A thread beside the run loop takes the work that releases the GIL: it hashes a run's files
 while the run is parsed, and stores a run's signals (Parquet encoding, zstd, fsync) while the
@@ -32,7 +35,12 @@ import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
 from brake_campaign.campaign.weather import run_weather
-from brake_campaign.errors import BrakeCampaignError, RunFailure, WeatherCoverageWarning
+from brake_campaign.errors import (
+    BrakeCampaignError,
+    RunFailure,
+    WeatherCoverageWarning,
+    defect_message,
+)
 from brake_campaign.pipeline.context import CampaignContext, load_context
 from brake_campaign.pipeline.ingest_run import ingest_run, input_hashes
 from brake_campaign.warehouse import WarehouseWriter
@@ -54,6 +62,8 @@ class RunOutcome:
     fields: dict[str, object]
     events: list[dict[str, object]] = field(default_factory=list)
     log: list[dict[str, object]] = field(default_factory=list)
+    #: the message when the run failed by a defect of brake_campaign, not by its data
+    defect: str = ""
 
     @property
     def error(self) -> str:
@@ -122,12 +132,15 @@ def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter,
     fields: dict[str, object] = {}
     try:
         sig = ingest_run(ctx, run_id)
-    except RunFailure as err:
+    except Exception as err:  # a RunFailure, or a defect outside any file: the run fails
+        failure = err if isinstance(err, RunFailure) else RunFailure(
+            defect_message(err, doing="ingesting the run"), defect=True)
         writer.remove_run_data(cid, run_id)
-        fields.update(ingest_status="failed", ingest_error=str(err), ingest_warnings="")
+        fields.update(ingest_status="failed", ingest_error=str(failure), ingest_warnings="")
         outcome = RunOutcome(run_id, "failed", fields,
-                             log=[_log_row(run_id, "ingest", "failed",
-                                           time.perf_counter() - t0, str(err), err.file)])
+                             log=[_log_row(run_id, "ingest", "failed", time.perf_counter() - t0,
+                                           str(failure), failure.file)],
+                             defect=str(failure) if failure.defect else "")
         return RunInFlight(cid, outcome, hashes, None, t0)
     stored = helper.submit(_store_signals, writer, cid, run_id, sig.time_s, sig.channels)
     fields.update(sig.fields)
@@ -136,7 +149,15 @@ def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter,
     if process:
         from brake_campaign.pipeline.process_step import process_signals
 
-        process_signals(ctx, run_id, sig, writer, outcome, options=process_options)
+        t_process = time.perf_counter()
+        try:
+            process_signals(ctx, run_id, sig, writer, outcome, options=process_options)
+        except Exception as err:  # process_signals records the data's errors; this is ours
+            message = defect_message(err, doing="processing the run")
+            outcome.status, outcome.defect = "failed", message
+            outcome.fields.update(process_status="failed", process_error=message)
+            outcome.log.append(_log_row(run_id, "process", "failed",
+                                        time.perf_counter() - t_process, message))
     return RunInFlight(cid, outcome, hashes, stored, t0)
 
 
@@ -166,10 +187,14 @@ def finish_run(run: RunInFlight, writer: WarehouseWriter) -> RunOutcome:
     return outcome
 
 
-def _defect(run_id: str, err: BrakeCampaignError) -> RunOutcome:
-    """A run stopped by an error outside the recording of bad data (a defect of ours)."""
-    return RunOutcome(run_id, "failed", {"ingest_status": "failed", "ingest_error": str(err)},
-                      log=[_log_row(run_id, "ingest", "failed", 0.0, str(err))])
+def _defect(run_id: str, err: Exception) -> RunOutcome:
+    """A run stopped by an error outside the recording of bad data: a store that failed (one of
+    :mod:`brake_campaign.errors`), or any other exception (a defect of brake_campaign)."""
+    message = str(err) if isinstance(err, BrakeCampaignError) else \
+        defect_message(err, doing="ingesting and storing the run")
+    return RunOutcome(run_id, "failed", {"ingest_status": "failed", "ingest_error": message},
+                      log=[_log_row(run_id, "ingest", "failed", 0.0, message)],
+                      defect="" if isinstance(err, BrakeCampaignError) else message)
 
 
 def runsheet_fields(ctx: CampaignContext) -> pd.DataFrame:
@@ -216,7 +241,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
     def settle(run: RunInFlight) -> None:
         try:
             done(finish_run(run, writer))
-        except BrakeCampaignError as err:  # a store that failed: the run fails, the rest go on
+        except Exception as err:  # a store that failed: the run fails, the rest go on
             done(_defect(run.outcome.run_id, err))
 
     pending: RunInFlight | None = None  # the previous run, stored while this one is read
@@ -232,7 +257,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
             else:
                 try:
                     run = start_run(ctx, run_id, writer, helper, process=process)
-                except BrakeCampaignError as err:  # a defect of ours must not stop the others
+                except Exception as err:  # a defect of ours must not stop the others
                     outcome = _defect(run_id, err)
             if pending is not None:
                 settle(pending)

@@ -4,6 +4,11 @@ The Autobox recording defines the grid (its raster, seconds since the MDF start)
 aligned to it through the sync pulses (:func:`brake_campaign.align.sync.align_rim`); the CAN
 channels, shifted by the campaign's ``can_time_offset_s``, are held onto it. Nothing is
 written here: the caller stores the result.
+
+Whatever goes wrong with one of the run's files is a :class:`~brake_campaign.errors.RunFailure`
+naming that file: an error of the file's reader, and also any other exception raised while the
+file was read or aligned, which is a defect of brake_campaign rather than of the data
+(``RunFailure.defect``) but fails this run only.
 """
 
 from __future__ import annotations
@@ -18,7 +23,13 @@ from brake_campaign.campaign.layout import RUN_FILES
 from brake_campaign.core import schema
 from brake_campaign.core.hashing import sha256_file
 from brake_campaign.core.recording import Recording
-from brake_campaign.errors import BrakeCampaignError, RunFailure, SignalError, describe
+from brake_campaign.errors import (
+    BrakeCampaignError,
+    RunFailure,
+    SignalError,
+    defect_message,
+    describe,
+)
 from brake_campaign.ingest.can.frames import read_can_log
 from brake_campaign.ingest.mdf.reader import read_mdf4
 from brake_campaign.ingest.rim_csv.reader import read_rim_csv
@@ -28,6 +39,9 @@ from brake_campaign.pipeline.context import CampaignContext
 GRID_RATE_HZ = 2000.0
 #: Largest relative deviation of the Autobox raster from uniform before it is resampled.
 RASTER_TOLERANCE = 1e-6
+#: Most grid samples per Autobox sample when the raster is resampled: a recording at a
+#: quarter of the grid rate at least; a longer span is a corrupt time stamp, not a raster
+MAX_GRID_FACTOR = 4
 
 
 @dataclass
@@ -61,7 +75,15 @@ def autobox_grid(rec: Recording, *, run_id: str) -> np.ndarray:
     dt = np.diff(t)
     if np.all(np.abs(dt * GRID_RATE_HZ - 1.0) < RASTER_TOLERANCE * GRID_RATE_HZ):
         return t
-    n = int(np.floor((t[-1] - t[0]) * GRID_RATE_HZ)) + 1
+    span_s = float(t[-1] - t[0])
+    n = int(np.floor(span_s * GRID_RATE_HZ)) + 1 if np.isfinite(span_s) else -1
+    if not 0 < n <= MAX_GRID_FACTOR * t.size:  # the grid would cost more than the file holds
+        raise SignalError(describe(
+            f"the Autobox time base spans {span_s:.6g} s for {t.size} samples: not a "
+            f"{GRID_RATE_HZ:g} Hz raster (a corrupt time stamp?)", file=rec.source_path,
+            run_id=run_id, channel=longest.name,
+            expected=f"at most {MAX_GRID_FACTOR * t.size / GRID_RATE_HZ:.6g} s",
+            found=f"{t[0]:.6g} .. {t[-1]:.6g} s"))
     return t[0] + np.arange(n) / GRID_RATE_HZ
 
 
@@ -70,6 +92,15 @@ def _rel(ctx: CampaignContext, path: Path) -> str:
         return str(path.relative_to(ctx.campaign_dir))
     except ValueError:
         return str(path)
+
+
+def run_failure(ctx: CampaignContext, err: Exception, path: Path) -> RunFailure:
+    """The failure of a run at its file ``path``: the reader's error as it is, or any other
+    exception as a defect (see the module docs)."""
+    rel = _rel(ctx, path)
+    if isinstance(err, BrakeCampaignError):
+        return RunFailure(str(err), file=rel)
+    return RunFailure(defect_message(err, doing=f"reading {rel}"), file=rel, defect=True)
 
 
 def ingest_run(ctx: CampaignContext, run_id: str) -> RunSignals:
@@ -85,24 +116,25 @@ def ingest_run(ctx: CampaignContext, run_id: str) -> RunSignals:
     # the rim export and the CAN log are parsed first, while little else is held (the rim's
     # parse is the largest transient of a run); the failures are still reported in the order
     # Autobox, rim, CAN
-    rim_error: BrakeCampaignError | None = None
-    can_error: BrakeCampaignError | None = None
+    # (``except Exception``: any failure at a file fails the run at that file; run_failure)
+    rim_error: Exception | None = None
+    can_error: Exception | None = None
     try:
         rim = read_rim_csv(run.rim_path, cmap, run_id=run_id)
-    except BrakeCampaignError as err:
+    except Exception as err:
         rim_error = err
     try:
         can = read_can_log(run.can_path, ctx.dbc, cmap,
                            time_offset_s=ctx.config.can_time_offset_s, run_id=run_id)
-    except BrakeCampaignError as err:
+    except Exception as err:
         can_error = err
     try:
         autobox = read_mdf4(run.autobox_path, cmap, instrument="autobox", run_id=run_id)
-    except BrakeCampaignError as err:
-        raise RunFailure(str(err), file=_rel(ctx, run.autobox_path)) from err
+        grid = autobox_grid(autobox, run_id=run_id)
+        channels = autobox.resample(grid)
+    except Exception as err:
+        raise run_failure(ctx, err, run.autobox_path) from err
     warnings += autobox.warnings
-    grid = autobox_grid(autobox, run_id=run_id)
-    channels = autobox.resample(grid)
     fields["autobox_start_utc"] = autobox.start_time_utc
     fields["duration_s"] = float(grid[-1] - grid[0])
     fields["n_samples"] = int(grid.size)
@@ -117,18 +149,21 @@ def ingest_run(ctx: CampaignContext, run_id: str) -> RunSignals:
             rim, grid, channels["sync_out_v"],
             rim_start_offset_s=start_offset_s(rim.start_time_utc, autobox.start_time_utc),
             run_id=run_id, file=run.rim_path)
-    except BrakeCampaignError as err:
-        raise RunFailure(str(err), file=_rel(ctx, run.rim_path)) from err
+    except Exception as err:
+        raise run_failure(ctx, err, run.rim_path) from err
     warnings += rim.warnings
     del rim  # its channels are on the grid now
     channels.update(aligned)
     fields.update(rim_clock_offset_s=fit.offset_s, rim_clock_drift_ppm=fit.drift_ppm,
                   rim_alignment_residual_s=fit.residual_rms_s, rim_sync_edges=fit.n_edges)
 
-    if can_error is not None:
-        raise RunFailure(str(can_error), file=_rel(ctx, run.can_path)) from can_error
-    warnings += can.warnings
-    channels.update(can.resample(grid))
+    try:
+        if can_error is not None:
+            raise can_error
+        warnings += can.warnings
+        channels.update(can.resample(grid))
+    except Exception as err:
+        raise run_failure(ctx, err, run.can_path) from err
 
     registry = schema.channels()
     for name, values in channels.items():

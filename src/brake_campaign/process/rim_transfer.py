@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal
 
-from brake_campaign.errors import ConfigError, InputFileError, describe
+from brake_campaign.errors import ConfigError, InputFileError, describe, excerpt, reader_boundary
 
 
 @dataclass(frozen=True)
@@ -103,14 +103,22 @@ def read_frf_csv(path: str | PathLike[str]) -> MeasuredFrf:
     """Read ``transfer/rim_fz_frf.csv``; raise :class:`InputFileError` naming the bad row."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except OSError as err:
         raise InputFileError(describe(f"cannot read transfer function: {err}", file=path)) from err
-    rows = list(csv.reader(io.StringIO(text)))
+    with reader_boundary("transfer function", file=path):
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError as err:
+            raise InputFileError(describe("transfer function is not UTF-8 text", file=path,
+                                          found=excerpt(data[max(err.start - 8, 0):err.end])
+                                          )) from err
+        rows = list(csv.reader(io.StringIO(text)))
     if not rows or [c.strip() for c in rows[0]] != ["frequency_hz", "gain", "phase_deg"]:
         raise InputFileError(describe("bad header", file=path,
                                       expected="frequency_hz,gain,phase_deg",
-                                      found=",".join(rows[0]) if rows else "an empty file"))
+                                      found=excerpt(",".join(rows[0])) if rows
+                                      else "an empty file"))
     values = []
     for lineno, row in enumerate(rows[1:], start=2):
         if not row:
@@ -119,7 +127,7 @@ def read_frf_csv(path: str | PathLike[str]) -> MeasuredFrf:
             values.append([float(c) for c in row])
         except ValueError:
             raise InputFileError(describe(f"line {lineno} is not three numbers", file=path,
-                                          found=",".join(row))) from None
+                                          found=excerpt(",".join(row)))) from None
         if len(values[-1]) != 3:
             raise InputFileError(describe(f"line {lineno} has {len(row)} fields", file=path,
                                           expected="3"))

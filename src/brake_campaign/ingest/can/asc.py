@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from brake_campaign.errors import InputFileError, describe
+from brake_campaign.errors import InputFileError, describe, excerpt, reader_boundary
 from brake_campaign.ingest.can.frames import MAX_CLASSIC_LENGTH, CanFrames, empty_frames
 
 if TYPE_CHECKING:
@@ -69,17 +69,19 @@ def read_asc_frames(path: str | PathLike[str], *, run_id: str | None = None) -> 
     try:
         raw = path.read_bytes()
     except OSError as err:
-        raise InputFileError(describe(f"cannot read ASC log: {err}", file=path, run_id=run_id)
-                             ) from err
+        raise InputFileError(describe(f"cannot read ASC log: {err.strerror or err}", file=path,
+                                      run_id=run_id)) from err
     if not raw:
         raise InputFileError(describe("ASC log is empty (0 bytes)", file=path, run_id=run_id))
-    start_time_utc, date_text = _header(raw[:_HEADER_CHARS].decode("latin-1"), path, run_id)
-    tail = raw[-_HEADER_CHARS:].decode("latin-1")
-    if not _END.search(tail):
-        raise InputFileError(describe(
-            "ASC log has no 'End TriggerBlock' at its end: the file was cut off", file=path,
-            run_id=run_id))
-    frames = parse_asc_bytes(raw, path=path, run_id=run_id)
+    with reader_boundary("ASC log", file=path, run_id=run_id):
+        start_time_utc, date_text = _header(raw[:_HEADER_CHARS].decode("latin-1"), path,
+                                            run_id)
+        tail = raw[-_HEADER_CHARS:].decode("latin-1")
+        if not _END.search(tail):
+            raise InputFileError(describe(
+                "ASC log has no 'End TriggerBlock' at its end: the file was cut off", file=path,
+                run_id=run_id))
+        frames = parse_asc_bytes(raw, path=path, run_id=run_id)
     frames.start_time_utc = start_time_utc
     if date_text:
         frames.metadata["asc_date"] = date_text
@@ -135,7 +137,8 @@ def parse_asc_bytes(raw: bytes, *, path: Path | None = None, run_id: str | None 
     if bad.size:
         line, text = _line_at(raw, int(start[bad[0], 0]))
         raise InputFileError(describe(
-            f"{bad.size} malformed CAN frame line(s), first line {line}: {text!r}", file=path,
+            f"{bad.size} malformed CAN frame line(s), first line {line}: {excerpt(text)}",
+            file=path,
             run_id=run_id, expected="'<time> <channel> <id>[x] Rx|Tx d <dlc> <data bytes>'"))
     short = np.flatnonzero(ntok < 6 + n_bytes)
     if short.size:
@@ -143,7 +146,7 @@ def parse_asc_bytes(raw: bytes, *, path: Path | None = None, run_id: str | None 
         line, text = _line_at(raw, int(start[k, 0]))
         raise InputFileError(describe(
             f"{short.size} CAN frame line(s) have fewer data bytes than their DLC, first line "
-            f"{line}: {text!r}", file=path, run_id=run_id,
+            f"{line}: {excerpt(text)}", file=path, run_id=run_id,
             expected=f"{int(n_bytes[k])} bytes", found=f"{int(ntok[k]) - 6}"))
     return CanFrames(timestamps, arbitration_id.astype(np.uint32), is_extended, n_bytes, data,
                      channel.astype(np.int16), path, SOURCE_FORMAT)
@@ -217,11 +220,11 @@ def _decimal(buf: np.ndarray, start: np.ndarray, length: np.ndarray
     return out, ok
 
 
-def _line_at(raw: bytes, pos: int) -> tuple[int, str]:
+def _line_at(raw: bytes, pos: int) -> tuple[int, bytes]:
+    """The number and the bytes of the line at ``pos`` (quoted with :func:`excerpt`)."""
     begin = raw.rfind(b"\n", 0, pos) + 1
     end = raw.find(b"\n", pos)
-    return raw.count(b"\n", 0, pos) + 1, raw[begin:end if end >= 0 else None].decode(
-        "latin-1").strip()
+    return raw.count(b"\n", 0, pos) + 1, raw[begin:end if end >= 0 else None].strip()
 
 
 def _header(head: str, path: Path, run_id: str | None) -> tuple[datetime | None, str]:
@@ -229,12 +232,13 @@ def _header(head: str, path: Path, run_id: str | None) -> tuple[datetime | None,
     if base is None:
         raise InputFileError(describe(
             "not a Vector ASC log: no 'base' header line", file=path, run_id=run_id,
-            expected="'base hex  timestamps absolute'", found=repr(head[:60])))
+            expected="'base hex  timestamps absolute'", found=excerpt(head)))
     numbering, stamps = base.group(1).lower(), (base.group(2) or "absolute").lower()
     if numbering != "hex" or stamps != "absolute":
         raise InputFileError(describe(
             "unsupported ASC number base or timestamp mode", file=path, run_id=run_id,
-            expected="'base hex  timestamps absolute'", found=repr(base.group(0).strip())))
+            expected="'base hex  timestamps absolute'",
+            found=excerpt(base.group(0).strip())))
     date = _DATE.search(head)
     if date is None:
         return None, ""
@@ -243,7 +247,7 @@ def _header(head: str, path: Path, run_id: str | None) -> tuple[datetime | None,
 
 def parse_asc_date(text: str) -> datetime | None:
     """``"Jun 03 09:14:02.125 2026"`` (weekday removed; am/pm, German months allowed) as UTC,
-    or ``None`` if it does not parse."""
+    or ``None`` if it does not parse (also a year or day too large for a date)."""
     tokens = text.replace(",", " ").split()
     if len(tokens) not in (4, 5) or tokens[0][:3].lower() not in _MONTHS:
         return None
@@ -262,7 +266,7 @@ def parse_asc_date(text: str) -> datetime | None:
                 return None
             hour = hour % 12 + (12 if ampm == "pm" else 0)
         return datetime(year, month, day, hour, minute, second, micro, tzinfo=UTC)
-    except (ValueError, IndexError):
+    except (ValueError, IndexError, OverflowError):  # OverflowError: a number beyond C int
         return None
 
 

@@ -8,13 +8,14 @@ absolute POSIX time leaves them good to about 0.5 us. Channels are BLF's own 1-b
 Remote frames, error frames and CAN FD frames are left out.
 
 Refused with the file named: an empty file, a file that does not start with ``LOGG``, a file
-shorter than its header says (cut off), and objects python-can cannot parse.
+shorter than its header says (cut off), an object whose stated size leaves the file (checked
+object by object before python-can reads any, which would otherwise allocate what a corrupt
+size field says), and anything python-can raises on the file.
 """
 
 from __future__ import annotations
 
 import struct
-import zlib
 from datetime import UTC, datetime
 from os import PathLike
 from pathlib import Path
@@ -22,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from brake_campaign.errors import InputFileError, describe
+from brake_campaign.errors import InputFileError, describe, excerpt, reader_boundary
 from brake_campaign.ingest.can.frames import MAX_CLASSIC_LENGTH, CanFrames
 
 if TYPE_CHECKING:
@@ -31,6 +32,9 @@ if TYPE_CHECKING:
 SOURCE_FORMAT = "blf"
 MAGIC = b"LOGG"
 _FILE_SIZE = struct.Struct("<4sL8xQ")  # signature, header size, (app info), file size
+_FILE_HEADER_BYTES = 144  # the file header python-can reads (FILE_HEADER_STRUCT)
+_OBJECT = struct.Struct("<4sHHL")  # signature "LOBJ", header size, header version, object size
+_OBJECT_MAGIC = b"LOBJ"
 
 
 def read_blf_frames(path: str | PathLike[str], *, run_id: str | None = None) -> CanFrames:
@@ -54,7 +58,7 @@ def read_blf_frames(path: str | PathLike[str], *, run_id: str | None = None) -> 
     _check_header(path, run_id)
     ts, ids, ext, dlc, chan = [], [], [], [], []
     payload = bytearray()
-    try:
+    with reader_boundary("BLF log", file=path, run_id=run_id):
         reader = can.BLFReader(str(path))
         with reader:
             start = float(reader.start_timestamp)
@@ -67,9 +71,6 @@ def read_blf_frames(path: str | PathLike[str], *, run_id: str | None = None) -> 
                 dlc.append(len(msg.data))
                 chan.append(msg.channel)
                 payload += bytes(msg.data).ljust(MAX_CLASSIC_LENGTH, b"\0")
-    except (can.io.blf.BLFParseError, struct.error, zlib.error, ValueError) as err:
-        raise InputFileError(describe(f"BLF log does not parse: {err!r}", file=path,
-                                      run_id=run_id)) from err
     n = len(ts)
     return CanFrames(
         timestamps_s=np.asarray(ts, np.float64) - start,
@@ -96,11 +97,39 @@ def _check_header(path: Path, run_id: str | None) -> None:
     if not head.startswith(MAGIC) or len(head) < _FILE_SIZE.size:
         raise InputFileError(describe("not a BLF log", file=path, run_id=run_id,
                                       expected=f"first bytes {MAGIC!r}", found=repr(head[:8])))
-    _, _, declared = _FILE_SIZE.unpack(head)
+    _, header_size, declared = _FILE_SIZE.unpack(head)
     if size < declared:
         raise InputFileError(describe(
             "BLF log is shorter than its header says: the file was cut off", file=path,
             run_id=run_id, expected=f"{declared} bytes", found=f"{size}"))
+    if not _FILE_HEADER_BYTES <= header_size <= size:
+        raise InputFileError(describe(
+            "corrupt BLF log: the file header's size is impossible", file=path, run_id=run_id,
+            expected=f"{_FILE_HEADER_BYTES} to {size} bytes", found=str(header_size)))
+    _check_objects(path, header_size, size, run_id)
+
+
+def _check_objects(path: Path, start: int, size: int, run_id: str | None) -> None:
+    """Every top-level object from ``start`` on begins with ``LOBJ`` and ends inside the file.
+
+    python-can reads each object with ``read(object size)``, which allocates that size first:
+    a corrupt size field of 2**32 - 1 would cost 4 GB for a file of a few kB.
+    """
+    with path.open("rb") as fh:
+        pos = start
+        while pos + _OBJECT.size <= size:
+            fh.seek(pos)
+            signature, _, _, obj_size = _OBJECT.unpack(fh.read(_OBJECT.size))
+            if signature != _OBJECT_MAGIC:
+                raise InputFileError(describe(
+                    f"corrupt BLF log: no object at byte {pos}", file=path, run_id=run_id,
+                    expected=repr(_OBJECT_MAGIC), found=excerpt(signature)))
+            if obj_size < _OBJECT.size + 16 or pos + obj_size > size:
+                raise InputFileError(describe(
+                    f"corrupt BLF log: the object at byte {pos} states an impossible size",
+                    file=path, run_id=run_id,
+                    expected=f"{_OBJECT.size + 16} to {size - pos} bytes", found=str(obj_size)))
+            pos += obj_size + obj_size % 4  # objects are padded to 4 bytes
 
 
 def inspect_blf(path: str | PathLike[str]) -> InspectionReport:

@@ -5,10 +5,13 @@ from __future__ import annotations
 from os import PathLike
 from typing import TYPE_CHECKING
 
-from brake_campaign.errors import ConfigError, describe
+from brake_campaign.errors import ConfigError, describe, reader_boundary
 
 if TYPE_CHECKING:
     from cantools.database.can import Database
+
+#: attribute of a loaded Database that holds the file it came from
+_SOURCE = "brake_campaign_source"
 
 
 def load_dbc(path: str | PathLike[str], *, strict: bool = True) -> Database:
@@ -30,10 +33,17 @@ def load_dbc(path: str | PathLike[str], *, strict: bool = True) -> Database:
     """
     import cantools
 
-    try:
-        db = cantools.database.load_file(str(path), database_format="dbc", strict=strict)
-    except (OSError, cantools.database.UnsupportedDatabaseFormatError) as err:
-        raise ConfigError(describe(f"cannot load DBC: {err}", file=path)) from err
+    with reader_boundary("DBC", file=path, error=ConfigError):
+        try:
+            db = cantools.database.load_file(str(path), database_format="dbc", strict=strict)
+        except (OSError, cantools.database.UnsupportedDatabaseFormatError) as err:
+            raise ConfigError(describe(f"cannot load DBC: {err}", file=path)) from err
     if not isinstance(db, cantools.database.can.Database):
         raise ConfigError(describe("not a CAN database", file=path))
+    setattr(db, _SOURCE, str(path))  # noqa: B010  for messages (dbc_source)
     return db
+
+
+def dbc_source(db: Database) -> str:
+    """The file a database was loaded from by :func:`load_dbc` (``"the DBC"`` otherwise)."""
+    return str(getattr(db, _SOURCE, "the DBC"))

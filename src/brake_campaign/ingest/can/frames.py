@@ -41,6 +41,7 @@ from brake_campaign.errors import (
     MissingChannelError,
     SignalError,
     describe,
+    did_you_mean,
 )
 from brake_campaign.ingest.can.dbc_bits import (
     MAX_CLASSIC_LENGTH,
@@ -190,11 +191,15 @@ def message_frames(frames: CanFrames, message: Message, *, frame_id_mask: int = 
 
 
 def _message(db: Database, name: str) -> Message:
+    from brake_campaign.ingest.can.dbc import dbc_source
+
     try:
         return db.get_message_by_name(name)
     except KeyError:
-        raise ConfigError(f"DBC has no message {name!r}; it has "
-                          f"{sorted(m.name for m in db.messages)}") from None
+        names = sorted(m.name for m in db.messages)
+        raise ConfigError(describe(f"DBC has no message {name!r}"
+                                   + did_you_mean(name, names), file=dbc_source(db),
+                                   found=", ".join(names) or "no messages")) from None
 
 
 def _split_raw_name(raw_name: str, source: str) -> tuple[str, str]:
@@ -359,7 +364,8 @@ def inspection_report(frames: CanFrames, format_name: str) -> InspectionReport:
         | frames.arbitration_id.astype(np.int64)
     order = np.argsort(key, kind="stable")
     keys, first = np.unique(key[order], return_index=True)
-    for k, sel in zip(keys, np.split(order, first[1:]), strict=True):
+    groups = np.split(order, first[1:]) if keys.size else []  # a log without frames: no rows
+    for k, sel in zip(keys, groups, strict=True):
         t = frames.timestamps_s[sel]
         dlcs = ", ".join(str(d) for d in np.unique(frames.dlc[sel]))
         rows.append(ChannelRow(

@@ -207,7 +207,13 @@ def read_mdf4(
             warnings.append(describe("MDF start time is local time without a time zone; "
                                      "taken as UTC", file=path, run_id=run_id))
         metadata["mdf_version"] = mdf.version
-        header_text = comment_text(mdf.header.comment)
+        # the <TX> text, or the raw comment where it is not well-formed XML (then asammdf's
+        # header.comment, which rebuilds the XML from it, would raise an ExpatError)
+        description = mdf.header.description
+        if description.lstrip().startswith("<HDcomment"):
+            warnings.append(describe("the MDF header comment is not well-formed XML; kept as "
+                                     "text", file=path, run_id=run_id))
+        header_text = comment_text(description)
         if header_text:
             metadata["header_comment"] = header_text
         found = _find_channels(mdf, mappings, path, run_id)

@@ -13,7 +13,7 @@ import numpy as np
 
 from brake_campaign.core.channel_map import ChannelMap, ChannelMapping
 from brake_campaign.core.units import LinearConversion, conversion, normalise_unit
-from brake_campaign.errors import ConfigError, InputFileError, MissingChannelError
+from brake_campaign.errors import ConfigError, InputFileError, MissingChannelError, excerpt
 from brake_campaign.ingest.rim_csv.text import MAGIC, _Context, _first, _lines
 
 #: header key in the file -> metadata key in the Recording; all are required
@@ -41,38 +41,38 @@ def _split_preamble(raw: bytes, ctx: _Context) -> tuple[list[tuple[int, str]], l
         header.append((line_no, text))
     if not header:
         raise InputFileError(ctx.msg("line 1: not a Kistler RoaDyn export",
-                                     expected=f"'# {MAGIC}'", found=repr(_first(raw))))
+                                     expected=f"'# {MAGIC}'", found=excerpt(_first(raw))))
     names_line = header[-1][0] + 1
     if names_row is None or not names_row[1].strip():
         raise InputFileError(ctx.msg(
             f"line {names_line}: missing column-name row after the header",
             expected=f"'{TIME_COLUMN};<channels>'",
-            found=repr(names_row[1]) if names_row else "end of file"))
+            found=excerpt(names_row[1]) if names_row else "end of file"))
     names = [n.strip() for n in names_row[1].split(";")]
     if names[0] != TIME_COLUMN or any(_is_number(n) for n in names):
         raise InputFileError(ctx.msg(f"line {names_line}: column-name row must start with "
                                      f"{TIME_COLUMN!r}", expected=f"'{TIME_COLUMN};<channels>'",
-                                     found=repr(names_row[1])))
+                                     found=excerpt(names_row[1])))
     if len(set(names)) != len(names) or "" in names:
         raise InputFileError(ctx.msg(f"line {names_line}: column names must be unique and "
-                                     "not empty", found=repr(names_row[1])))
+                                     "not empty", found=excerpt(names_row[1])))
     units_row = next(lines, None)
     expected_units = "a units row like 's;N;N;...'"
     if units_row is None or not units_row[1].strip():
         raise InputFileError(ctx.msg(f"line {names_line + 1}: missing units row",
                                      expected=expected_units,
-                                     found=repr(units_row[1]) if units_row else "end of file"))
+                                     found=excerpt(units_row[1]) if units_row else "end of file"))
     units = [u.strip() for u in units_row[1].split(";")]
     if any(_is_number(u) for u in units if u):
         raise InputFileError(ctx.msg(f"line {names_line + 1}: missing units row (found a data "
-                                     "row)", expected=expected_units, found=repr(units_row[1])))
+                                     "row)", expected=expected_units, found=excerpt(units_row[1])))
     if len(units) != len(names):
         raise InputFileError(ctx.msg(f"line {names_line + 1}: units row has {len(units)} fields",
                                      expected=f"{len(names)} (one per column)",
-                                     found=repr(units_row[1])))
+                                     found=excerpt(units_row[1])))
     if normalise_unit(units[0]) != TIME_UNIT:
         raise InputFileError(ctx.msg(f"line {names_line + 1}: unit of {TIME_COLUMN!r}",
-                                     expected=repr(TIME_UNIT), found=repr(units[0])))
+                                     expected=repr(TIME_UNIT), found=excerpt(units[0])))
     return header, names, units, min(units_row[2], len(raw)), names_line + 2
 
 
@@ -89,14 +89,14 @@ def _parse_header(header: list[tuple[int, str]], ctx: _Context
     line_no, first = header[0]
     if first.lstrip("#").strip() != MAGIC:
         raise InputFileError(ctx.msg(f"line {line_no}: not a Kistler RoaDyn export",
-                                     expected=f"'# {MAGIC}'", found=repr(first)))
+                                     expected=f"'# {MAGIC}'", found=excerpt(first)))
     values: dict[str, tuple[int, str]] = {}
     for line_no, line in header[1:]:
         key, sep, value = line.lstrip("#").partition(":")
         key = key.strip()
         if not sep or not key or " " in key:
             raise InputFileError(ctx.msg(f"line {line_no}: garbled header line",
-                                         expected="'# Key: value'", found=repr(line)))
+                                         expected="'# Key: value'", found=excerpt(line)))
         if key in values:
             raise InputFileError(ctx.msg(f"line {line_no}: header key {key!r} given twice "
                                          f"(first on line {values[key][0]})"))
@@ -115,7 +115,7 @@ def _parse_header(header: list[tuple[int, str]], ctx: _Context
         sample_rate_hz = float("nan")
     if not np.isfinite(sample_rate_hz) or sample_rate_hz <= 0:
         raise InputFileError(ctx.msg(f"line {line_no}: SampleRate_Hz is not a positive number",
-                                     expected="e.g. '2500'", found=repr(text)))
+                                     expected="e.g. '2500'", found=excerpt(text)))
 
     line_no, text = values["StartTime_UTC"]
     try:
@@ -123,7 +123,7 @@ def _parse_header(header: list[tuple[int, str]], ctx: _Context
     except ValueError as err:
         raise InputFileError(ctx.msg(f"line {line_no}: StartTime_UTC is not an ISO 8601 time",
                                      expected="e.g. '2026-06-03T09:14:02.125'",
-                                     found=repr(text))) from err
+                                     found=excerpt(text))) from err
     start = start.replace(tzinfo=UTC) if start.tzinfo is None else start.astimezone(UTC)
     meta["sample_rate_hz"] = f"{sample_rate_hz:g}"
     meta["start_time_utc"] = start.isoformat()
@@ -147,7 +147,8 @@ def _column_plan(names: list[str], units: list[str], channel_map: ChannelMap, in
     if missing:
         raise MissingChannelError(ctx.msg(
             f"rim export lacks column(s) {', '.join(missing)} required by channel map "
-            f"{channel_map.name!r}", expected=";".join(mappings), found=";".join(names[1:])))
+            f"{channel_map.name!r}", expected=";".join(mappings),
+            found=excerpt(";".join(names[1:]))))
     plan = []
     for raw, mapping in mappings.items():
         if raw not in names:
@@ -163,9 +164,11 @@ def _column_plan(names: list[str], units: list[str], channel_map: ChannelMap, in
             raise InputFileError(ctx.msg(
                 f"line {units_line}: unit of column {raw!r} cannot be converted to "
                 f"{mapping.conversion.to_unit!r}", channel=mapping.canonical,
-                expected=repr(mapping.raw_unit), found=repr(file_unit))) from err
+                expected=repr(mapping.raw_unit), found=excerpt(file_unit))) from err
         ctx.warnings.append(ctx.msg(
-            f"column {raw!r} is in {file_unit!r}, the channel map says {mapping.raw_unit!r}; "
+            f"column {raw!r} is in {excerpt(file_unit)}, the channel map says "
+            f"{mapping.raw_unit!r}; "
             "converted from the file's unit", channel=mapping.canonical))
         plan.append((col, mapping, conv))
     return plan
+

@@ -38,7 +38,7 @@ from brake_campaign.core import schema
 from brake_campaign.core.channel_map import ChannelMap
 from brake_campaign.core.masks import runs_of
 from brake_campaign.core.recording import Channel, Recording
-from brake_campaign.errors import InputFileError, SignalError
+from brake_campaign.errors import InputFileError, SignalError, reader_boundary
 from brake_campaign.ingest.inspection import ChannelRow, InspectionReport
 from brake_campaign.ingest.rim_csv.header import (
     TIME_COLUMN,
@@ -57,6 +57,8 @@ from brake_campaign.ingest.rim_csv.text import (
 
 SOURCE_FORMAT = "rim_csv"  # the name in brake_campaign.ingest.formats.FORMATS
 INSTRUMENT = "rim"
+#: what the reader boundary calls the file in a message
+WHAT = "rim export"
 #: relative deviation of the mean sample interval from 1 / SampleRate_Hz that is tolerated
 SAMPLE_RATE_TOLERANCE = 0.01
 #: an interval longer than this many nominal intervals is a gap (warning)
@@ -103,13 +105,20 @@ def read_rim_csv(
     ------
     InputFileError
         Missing or empty file, garbled header, missing column-name or units row, a broken
-        row, a decimal point instead of a decimal comma; the message names the line.
+        row, a decimal point instead of a decimal comma; the message names the line. Also
+        whatever else the parser raises on the file (the reader boundary).
     MissingChannelError
         A column the channel map requires is absent.
     SignalError
         Time stamps not strictly increasing, non-finite, or not at ``SampleRate_Hz``.
     """
     path = Path(path)
+    with reader_boundary(WHAT, file=path, run_id=run_id):
+        return _read(path, channel_map, instrument, required, run_id)
+
+
+def _read(path: Path, channel_map: ChannelMap, instrument: str, required: Iterable[str] | None,
+          run_id: str | None) -> Recording:
     ctx = _Context(path, run_id)
     raw = ctx.read_bytes()
     header, names, units, body_start, body_line = _split_preamble(raw, ctx)
@@ -301,6 +310,11 @@ def inspect_rim_csv(path: str | PathLike[str]) -> InspectionReport:
     that break the sample rate or run backwards, gaps and NaN bursts become notes.
     """
     path = Path(path)
+    with reader_boundary(WHAT, file=path):
+        return _inspect(path)
+
+
+def _inspect(path: Path) -> InspectionReport:
     ctx = _Context(path, None)
     raw = ctx.read_bytes()
     header, names, units, body_start, body_line = _split_preamble(raw, ctx)

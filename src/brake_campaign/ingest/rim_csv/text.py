@@ -15,13 +15,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from brake_campaign.errors import InputFileError, describe
+from brake_campaign.core.encoding import utf16_kind
+from brake_campaign.errors import InputFileError, describe, excerpt
 
 MAGIC = "Kistler RoaDyn export"
 #: tokens the export writes for a missing sample
 NAN_TOKENS = ("NaN", "nan", "NAN", "-nan", "-NaN")
 
-_SEMICOLON, _NEWLINE, _CR = ord(";"), ord("\n"), ord("\r")
+_SEMICOLON, _NEWLINE, _CR, _TAB = ord(";"), ord("\n"), ord("\r"), ord("\t")
 
 
 class _Context:
@@ -44,6 +45,11 @@ class _Context:
         if not raw:
             raise InputFileError(self.msg("rim export is empty (0 bytes)",
                                           expected=f"a '# {MAGIC}' header", found="0 bytes"))
+        utf16 = utf16_kind(raw)
+        if utf16:
+            raise InputFileError(self.msg(f"rim export is UTF-16 text ({utf16}); export it as "
+                                          "UTF-8", expected=f"UTF-8 text starting '# {MAGIC}'",
+                                          found=excerpt(raw)))
         return raw[3:] if raw.startswith(b"\xef\xbb\xbf") else raw
 
 
@@ -65,8 +71,9 @@ def _lines(raw: bytes) -> Iterator[tuple[int, str, int]]:
         pos = stop + 1
 
 
-def _first(raw: bytes) -> str:
-    return _decode(raw.split(b"\n", 1)[0][:80]).rstrip("\r")
+def _first(raw: bytes) -> bytes:
+    """The bytes of the first line (for a quote in a message: see :func:`excerpt`)."""
+    return raw.split(b"\n", 1)[0][:80].rstrip(b"\r")
 
 
 def _check_body(raw: bytes, start: int, n_fields: int, first_line: int, ctx: _Context
@@ -84,9 +91,21 @@ def _check_body(raw: bytes, start: int, n_fields: int, first_line: int, ctx: _Co
         field = next((f for f in text.split(";") if "." in f), text)
         raise InputFileError(ctx.msg(
             f"line {line_no}: decimal point in a decimal-comma export (wrong export locale?)",
-            expected=f"decimal commas like {field.replace('.', ',')!r}", found=repr(field)))
+            expected=f"decimal commas like {excerpt(field.replace('.', ','))}",
+            found=excerpt(field)))
 
     arr = np.frombuffer(raw, dtype=np.uint8, offset=start)
+    binary = np.flatnonzero(((arr < 0x20) & (arr != _NEWLINE) & (arr != _CR) & (arr != _TAB))
+                            | (arr > 0x7E))
+    if binary.size:  # numbers, semicolons and NaN are ASCII: nothing else belongs here
+        pos = start + int(binary[0])
+        line_no = first_line + raw.count(b"\n", start, pos)
+        begin = raw.rfind(b"\n", 0, pos) + 1
+        end = raw.find(b"\n", pos)
+        raise InputFileError(ctx.msg(
+            f"line {line_no}: byte 0x{raw[pos]:02X} in a data row is not a number's text "
+            "(a corrupt export, or not text at all)", expected="digits, ',', ';', '-' or NaN",
+            found=excerpt(raw[begin:end if end >= 0 else len(raw)].rstrip(b"\r"))))
     ends = np.flatnonzero(arr == _NEWLINE)
     terminated = arr.size > 0 and arr[-1] == _NEWLINE
     if not terminated:
@@ -115,7 +134,7 @@ def _check_body(raw: bytes, start: int, n_fields: int, first_line: int, ctx: _Co
     if bad.size:
         i = int(bad[0])
         text = _decode(raw[start + starts[i]:start + ends[i]]).rstrip("\r")
-        found = "an empty line" if empty[i] else f"{counts[i] + 1} fields: {text[:120]!r}"
+        found = "an empty line" if empty[i] else f"{counts[i] + 1} fields: {excerpt(text)}"
         raise InputFileError(ctx.msg(f"line {first_line + i}: broken row",
                                      expected=f"{n_fields} fields", found=found))
     if n_lines == 0:
@@ -145,8 +164,10 @@ def _line_at(body: bytes, pos: int) -> str:
 
 
 def _read_options(names: list[str]) -> dict:
+    # latin-1 decodes every byte: the numbers are ASCII, and a stray byte is then a field that
+    # is not a number (named by its line) rather than a UnicodeDecodeError inside pandas
     return dict(sep=";", header=None, names=list(range(len(names))), engine="c",
-                quoting=csv.QUOTE_NONE, skip_blank_lines=False)
+                quoting=csv.QUOTE_NONE, skip_blank_lines=False, encoding="latin-1")
 
 
 def _body_stream(raw: bytes, start: int) -> io.BytesIO:
@@ -174,4 +195,4 @@ def _diagnose_non_numeric(raw: bytes, start: int, n_rows: int, names: list[str],
     return InputFileError(ctx.msg(f"line {first_line + row}: broken row, column "
                                   f"{names[col]!r} is not a number",
                                   expected="a number with decimal comma or NaN",
-                                  found=repr(value)))
+                                  found=excerpt(value)))
