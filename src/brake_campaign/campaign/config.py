@@ -32,6 +32,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from brake_campaign.core import schema
+from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import ConfigError, describe, did_you_mean, excerpt
 
 #: A campaign id, run id or strategy name: what may name a folder of the campaign.
@@ -263,3 +264,37 @@ def load_campaign_config(path: str | PathLike[str]) -> CampaignConfig:
         raise ConfigError(describe(f"not valid TOML: {err}", file=path)) from err
     return parse_campaign_config(data, file=path)
 
+
+def check_channel_map_location(channel_map: str, campaign_dir: str | PathLike[str], *,
+                               file: str | PathLike[str]) -> None:
+    """Refuse a ``channel_map`` that names a file outside the campaign folder.
+
+    ``channel_map`` is the name of a map shipped with brake_campaign (``"default"``) or a path,
+    relative to the campaign folder or absolute. The file it names, links resolved, must lie in
+    the campaign folder or among the shipped maps (``data_schema/channel_maps/``); anything
+    else could read any file of the machine into the pipeline's messages.
+
+    Raises
+    ------
+    ConfigError
+        The path leads out of the campaign folder and the shipped maps; names ``file``
+        (``campaign.toml``).
+    """
+    shipped_dir = resource_dir("data_schema") / "channel_maps"
+    if "/" not in channel_map and not channel_map.endswith(".toml") \
+            and (shipped_dir / f"{channel_map}.toml").is_file():
+        return  # a shipped map by name
+    root = Path(campaign_dir)
+    path = Path(channel_map)
+    path = path if path.is_absolute() else root / path
+    try:
+        target = path.resolve()
+        allowed = (root.resolve(), shipped_dir.resolve())
+    except (OSError, RuntimeError) as err:  # RuntimeError: a loop of links (Python < 3.13)
+        raise ConfigError(describe(f"channel_map {channel_map!r}: its links cannot be "
+                                   f"resolved: {err}", file=file)) from err
+    if not any(target.is_relative_to(folder) for folder in allowed):
+        raise ConfigError(describe(
+            f"channel_map {channel_map!r} leads outside the campaign folder (to "
+            f"{target}); refused", file=file,
+            expected="a shipped map's name or a file inside the campaign folder"))

@@ -5,7 +5,15 @@ stops the campaign: :class:`~brake_campaign.errors.ConfigError`,
 :class:`~brake_campaign.errors.InputFileError`) and then looks at ``runs/``. Everything wrong
 with a single run becomes a message in :attr:`CampaignLayout.problems` under its run id, and
 the other runs go on: a run sheet row without a folder, a folder without a row, a folder name
-that is not a valid run id, a missing file. Files are not opened here.
+that is not a valid run id, a missing file, a run folder or file that is a link leading out of
+the campaign folder. Files are not opened here.
+
+Every path is resolved before it is used: a link (or a folder on the way) that leads out of the
+campaign folder is refused, so that ``rim.csv -> /etc/passwd`` is never read into a runs table
+or a report. Links that stay inside the campaign folder are followed. A run's refused files
+count as missing (nothing reads them); a campaign-level file that leaves the folder
+(``campaign.toml``, ``runsheet.csv``, ``weather.csv``, the DBC, the transfer function, the
+channel map) refuses the campaign.
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ from pathlib import Path
 
 from brake_campaign.campaign.config import (
     CampaignConfig,
+    check_channel_map_location,
     did_you_mean,
     id_problem,
     load_campaign_config,
@@ -47,7 +56,7 @@ class RunLayout:
 
     run_id: str
     folder: Path
-    missing: tuple[str, ...]  # file names of RUN_FILES that are absent
+    missing: tuple[str, ...]  # file names of RUN_FILES that are absent or refused (links out)
 
     def path(self, instrument: str) -> Path:
         """Path of an instrument's file (``"autobox"``, ``"rim"``, ``"can"``)."""
@@ -94,19 +103,45 @@ class CampaignLayout:
         return [r for r in self.runs if r not in self.problems]
 
 
+def outside_problem(campaign_dir: Path, path: Path) -> str | None:
+    """Why ``path`` may not be read as part of the campaign: it (or a folder on its way) is a
+    link that leads out of the campaign folder, or its links cannot be resolved; ``None`` when
+    it stays inside (links within the campaign folder are fine)."""
+    try:
+        root = campaign_dir.resolve()
+        target = path.resolve()
+    except (OSError, RuntimeError) as err:  # RuntimeError: a loop of links (Python < 3.13)
+        return f"its links cannot be resolved: {err}"
+    if target.is_relative_to(root):
+        return None
+    return (f"it links outside the campaign folder, to {target}; refused (copy the file into "
+            "the campaign folder instead)")
+
+
+def _inside(campaign_dir: Path, path: Path) -> Path:
+    """``path``, or :class:`CampaignLayoutError` if it leads out of the campaign folder."""
+    problem = outside_problem(campaign_dir, path)
+    if problem is not None:
+        raise CampaignLayoutError(describe(problem, file=path))
+    return path
+
+
 def required_file(campaign_dir: Path, name: str) -> Path:
-    """``campaign_dir / name``, or :class:`CampaignLayoutError` if it is not a file."""
+    """``campaign_dir / name``, or :class:`CampaignLayoutError` if it is not a file (or leads
+    out of the campaign folder)."""
     path = campaign_dir / name
     if not path.is_file():
         found = sorted(p.name for p in campaign_dir.iterdir()) if campaign_dir.is_dir() else []
         raise CampaignLayoutError(describe(f"no {name} in the campaign folder"
                                            + did_you_mean(name, found), file=campaign_dir))
-    return path
+    return _inside(campaign_dir, path)
 
 
-def _optional_file(campaign_dir: Path, name: str) -> Path | None:
+def optional_file(campaign_dir: Path, name: str) -> Path | None:
+    """``campaign_dir / name`` if it is a file, else None; :class:`CampaignLayoutError` if it
+    leads out of the campaign folder."""
     path = campaign_dir / name
-    return path if path.is_file() else None
+    return _inside(campaign_dir, path) if path.is_file() else None
 
 
 def config_notes(campaign_dir: Path, config: CampaignConfig) -> list[str]:
@@ -122,7 +157,7 @@ def dbc_location(campaign_dir: Path) -> tuple[Path, bool, list[str]]:
     """The campaign's DBC (or the shipped default), whether it is the default, and notes."""
     own = campaign_dir / DBC_FILE
     if own.is_file():
-        return own, False, []
+        return _inside(campaign_dir, own), False, []
     notes = [describe(f"{p.name} is ignored: only {DBC_FILE} is read; using the default DBC",
                       file=p) for p in sorted((campaign_dir / "can").glob("*.dbc"))]
     default = default_dbc_path()
@@ -154,6 +189,7 @@ def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | 
         problems.setdefault(key, []).append(describe(msg, file=path, run_id=key))
 
     folders: dict[str, Path] = {}
+    outside: dict[str, str] = {}
     if runs_dir.is_dir():
         for entry in sorted(runs_dir.iterdir()):
             if entry.name.startswith(".") or not entry.is_dir():
@@ -161,8 +197,11 @@ def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | 
             bad = id_problem(entry.name)
             if bad is not None:
                 note(entry.name, f"run folder name is not a valid run id: {bad}", entry)
-            else:
-                folders[entry.name] = entry
+                continue
+            folders[entry.name] = entry
+            left = outside_problem(campaign_dir, entry)
+            if left is not None:
+                outside[entry.name] = left
     sheet = list(sheet_run_ids) if sheet_run_ids is not None else list(folders)
     on_sheet = set(sheet)
 
@@ -175,11 +214,21 @@ def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | 
             continue
         if run_id not in on_sheet:
             note(run_id, f"run folder without a row in {RUNSHEET_FILE}", folder)
+        if run_id in outside:  # none of its files is read
+            note(run_id, f"run folder: {outside[run_id]}", folder)
+            runs[run_id] = RunLayout(run_id, folder, tuple(RUN_FILES.values()))
+            continue
         present = {p.name for p in folder.iterdir()}
         missing = tuple(name for name in RUN_FILES.values() if not (folder / name).is_file())
         for name in missing:
             note(run_id, "missing file" + _file_hint(name, present), folder / name)
-        runs[run_id] = RunLayout(run_id, folder, missing)
+        refused = []
+        for name in RUN_FILES.values():
+            left = None if name in missing else outside_problem(campaign_dir, folder / name)
+            if left is not None:
+                note(run_id, left, folder / name)
+                refused.append(name)
+        runs[run_id] = RunLayout(run_id, folder, missing + tuple(refused))
     return runs, problems
 
 
@@ -199,6 +248,7 @@ def discover_campaign(campaign_dir: str | PathLike[str]) -> CampaignLayout:
     config_path = required_file(campaign_dir, CONFIG_FILE)
     runsheet_path = required_file(campaign_dir, RUNSHEET_FILE)
     config = load_campaign_config(config_path)
+    check_channel_map_location(config.channel_map, campaign_dir, file=config_path)
     runsheet = read_runsheet(runsheet_path, config)
     dbc_path, dbc_is_default, dbc_notes = dbc_location(campaign_dir)
     runs, problems = scan_runs(campaign_dir, runsheet.run_ids)
@@ -209,10 +259,10 @@ def discover_campaign(campaign_dir: str | PathLike[str]) -> CampaignLayout:
         campaign_dir=campaign_dir,
         config_path=config_path,
         runsheet_path=runsheet_path,
-        weather_path=_optional_file(campaign_dir, WEATHER_FILE),
+        weather_path=optional_file(campaign_dir, WEATHER_FILE),
         dbc_path=dbc_path,
         dbc_is_default=dbc_is_default,
-        transfer_frf_path=_optional_file(campaign_dir, TRANSFER_FILE),
+        transfer_frf_path=optional_file(campaign_dir, TRANSFER_FILE),
         config=config,
         runsheet=runsheet,
         runs=runs,

@@ -18,7 +18,11 @@ from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
-from brake_campaign.campaign.config import CampaignConfig, load_campaign_config
+from brake_campaign.campaign.config import (
+    CampaignConfig,
+    check_channel_map_location,
+    load_campaign_config,
+)
 from brake_campaign.campaign.layout import (
     CONFIG_FILE,
     RUN_FILES,
@@ -29,6 +33,7 @@ from brake_campaign.campaign.layout import (
     RunLayout,
     config_notes,
     dbc_location,
+    optional_file,
     required_file,
     scan_runs,
 )
@@ -138,10 +143,10 @@ def _runsheet(campaign_dir: Path, config: CampaignConfig | None, out: _Findings
 
 
 def _weather(campaign_dir: Path, sheet: RunSheet | None, out: _Findings) -> None:
-    path = campaign_dir / WEATHER_FILE
-    if not path.is_file():
-        return
     try:
+        path = optional_file(campaign_dir, WEATHER_FILE)
+        if path is None:
+            return
         weather = read_weather(path)
     except BrakeCampaignError as err:
         out.error(err, file=WEATHER_FILE)
@@ -166,6 +171,8 @@ def _campaign_files(campaign_dir: Path, config: CampaignConfig | None, out: _Fin
         for note in config_notes(campaign_dir, config):
             out.add("warning", note, file=CONFIG_FILE)
         try:
+            check_channel_map_location(config.channel_map, campaign_dir,
+                                       file=campaign_dir / CONFIG_FILE)
             cmap = load_channel_map(config.channel_map, base_dir=campaign_dir)
         except BrakeCampaignError as err:
             out.error(err, file=CONFIG_FILE)
@@ -180,12 +187,12 @@ def _campaign_files(campaign_dir: Path, config: CampaignConfig | None, out: _Fin
         if not is_default and dbc_path.stat().st_size == 0:
             out.add("error", describe("DBC file is empty (0 bytes)", file=dbc_path), file=dbc_path)
             dbc_path = None
-    frf = campaign_dir / TRANSFER_FILE
-    if frf.is_file():
-        try:
+    try:
+        frf = optional_file(campaign_dir, TRANSFER_FILE)
+        if frf is not None:
             read_frf_csv(frf)
-        except BrakeCampaignError as err:
-            out.error(err, file=TRANSFER_FILE)
+    except BrakeCampaignError as err:
+        out.error(err, file=TRANSFER_FILE)
     return cmap, dbc_path
 
 

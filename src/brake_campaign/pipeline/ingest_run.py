@@ -59,9 +59,10 @@ def input_hashes(ctx: CampaignContext, run_id: str) -> dict[str, str]:
     """``{autobox_sha256, rim_sha256, can_sha256}`` of the run's files that exist."""
     run = ctx.layout.runs[run_id]
     out = {}
-    for instrument in RUN_FILES:
+    for instrument, name in RUN_FILES.items():
         path = run.path(instrument)
-        out[f"{instrument}_sha256"] = sha256_file(path) if path.is_file() else ""
+        readable = path.is_file() and name not in run.missing  # missing: absent or refused
+        out[f"{instrument}_sha256"] = sha256_file(path) if readable else ""
     return out
 
 
