@@ -452,3 +452,42 @@ def test_inspect_file_detects_the_format(tmp_path):
     path = rim_file(tmp_path)
     assert detect_format(path).name == "rim_csv"
     assert inspect_file(path).format == "rim_csv"
+
+
+# ------------------------------------------------------------------------------ the rim's wheel
+
+
+def test_a_rim_at_another_wheel_than_the_maps_is_refused_naming_both(tmp_path, cmap):
+    header = [h if not h.startswith("# Position") else "# Position: RR" for h in HEADER]
+    with pytest.raises(InputFileError, match=r"rim\.csv \(run r3\): line 3: the rim export is "
+                       r"from the rim at RR \(Position: 'RR'\) but channel map 'default' has "
+                       r"the rim at FL \(\[rim\] wheel\).*expected Position: FL, found "
+                       r"Position: RR"):
+        read_rim_csv(rim_file(tmp_path, header=header), cmap, run_id="r3")
+
+
+def test_the_position_is_a_wheel_code_in_any_case(tmp_path, cmap):
+    header = [h if not h.startswith("# Position") else "# Position: fl " for h in HEADER]
+    assert read_rim_csv(rim_file(tmp_path, header=header), cmap).metadata["position"] == "fl"
+    header = [h if not h.startswith("# Position") else "# Position: left" for h in HEADER]
+    with pytest.raises(InputFileError, match=r"line 3: Position is not a wheel; expected FL or "
+                       r"FR or RL or RR, found 'left'"):
+        read_rim_csv(rim_file(tmp_path, header=header), cmap)
+
+
+def test_the_channel_maps_rim_wheel_is_checked_against_its_channels():
+    from brake_campaign.core.channel_map import ChannelMap
+
+    fl = {"Fz": {"canonical": "fz_rim_fl_n", "unit": "N"},
+          "Sync": {"canonical": "sync_rim_v", "unit": "V"}}
+    assert load_channel_map("default").rim_wheel == "FL"
+    assert ChannelMap.from_dict({"rim": fl}, source="m.toml").rim_wheel == "FL"  # the default
+    assert ChannelMap.from_dict({"rim": {"wheel": "fl", **fl}}, source="m.toml").rim_wheel == "FL"
+    assert set(ChannelMap.from_dict({"rim": {"wheel": "FL", **fl}}, source="m.toml")
+               .for_instrument("rim")) == {"Fz", "Sync"}
+    with pytest.raises(ConfigError, match=r"m\.toml \[rim\] 'Fz': canonical channel "
+                       r"'fz_rim_fl_n' is the FL wheel's, but the rim is at wheel = 'RR'"):
+        ChannelMap.from_dict({"rim": {"wheel": "RR", **fl}}, source="m.toml")
+    with pytest.raises(ConfigError, match=r"m\.toml \[rim\] wheel: expected one of "
+                       r"\['FL', 'FR', 'RL', 'RR'\], found 'front'"):
+        ChannelMap.from_dict({"rim": {"wheel": "front", **fl}}, source="m.toml")

@@ -1,7 +1,10 @@
 """Channel maps: raw instrument channel names to canonical channels, with unit conversion.
 
 A channel map is a TOML file with one table per instrument (``autobox``, ``rim``, ``can``),
-each mapping a raw name to ``{ canonical = "...", unit = "<raw unit>" }``. The canonical unit
+each mapping a raw name to ``{ canonical = "...", unit = "<raw unit>" }``. The ``rim`` table
+may also say at which wheel the measuring rim is mounted, ``wheel = "FL"`` (a string, not a
+mapping; ``"FL"`` when absent): a rim export whose ``Position`` header names another wheel is
+refused, and the canonical rim channels the table maps must be that wheel's. The canonical unit
 comes from ``data_schema/channels.toml``; the conversion from ``data_schema/units.toml``.
 The maps shipped with the package live in ``data_schema/channel_maps/``; a campaign can name
 one of them or a file of its own. Nothing outside a channel map mentions a raw name.
@@ -20,6 +23,11 @@ from brake_campaign.core.units import LinearConversion, conversion
 from brake_campaign.errors import ConfigError, did_you_mean
 
 INSTRUMENTS = ("autobox", "rim", "can")
+#: wheel codes as the rim's ``Position`` header and the canonical channel names write them
+WHEELS = ("FL", "FR", "RL", "RR")
+#: key of the ``rim`` table that names the rim's wheel (its value a string, not a mapping)
+RIM_WHEEL_KEY = "wheel"
+DEFAULT_RIM_WHEEL = "FL"
 
 
 @dataclass(frozen=True)
@@ -39,6 +47,8 @@ class ChannelMap:
     description: str
     source: str
     mappings: dict[str, dict[str, ChannelMapping]] = field(default_factory=dict)
+    #: the wheel the measuring rim is mounted at (``[rim] wheel``), one of :data:`WHEELS`
+    rim_wheel: str = DEFAULT_RIM_WHEEL
 
     def for_instrument(self, instrument: str) -> dict[str, ChannelMapping]:
         """Raw name -> mapping for one instrument (empty if the map has none)."""
@@ -62,11 +72,16 @@ class ChannelMap:
             )
         registry = schema.channels()
         mappings: dict[str, dict[str, ChannelMapping]] = {}
+        rim_wheel = _rim_wheel(data.get("rim", {}), source)
         for instrument in sorted(set(data) - {"name", "description"}):
             table = data[instrument]
             seen: dict[str, str] = {}
             out = {}
             for raw_name, row in table.items():
+                if instrument == "rim" and raw_name == RIM_WHEEL_KEY and isinstance(row, str):
+                    continue  # the rim's wheel, not a channel
+                if instrument == "rim":
+                    _check_rim_wheel(row, raw_name, rim_wheel, source)
                 bad = not isinstance(row, dict) or set(row) - {"canonical", "unit"}
                 if bad or "canonical" not in row:
                     raise ConfigError(
@@ -100,7 +115,32 @@ class ChannelMap:
             description=str(data.get("description", "")),
             source=source,
             mappings=mappings,
+            rim_wheel=rim_wheel,
         )
+
+
+def _rim_wheel(table: object, source: str) -> str:
+    """The ``wheel`` of a ``[rim]`` table (:data:`DEFAULT_RIM_WHEEL` when it has none)."""
+    value = table.get(RIM_WHEEL_KEY) if isinstance(table, dict) else None
+    if value is None or isinstance(value, dict):
+        return DEFAULT_RIM_WHEEL
+    if not isinstance(value, str) or value.strip().upper() not in WHEELS:
+        raise ConfigError(f"{source} [rim] {RIM_WHEEL_KEY}: expected one of {list(WHEELS)}, "
+                          f"found {value!r}")
+    return value.strip().upper()
+
+
+def _check_rim_wheel(row: object, raw_name: str, wheel: str, source: str) -> None:
+    """A canonical rim channel that names a wheel (``fx_rim_fl_n``) must name the rim's."""
+    canonical = row.get("canonical") if isinstance(row, dict) else None
+    if not isinstance(canonical, str):
+        return  # reported as a malformed row
+    parts = canonical.split("_")
+    named = [p.upper() for p in parts[parts.index("rim") + 1:][:1]] if "rim" in parts else []
+    if named and named[0] in WHEELS and named[0] != wheel:
+        raise ConfigError(f"{source} [rim] {raw_name!r}: canonical channel {canonical!r} is "
+                          f"the {named[0]} wheel's, but the rim is at {RIM_WHEEL_KEY} = "
+                          f"{wheel!r}")
 
 
 def shipped_maps() -> list[str]:

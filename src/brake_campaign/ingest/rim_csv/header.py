@@ -11,7 +11,7 @@ from datetime import UTC, datetime
 
 import numpy as np
 
-from brake_campaign.core.channel_map import ChannelMap, ChannelMapping
+from brake_campaign.core.channel_map import WHEELS, ChannelMap, ChannelMapping
 from brake_campaign.core.units import LinearConversion, conversion, normalise_unit
 from brake_campaign.errors import ConfigError, InputFileError, MissingChannelError, excerpt
 from brake_campaign.ingest.rim_csv.text import MAGIC, _Context, _first, _lines
@@ -172,3 +172,21 @@ def _column_plan(names: list[str], units: list[str], channel_map: ChannelMap, in
         plan.append((col, mapping, conv))
     return plan
 
+
+def check_position(meta: dict[str, str], header: list[tuple[int, str]],
+                   channel_map: ChannelMap, ctx: _Context) -> None:
+    """The header's ``Position`` (the wheel the rim was on) must be the channel map's rim wheel
+    (``[rim] wheel``): a rim at RR read as front left would give the wrong wheel's loads."""
+    position = meta.get("position", "")
+    line_no = next((n for n, text in header if text.lstrip("#").strip().startswith("Position")),
+                   0)
+    wheel = position.strip().upper()
+    if wheel not in WHEELS:
+        raise InputFileError(ctx.msg(f"line {line_no}: Position is not a wheel",
+                                     expected=" or ".join(WHEELS), found=excerpt(position)))
+    if wheel != channel_map.rim_wheel:
+        raise InputFileError(ctx.msg(
+            f"line {line_no}: the rim export is from the rim at {wheel} (Position: "
+            f"{excerpt(position)}) but channel map {channel_map.name!r} has the rim at "
+            f"{channel_map.rim_wheel} ([rim] wheel); fix the map or check the rim's mounting",
+            expected=f"Position: {channel_map.rim_wheel}", found=f"Position: {wheel}"))

@@ -45,6 +45,7 @@ from brake_campaign.ingest.rim_csv.header import (
     _column_plan,
     _parse_header,
     _split_preamble,
+    check_position,
 )
 from brake_campaign.ingest.rim_csv.text import (
     NAN_TOKENS,
@@ -105,8 +106,9 @@ def read_rim_csv(
     ------
     InputFileError
         Missing or empty file, garbled header, missing column-name or units row, a broken
-        row, a decimal point instead of a decimal comma; the message names the line. Also
-        whatever else the parser raises on the file (the reader boundary).
+        row, a decimal point instead of a decimal comma, a ``Position`` other than the
+        channel map's rim wheel; the message names the line. Also whatever else the parser
+        raises on the file (the reader boundary).
     MissingChannelError
         A column the channel map requires is absent.
     SignalError
@@ -123,6 +125,8 @@ def _read(path: Path, channel_map: ChannelMap, instrument: str, required: Iterab
     raw = ctx.read_bytes()
     header, names, units, body_start, body_line = _split_preamble(raw, ctx)
     meta, start_time_utc, sample_rate_hz = _parse_header(header, ctx)
+    if instrument == INSTRUMENT:
+        check_position(meta, header, channel_map, ctx)
     plan = _column_plan(names, units, channel_map, instrument, required, ctx, body_line - 1)
 
     registry = schema.channels()
