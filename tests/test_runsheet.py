@@ -250,3 +250,27 @@ def test_writer_refuses_rows_that_break_the_contract(tmp_path):
     with pytest.raises(CampaignLayoutError, match=r"cannot write line 2: .*has no time zone"):
         write_runsheet(tmp_path / "r.csv", rows)
     assert not (tmp_path / "r.csv").exists()
+
+
+def test_a_remark_longer_than_the_csv_modules_field_limit_is_read(tmp_path):
+    import csv
+
+    remark = "braked late; " * 20_000  # 260,000 characters, twice csv.field_size_limit()
+    limit = csv.field_size_limit()
+    rs = read_runsheet(sheet(tmp_path, row("r01", remarks=f'"{remark}"'), row("r02")), CONFIG)
+    assert rs.problems == {}
+    assert rs.table["remarks"].iloc[0] == remark
+    assert csv.field_size_limit() == limit  # put back for the rest of the process
+
+
+def test_an_absurdly_large_field_fails_its_row_not_the_sheet(tmp_path):
+    rs = read_runsheet(sheet(tmp_path, row("r01"), row("r02", remarks="x" * 1_000_001),
+                             row("r03", driver="y" * 1_500_000)), CONFIG)
+    assert rs.run_ids == ["r01", "r02", "r03"]
+    assert sorted(rs.problems) == ["r02", "r03"]
+    assert re.search(r"runsheet\.csv \(run r02\): line 3, column remarks: a field of "
+                     r"1,000,001 characters, more than the 1,000,000 a run sheet cell may "
+                     r"hold; the row is not used", rs.problems["r02"][0])
+    assert "column driver: a field of 1,500,000 characters" in rs.problems["r03"][0]
+    assert len(rs.problems["r03"][0]) < 400  # the field itself is not echoed
+    assert rs.clean()["run_id"].tolist() == ["r01"]

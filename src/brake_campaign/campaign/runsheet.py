@@ -9,9 +9,10 @@ can be said about any run then.
 
 A problem with one row concerns only that run: an unparseable value, a strategy that
 ``campaign.toml`` does not define, ``valid`` outside {0, 1}, a road condition or road type
-outside its set, a row with the wrong number of fields, a duplicated run id. The reader records
-it in :attr:`RunSheet.problems` under the run id and goes on, so the pipeline can quarantine
-that run and process the others.
+outside its set, a row with the wrong number of fields, a duplicated run id, a field of more
+than :data:`MAX_FIELD_CHARS` characters (a remark may be long, but not a megabyte). The
+reader records it in :attr:`RunSheet.problems` under the run id and goes on, so the pipeline
+can quarantine that run and process the others.
 
 * Rows whose run id is valid stay in :attr:`RunSheet.table`, a value that could not be read as
   missing (NaN, NaT, NA); their run id is in ``problems``.
@@ -30,6 +31,8 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
@@ -66,6 +69,8 @@ RUNSHEET_COLUMNS: tuple[str, ...] = tuple(COLUMN_KINDS)
 _REQUIRED = {"run_id", "start_utc", "strategy", "road_condition", "road_type", "valid"}
 _DTYPES = {"float": "float64", "flag": "boolean", "time": "datetime64[us, UTC]"}
 _FLAGS = {"1": True, "0": False}
+#: longest field of a row [characters]; a longer one fails its row (not the sheet)
+MAX_FIELD_CHARS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -134,6 +139,19 @@ def check_header(header: list[str], expected: tuple[str, ...], *, file: Path) ->
                                       expected=", ".join(expected)))
 
 
+@contextmanager
+def _field_limit(chars: int) -> Iterator[None]:
+    """Python's csv module refuses fields over ``csv.field_size_limit()`` (131,072 characters)
+    with a message about quoting; within the block it takes any field of the text at hand
+    (sized by the caller), and the limit is put back after, for the rest of the process."""
+    before = csv.field_size_limit()
+    csv.field_size_limit(max(before, chars))
+    try:
+        yield
+    finally:
+        csv.field_size_limit(before)
+
+
 def _records(text: str, path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """Header and ``(first line, cells)`` of every non-blank record."""
     reader = csv.reader(io.StringIO(text, newline=""), strict=True)
@@ -141,12 +159,13 @@ def _records(text: str, path: Path) -> tuple[list[str], list[tuple[int, list[str
     header = None
     start = 1
     try:
-        for row in reader:
-            if header is None:
-                header = [c.strip() for c in row]
-            elif any(c.strip() for c in row):
-                records.append((start, row))
-            start = reader.line_num + 1
+        with _field_limit(len(text) + 1):
+            for row in reader:
+                if header is None:
+                    header = [c.strip() for c in row]
+                elif any(c.strip() for c in row):
+                    records.append((start, row))
+                start = reader.line_num + 1
     except csv.Error as err:
         raise InputFileError(describe(f"broken CSV quoting near line {reader.line_num}: {err}",
                                       file=path)) from err
@@ -200,10 +219,18 @@ def _row(run_id: str, cells: list[str], n_columns: int, index: dict[str, int],
                      "(an unquoted comma or line break in a text field?)"]
     problems = []
     for column, kind in COLUMN_KINDS.items():
-        if column != "run_id":
-            row[column], problem = _cell(kind, cells[index[column]], config, column)
-            if problem is not None:
-                problems.append(f", column {column}: {problem}")
+        if column == "run_id":
+            continue
+        text = cells[index[column]]
+        if len(text) > MAX_FIELD_CHARS:
+            row[column] = None
+            problems.append(f", column {column}: a field of {len(text):,} characters, more "
+                            f"than the {MAX_FIELD_CHARS:,} a run sheet cell may hold; the row "
+                            "is not used")
+            continue
+        row[column], problem = _cell(kind, text, config, column)
+        if problem is not None:
+            problems.append(f", column {column}: {problem}")
     return row, problems
 
 
