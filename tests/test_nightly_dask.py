@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
+import distributed
 import pytest
 
 from brake_campaign.errors import SchedulerError
 from brake_campaign.nightly.batch import run_nightly
 from brake_campaign.nightly.executor import DaskExecutor
 from nightly_helpers import assert_same_warehouse, example_root
-
-distributed = pytest.importorskip("distributed")
 
 
 @pytest.fixture(scope="module")
@@ -19,6 +18,7 @@ def cluster():
         yield c
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_fills_the_warehouse_as_the_local_pool_does(cluster, tmp_path):
     root = example_root(tmp_path / "root", n_runs=4, seed=31, campaign_id="camp_a")
     rim = root / "camp_a" / "runs" / "r004" / "rim.csv"

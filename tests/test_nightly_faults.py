@@ -20,9 +20,6 @@ from brake_campaign.nightly.failpoints import ENV
 from brake_campaign.nightly.lock import WarehouseLock
 from nightly_helpers import assert_same_warehouse, example_root, raw_hashes
 
-REPO = Path(__file__).resolve().parents[1]
-
-
 _RUNNER = """import sys
 from brake_campaign.nightly.batch import run_nightly
 sys.exit(run_nightly(sys.argv[1], sys.argv[2], jobs=2, checkpoint_s=0.0).exit_status)"""
@@ -56,6 +53,7 @@ def campaigns(tmp_path_factory):
     return root, base / "clean"
 
 
+@pytest.mark.slow
 def test_nightlies_killed_one_after_the_other_are_completed_by_the_next(campaigns, tmp_path):
     """Each kill lands in a nightly that resumes the work of the one killed before it."""
     root, clean = campaigns
@@ -109,6 +107,7 @@ def test_a_nightly_killed_after_a_delay_is_completed_by_the_next(campaigns, tmp_
     assert_same_warehouse(clean, wh)
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_fails_only_its_run(campaigns, tmp_path):
     root, clean = campaigns
     proc = _nightly_process(root, tmp_path / "wh", "worker:r002", cli=True)
@@ -131,6 +130,7 @@ def _states(wh: Path) -> list[dict]:
     return pd.read_parquet(wh / "nightly_state").to_dict("records")
 
 
+@pytest.mark.slow
 def test_two_nightlies_at_once_and_a_stale_lock(campaigns, tmp_path, capsys):
     root, clean = campaigns
     wh = tmp_path / "wh"

@@ -82,6 +82,9 @@ def _clip(text: str, width: int) -> str:
 def inspect_file(path: str | PathLike[str], *, format: str | None = None) -> InspectionReport:
     """Inspect a file of any format in :data:`brake_campaign.ingest.formats.FORMATS`.
 
+    What ``brake-campaign inspect FILE`` prints: the first thing to run on a new file, to
+    write its channel map.
+
     Parameters
     ----------
     path : path-like
@@ -89,6 +92,18 @@ def inspect_file(path: str | PathLike[str], *, format: str | None = None) -> Ins
     format : str, optional
         A format name (``"mdf4"``, ``"rim_csv"``, ``"asc"``, ``"blf"``); detected from the
         first bytes, else the extension, when not given.
+
+    Returns
+    -------
+    InspectionReport
+        One row per channel (raw name, unit, samples, raster [s], group, comment), the
+        start time [UTC] and notes; ``.to_text()`` is the terminal table.
+
+    Raises
+    ------
+    InputFileError
+        Missing or unreadable file, an unknown format, or a file that is not what its format
+        says.
     """
     from brake_campaign.ingest.formats import detect_format, get_format
 
