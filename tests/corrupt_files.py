@@ -60,9 +60,10 @@ def rim_file(path: Path, n: int = 60) -> Path:
 
 
 def can_frames(seconds: float = 0.2):
+    from brake_campaign.campaign.layout import default_dbc_path
     from brake_campaign.ingest.can.dbc import load_dbc
 
-    db = load_dbc(Path(__file__).resolve().parents[1] / "data_schema" / "vehicle.dbc")
+    db = load_dbc(default_dbc_path())
     t = np.arange(0.0, seconds, 0.0005)
     canonical = {f"speed_wheel_{w}_mps": 27.8 - 9.0 * t for w in ("fl", "fr", "rl", "rr")}
     canonical |= {f"i_damper_{w}_a": np.full(t.size, 0.8) for w in ("fl", "fr", "rl", "rr")}

@@ -451,26 +451,26 @@ def test_inspect_file_detects_the_format(tmp_path):
 # ------------------------------------------------------------------------------ the rim's wheel
 
 
-def test_a_rim_at_another_wheel_than_the_maps_is_refused_naming_both(tmp_path, cmap):
+def test_a_rim_at_another_wheel_than_the_maps_is_refused_naming_both(tmp_path, default_map):
     header = [h if not h.startswith("# Position") else "# Position: RR" for h in HEADER]
     with pytest.raises(InputFileError, match=r"rim\.csv \(run r3\): line 3: the rim export is "
                        r"from the rim at RR \(Position: 'RR'\) but channel map 'default' has "
                        r"the rim at FL \(\[rim\] wheel\).*expected Position: FL, found "
                        r"Position: RR"):
-        read_rim_csv(rim_file(tmp_path, header=header), cmap, run_id="r3")
+        read_rim_csv(rim_file(tmp_path, header=header), default_map, run_id="r3")
 
 
-def test_the_position_is_a_wheel_code_in_any_case(tmp_path, cmap):
+def test_the_position_is_a_wheel_code_in_any_case(tmp_path, default_map):
     header = [h if not h.startswith("# Position") else "# Position: fl " for h in HEADER]
-    assert read_rim_csv(rim_file(tmp_path, header=header), cmap).metadata["position"] == "fl"
+    assert read_rim_csv(rim_file(tmp_path, header=header), default_map).metadata["position"] == "fl"
     header = [h if not h.startswith("# Position") else "# Position: left" for h in HEADER]
     with pytest.raises(InputFileError, match=r"line 3: Position is not a wheel; expected FL or "
                        r"FR or RL or RR, found 'left'"):
-        read_rim_csv(rim_file(tmp_path, header=header), cmap)
+        read_rim_csv(rim_file(tmp_path, header=header), default_map)
 
 
 def test_the_channel_maps_rim_wheel_is_checked_against_its_channels():
-    from brake_campaign.core.channel_map import ChannelMap
+    from brake_campaign.core.channel_map import ChannelMap, load_channel_map
 
     fl = {"Fz": {"canonical": "fz_rim_fl_n", "unit": "N"},
           "Sync": {"canonical": "sync_rim_v", "unit": "V"}}

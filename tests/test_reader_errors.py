@@ -49,13 +49,6 @@ def _patched(path: Path, fmt: str, offset: int, value: int) -> Path:
     return path
 
 
-@pytest.fixture(scope="module")
-def default_map():
-    from brake_campaign.core.channel_map import load_channel_map
-
-    return load_channel_map()
-
-
 def _read_mdf(path: Path):
     return read_mdf4(path, AUTOBOX_MAP, run_id=RUN_ID)
 
@@ -293,6 +286,7 @@ def test_validate_deep_and_inspect_report_the_corrupt_files(example, tmp_path, c
     assert "claim more records than the data blocks hold" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # two nightlies with a process pool: about 20 s
 def test_the_nightly_quarantines_a_corrupt_file_by_name_and_does_not_retry_it(example,
                                                                                tmp_path):
     from brake_campaign.nightly.batch import run_nightly

@@ -20,7 +20,6 @@ from hypothesis import strategies as st
 from brake_campaign.campaign.config import parse_campaign_config
 from brake_campaign.campaign.runsheet import read_runsheet
 from brake_campaign.campaign.weather import read_weather
-from brake_campaign.core.channel_map import load_channel_map
 from brake_campaign.ingest.can.frames import read_can_log
 from brake_campaign.ingest.inspection import inspect_file
 from brake_campaign.ingest.mdf.reader import read_mdf4
@@ -87,11 +86,6 @@ class Fuzz:
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
     return tmp_path_factory.mktemp("fuzz")
-
-
-@pytest.fixture(scope="module")
-def default_map():
-    return load_channel_map()
 
 
 @pytest.fixture(scope="module")
