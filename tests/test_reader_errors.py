@@ -61,7 +61,7 @@ def test_a_cycle_count_of_2_to_the_40_is_a_named_error_not_a_memory_error(tmp_pa
     _, cg = _block(f.read_bytes(), b"##CG")
     _patched(f, "<Q", cg + 8, 2**40)  # cg_cycle_count
     with pytest.raises(InputFileError, match=r"autobox\.mf4 \(run r07\): corrupt MDF file: "
-                       r"channel group 0 claim more records than the data blocks hold.*"
+                       r"channel group 0 claims more records than the data blocks hold.*"
                        r"expected at most \d+ bytes of records, found 2\d{13} bytes"):
         _read_mdf(f)
 
@@ -72,7 +72,7 @@ def test_a_record_size_of_2_to_the_31_costs_no_memory(tmp_path):
     _patched(f, "<I", cg + 24, 2**31)  # cg_data_bytes
     tracemalloc.start()
     try:
-        with pytest.raises(InputFileError, match="claim more records than the data blocks"):
+        with pytest.raises(InputFileError, match="claims more records than the data blocks"):
             _read_mdf(f)
     finally:
         peak = tracemalloc.get_traced_memory()[1]
@@ -229,7 +229,7 @@ def test_a_corrupt_file_fails_its_run_and_the_campaign_tables_are_written(exampl
     assert status == {"r001": "failed", "r002": "failed", "r003": "ok"}
     wh = open_warehouse(tmp_path / "wh")
     runs = wh.runs.set_index("run_id")
-    assert "autobox.mf4 (run r001): corrupt MDF file: channel group 0 claim more records" in \
+    assert "autobox.mf4 (run r001): corrupt MDF file: channel group 0 claims more records" in \
         runs.loc["r001", "ingest_error"]
     assert "rim.csv (run r002): line " in runs.loc["r002", "ingest_error"]
     assert runs.loc["r003", "process_status"] == "ok"
@@ -283,7 +283,7 @@ def test_validate_deep_and_inspect_report_the_corrupt_files(example, tmp_path, c
     assert main(["inspect", str(root / "runs" / "r002" / "rim.csv")]) == 2
     assert "rim.csv: line " in capsys.readouterr().err
     assert main(["inspect", str(root / "runs" / "r001" / "autobox.mf4")]) == 2
-    assert "claim more records than the data blocks hold" in capsys.readouterr().err
+    assert "claims more records than the data blocks hold" in capsys.readouterr().err
 
 
 @pytest.mark.slow  # two nightlies with a process pool: about 20 s

@@ -219,8 +219,9 @@ def check_data_sizes(data: bytes | mmap.mmap, *, file: str | PathLike[str],
         held = _data_bytes(data, data_addr, file, run_id, seen_data)
         if claimed > held:
             first, last = group, group + max(len(groups), 1) - 1
-            which = f"channel group {first}" if first == last else f"channel groups {first}-{last}"
-            raise _corrupt(file, run_id, dg_addr, f"{which} claim more records than the data "
+            which = f"channel group {first} claims" if first == last \
+                else f"channel groups {first}-{last} claim"
+            raise _corrupt(file, run_id, dg_addr, f"{which} more records than the data "
                            "blocks hold (a cycle count or record size is corrupt)",
                            expected=f"at most {held} bytes of records", found=f"{claimed} bytes")
         for cg_addr, cn_addr, record in groups:
