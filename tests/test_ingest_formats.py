@@ -42,7 +42,7 @@ def test_every_entry_names_functions_that_exist():
 
 @pytest.mark.parametrize(("name", "instrument", "fmt", "n_channels"), [
     ("autobox.mf4", "autobox", "mdf4", 31), ("rim.csv", "rim", "rim_csv", 8),
-    ("can.asc", "can", "asc", 10)])
+    ("can.asc", "can", "asc", 14)])
 def test_read_recording_reads_every_file_of_a_run(run_dir, name, instrument, fmt, n_channels):
     rec = brake_campaign.read_recording(run_dir / name)
     assert (rec.source_format, rec.instrument, len(rec.channels)) == (fmt, instrument, n_channels)

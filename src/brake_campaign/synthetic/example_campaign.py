@@ -235,6 +235,15 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
             can.update({f"i_damper_{w}_a": np.clip(current + noise_rng.normal(0, 0.005, t.size),
                                                     0.0, None) for w in WHEELS})
         can["damper_mode"] = np.full(t.size, 0 if run.strategy == "hard" else 1)
+        # the optional driver messages: the wheel held straight, the clutch pressed at brake
+        # onset, in neutral (as the run sheet says)
+        can["steering_wheel_angle_rad"] = np.zeros(t.size)
+        can["steering_wheel_speed_radps"] = np.zeros(t.size)
+        can["clutch_pressed"] = (t >= run.t_trigger_s + run.delay_s).astype(np.uint8)
+        can["gear_engaged"] = np.zeros(t.size, np.int16)
+        if sensor_noise:  # the sensor's resolution noise, about 0.05 deg
+            can["steering_wheel_angle_rad"] = noise_rng.normal(0, np.deg2rad(0.05), t.size)
+            can["steering_wheel_speed_radps"] = noise_rng.normal(0, np.deg2rad(1.0), t.size)
         frames = frames_from_canonical(db, cmap, t, can)
         write_asc(folder / "can.asc", frames, start_time_utc=start)
         sheet.append({

@@ -50,6 +50,7 @@ from brake_campaign.errors import (
     MissingChannelError,
     SignalError,
     describe,
+    did_you_mean,
 )
 from brake_campaign.ingest.can.dbc_bits import (
     FD_LENGTHS,
@@ -233,11 +234,15 @@ def message_frames(frames: CanFrames, message: Message, *, frame_id_mask: int = 
 
 
 def _message(db: Database, name: str) -> Message:
+    from brake_campaign.ingest.can.dbc import dbc_source
+
     try:
         return db.get_message_by_name(name)
     except KeyError:
-        raise ConfigError(f"DBC has no message {name!r}; it has "
-                          f"{sorted(m.name for m in db.messages)}") from None
+        names = sorted(m.name for m in db.messages)
+        raise ConfigError(describe(f"DBC has no message {name!r}"
+                                   + did_you_mean(name, names), file=dbc_source(db),
+                                   found=", ".join(names) or "no messages")) from None
 
 
 def _split_raw_name(raw_name: str, source: str) -> tuple[str, str]:

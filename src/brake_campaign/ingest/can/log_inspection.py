@@ -60,7 +60,8 @@ def inspection_report(frames: CanFrames, format_name: str, *, db: Database | Non
     owner = _message_owners(frames, db) if db is not None else None
     messages = list(db.messages) if db is not None else []
     undefined: list[str] = []
-    for k, sel in zip(keys, np.split(order, first[1:]), strict=True):
+    groups = np.split(order, first[1:]) if keys.size else []  # a log without frames: no rows
+    for k, sel in zip(keys, groups, strict=True):
         t = frames.timestamps_s[sel]
         name = _format_id(int(k) & 0x1FFFFFFF, bool((int(k) >> 32) & 1))
         comment = _dlc_text(frames.dlc[sel], frames.fd[sel], np.asarray(frames.bitrate_switch)[sel])

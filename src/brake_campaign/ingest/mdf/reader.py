@@ -259,7 +259,14 @@ def _read_mdf(path: str | PathLike[str], channel_map: ChannelMap, opener, source
             warnings.append(describe("MDF start time is local time without a time zone; "
                                      "taken as UTC", file=path, run_id=run_id))
         metadata["mdf_version"] = mdf.version
-        header_text = comment_text(mdf.header.comment)
+        # the <TX> text, or the raw comment where it is not well-formed XML (then asammdf's
+        # header.comment, which rebuilds the XML from it, would raise an ExpatError); an
+        # MDF 3 comment is plain text, which may hold the XML of the MDF 4 it came from
+        description = mdf.header.description
+        if mdf.version.startswith("4") and description.lstrip().startswith("<HDcomment"):
+            warnings.append(describe("the MDF header comment is not well-formed XML; kept as "
+                                     "text", file=path, run_id=run_id))
+        header_text = comment_text(description)
         if header_text:
             metadata["header_comment"] = header_text
         found = _find_channels(mdf, mappings, path, run_id)
