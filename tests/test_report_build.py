@@ -17,6 +17,10 @@ from report_fakes import HOSTILE_REMARK, write_fake_campaign
 
 N_RUNS = 10
 FAST = {"n_resamples": 49}
+CONFIG = {"site": "Griesheim <airfield>", "vehicle": "Astra", "baseline_strategy": "hard",
+          "nominal_speed_kmh": 100.0,
+          "strategies": {"soft": {"description": "CDC soft <1.6 A>"}},
+          "held_constant": {"disc_temp_start_degc": [60.0, 120.0], "gear": ["N"]}}
 
 
 @pytest.fixture(scope="module")
@@ -28,21 +32,46 @@ def fake(tmp_path_factory):
 @pytest.fixture(scope="module")
 def built(fake, tmp_path_factory):
     out = tmp_path_factory.mktemp("reports") / "campaign.html"
-    config = {"site": "Griesheim <airfield>", "vehicle": "Astra", "baseline_strategy": "hard",
-              "nominal_speed_kmh": 100.0,
-              "strategies": {"soft": {"description": "CDC soft <1.6 A>"}},
-              "held_constant": {"disc_temp_start_degc": [60.0, 120.0], "gear": ["N"]}}
-    info = build_campaign_report(fake.root, fake.campaign_id, out, config=config, **FAST)
+    info = build_campaign_report(fake.root, fake.campaign_id, out, config=CONFIG, **FAST)
     return info, out.read_text(encoding="utf-8")
 
 
-def test_report_embeds_plotly_once_and_needs_no_network(built):
-    info, html = built
-    assert html.count(plotly.offline.get_plotlyjs()[:300]) == 1
+@pytest.fixture(scope="module")
+def built_plain(fake, tmp_path_factory):
+    out = tmp_path_factory.mktemp("reports") / "plain.html"
+    info = build_campaign_report(fake.root, fake.campaign_id, out, config=CONFIG,
+                                 compress=False, **FAST)
+    return info, out.read_text(encoding="utf-8")
+
+
+def _no_external_reference(html):
     assert "<script src" not in html and "<link" not in html
     assert not re.search(r"<(img|iframe)[^>]+src=", html)
+
+
+def test_report_carries_plotly_compressed_and_needs_no_network(built):
+    info, html = built
+    assert plotly.offline.get_plotlyjs()[:300] not in html  # not as text
+    assert html.count('id="payload-plotly" data-encoding="deflate-raw+base64"') == 1
+    _no_external_reference(html)
     assert info.size_bytes == len(html.encode("utf-8"))
     assert not list(info.path.parent.glob(".*.tmp"))  # atomic write left nothing behind
+
+
+def test_plain_report_embeds_plotly_once_as_text(built, built_plain):
+    info, html = built_plain
+    assert html.count(plotly.offline.get_plotlyjs()[:300]) == 1
+    assert "data-encoding=" not in html
+    _no_external_reference(html)
+    assert info.size_bytes == len(html.encode("utf-8"))
+    assert len(re.findall(r'<script type="application/json" id="run-spec-\d+">', html)) \
+        == N_RUNS - 1
+    assert info.figure_count == built[0].figure_count
+    assert info.run_figure_count == built[0].run_figure_count
+    # the same tables and text: the pages differ only in how the figures' data travels
+    for block in (r"<table.*?</table>", r"<dl class=\"facts-grid\">.*?</dl>", r"<p>.*?</p>"):
+        assert re.findall(block, html, re.S) == re.findall(block, built[1], re.S)
+    assert info.size_bytes > 2 * built[0].size_bytes
 
 
 def test_figure_count_attribute_matches_the_figures(built):
@@ -59,7 +88,7 @@ def test_every_run_has_collapsed_details_with_a_lazy_figure(built):
     details = re.findall(r"<details class=\"run[^>]*>", html)
     assert len(details) == N_RUNS
     assert not any(re.search(r"\sopen[\s>=]", d) for d in details)
-    assert len(re.findall(r'<script type="application/json" id="run-spec-\d+">', html)) \
+    assert len(re.findall(r'<div class="run-figure" data-run-spec="\d+">', html)) \
         == N_RUNS - 1
     assert "Not available: no signals of this run in the warehouse." in html
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -67,10 +69,22 @@ def test_step_points_are_exact_change_points():
 ])
 def test_pack16_round_trip_within_a_quantisation_step(values):
     packed = pack16(values)
-    back = unpack16(packed)
-    assert back.shape == values.shape
-    np.testing.assert_array_equal(np.isnan(back), np.isnan(values))
-    finite = np.isfinite(values)
-    if finite.any():
-        step = float(packed["scale"])
-        assert np.max(np.abs(back[finite] - values[finite])) <= 0.5 * step + 1e-12
+    for back in (unpack16(packed), unpack16(json.loads(json.dumps(packed.to_json())))):
+        assert back.shape == values.shape
+        np.testing.assert_array_equal(np.isnan(back), np.isnan(values))
+        finite = np.isfinite(values)
+        if finite.any():
+            assert np.max(np.abs(back[finite] - values[finite])) <= 0.5 * packed.scale + 1e-12
+
+
+def test_pack16_codes_a_regular_grid_exactly_as_grid_indices():
+    t = np.arange(3_000, 43_000) / 2000.0  # 20 s at 2 kHz, from 1.5 s
+    picked = t[np.sort(np.random.default_rng(3).choice(t.size, 400, replace=False))]
+    packed = pack16(picked, step=0.0005)
+    assert packed.scale == 0.0005 and packed.offset == picked[0]
+    np.testing.assert_array_equal(packed.codes, np.rint((picked - picked[0]) * 2000))
+    np.testing.assert_allclose(unpack16(packed), picked, rtol=0, atol=1e-12)
+    # off the grid, or more than 65 534 steps wide: the range is quantised as usual
+    assert pack16(picked + 1e-4 * (np.arange(400) % 2), step=0.0005).scale != 0.0005
+    wide = np.arange(0, 70_000) / 2000.0
+    assert pack16(wide, step=0.0005).scale == pytest.approx(wide[-1] / 65534)

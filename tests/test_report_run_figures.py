@@ -84,11 +84,12 @@ def test_run_figure_spec_packs_every_panel_within_the_window():
     assert y.max() == pytest.approx(27.8 * 3.6, rel=1e-4)  # shown in km/h
     assert "ABS state of RL, RR not available" in fig.missing
     damper = next(t for t in fig.spec["traces"] if t["name"] == "I_D FL")
-    assert damper["x"]["n"] == 2 and damper["line"]["shape"] == "hv"  # held: exact steps
+    assert damper["x"].n == 2 and damper["line"]["shape"] == "hv"  # held: exact steps
+    assert speed["x"].scale == pytest.approx(1 / FS, rel=1e-9)  # time: exact sample indices
     assert unpack16(damper["y"]) == pytest.approx([1.6, 1.6], abs=1e-9)
     labels = [a["text"] for a in fig.spec["layout"]["annotations"]]
     assert "reflector_edge_1" in labels and "abs_first_release_fl" not in labels
-    json.dumps(fig.spec, allow_nan=False)  # embeddable as strict JSON
+    json.dumps(fig.spec, allow_nan=False, default=lambda p: p.to_json())  # strict JSON
 
 
 def test_missing_derived_table_leaves_panels_marked_not_available():

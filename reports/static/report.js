@@ -1,10 +1,23 @@
-/* brake_campaign report: draws each run's figure the first time its <details> opens.
+/* brake_campaign report: loads plotly.js, draws the figures, and draws each run's figure the
+ * first time its <details> opens.
  *
- * A run's figure is embedded as JSON (<script type="application/json" id="run-spec-N">):
- * {"layout": {...}, "traces": [{..., "x": packed, "y": packed}]}; its layout is merged into
- * the layout all runs share (<script id="run-layout">). A packed series is
- * {"b64", "offset", "scale", "n"}: little-endian uint16 codes, value = offset + code * scale,
- * code 65535 = NaN (see brake_campaign.report.downsample.pack16).
+ * A compressed page (brake_campaign.report.payload) carries three data blocks,
+ * <script type="application/octet-stream" id="payload-plotly|payload-data|payload-series">,
+ * each deflate-raw then base64. Start-up is asynchronous: plotly.js is inflated with the
+ * browser's DecompressionStream and run, and only then are the top-level figures of
+ * payload-data drawn; a run opened before that waits for it. The series block is inflated when
+ * the first run is opened: the 16-bit codes of all runs end to end, as differences from the
+ * previous code (mod 2^16), low-byte plane then high-byte plane. A run's spec refers to its
+ * series as {"s", "at", "n", "offset", "scale"}: n codes from "at" in stream "s", which starts
+ * at data.streams[s] in the buffer.
+ *
+ * A plain page has plotly.js in a <script> of the head, plotly's own script per figure and
+ * each run's spec as JSON (<script type="application/json" id="run-spec-N">) whose series are
+ * {"b64", "offset", "scale", "n"}.
+ *
+ * Either way a series value is offset + code * scale, code 65535 = NaN
+ * (brake_campaign.report.downsample.pack16), and a run's layout is merged into the layout all
+ * runs share (<script id="run-layout">).
  */
 (function () {
   "use strict";
@@ -13,8 +26,106 @@
   var template = templateNode ? JSON.parse(templateNode.textContent) : {};
   var layoutNode = document.getElementById("run-layout");
   var baseLayout = layoutNode ? JSON.parse(layoutNode.textContent) : {};
+  var compressed = document.getElementById("payload-plotly") !== null;
 
-  function unpack(p) {
+  // ---- the data blocks of a compressed page
+
+  function base64Bytes(text) {
+    if (typeof Uint8Array.fromBase64 === "function") { return Uint8Array.fromBase64(text); }
+    var bin = atob(text);
+    var out = new Uint8Array(bin.length);
+    for (var i = 0; i < bin.length; i++) { out[i] = bin.charCodeAt(i); }
+    return out;
+  }
+
+  function inflate(id) {
+    var node = document.getElementById(id);
+    if (!node) { return Promise.reject(new Error("the report has no block " + id)); }
+    var stream = new Blob([base64Bytes(node.textContent)]).stream()
+      .pipeThrough(new DecompressionStream("deflate-raw"));
+    return new Response(stream).arrayBuffer();
+  }
+
+  function text(buffer) { return new TextDecoder("utf-8").decode(buffer); }
+
+  function runScript(source) {
+    var s = document.createElement("script");
+    s.textContent = source;
+    document.head.appendChild(s);  // an inline script runs as it is inserted
+    if (!window.Plotly) { throw new Error("plotly.js did not define window.Plotly"); }
+  }
+
+  function seriesCodes(buffer) {
+    var b = new Uint8Array(buffer);
+    var n = b.length >> 1;
+    var codes = new Uint16Array(n);
+    var c = 0;
+    for (var i = 0; i < n; i++) {
+      c = (c + (b[i] | (b[n + i] << 8))) & 0xffff;
+      codes[i] = c;
+    }
+    return codes;
+  }
+
+  function showFailure(err) {
+    var msg = "Figures not drawn: " + (err && err.message ? err.message : err);
+    var slots = document.querySelectorAll(".plotly-graph-div, .run-figure");
+    for (var i = 0; i < slots.length; i++) {
+      if (slots[i].querySelector("svg.main-svg")) { continue; }
+      var p = document.createElement("p");
+      p.className = "unavailable";
+      p.textContent = msg;
+      slots[i].replaceChildren(p);
+    }
+    console.error(msg);
+  }
+
+  var data = null;       // payload-data, parsed
+  var series = null;     // promise of the decoded series codes
+  var ready;             // promise: plotly.js loaded and the top-level figures drawn
+
+  function drawFigures() {
+    var drawn = data.figures.map(function (f) {
+      var div = document.getElementById(f.id);
+      return div ? window.Plotly.newPlot(div, f.data, f.layout, f.config) : null;
+    });
+    return Promise.all(drawn);
+  }
+
+  if (!compressed) {
+    ready = Promise.resolve();
+  } else if (typeof DecompressionStream !== "function") {
+    ready = Promise.reject(new Error("this browser cannot inflate the report (no " +
+      "DecompressionStream: Chromium 103+, Firefox 113+ or Safari 16.4+ can)"));
+  } else {
+    ready = inflate("payload-plotly").then(function (buffer) {
+      runScript(text(buffer));
+      return inflate("payload-data");
+    }).then(function (buffer) {
+      data = JSON.parse(text(buffer));
+      return drawFigures();
+    });
+  }
+  ready.catch(showFailure);
+
+  function codes() {
+    if (series === null) { series = inflate("payload-series").then(seriesCodes); }
+    return series;
+  }
+
+  // ---- a run's figure
+
+  function unpackRef(all, r) {
+    var at = data.streams[r.s] + r.at;
+    var out = new Float64Array(r.n);
+    for (var i = 0; i < r.n; i++) {
+      var code = all[at + i];
+      out[i] = code === NAN_CODE ? NaN : r.offset + code * r.scale;
+    }
+    return out;
+  }
+
+  function unpackB64(p) {
     var bin = atob(p.b64);
     var out = new Float64Array(p.n);
     for (var i = 0; i < p.n; i++) {
@@ -24,26 +135,45 @@
     return out;
   }
 
+  function runSpec(holder) {
+    // the spec and the function that unpacks its series, once both are at hand
+    var index = holder.getAttribute("data-run-spec");
+    if (index === null) {
+      var node = document.getElementById(holder.getAttribute("data-spec"));
+      return Promise.resolve([JSON.parse(node.textContent), unpackB64]);
+    }
+    return ready.then(codes).then(function (all) {
+      return [data.runs[+index], function (r) { return unpackRef(all, r); }];
+    });
+  }
+
   function drawRun(details) {
     var holder = details.querySelector(".run-figure");
     if (!holder) { return; }
-    if (holder.getAttribute("data-drawn") === "1") {
+    var state = holder.getAttribute("data-drawn");
+    if (state === "1") {
       window.Plotly.Plots.resize(holder);
       return;
     }
-    var spec = JSON.parse(document.getElementById(holder.getAttribute("data-spec")).textContent);
-    var traces = spec.traces.map(function (t) {
-      var c = Object.assign({}, t);
-      c.x = unpack(t.x);
-      c.y = unpack(t.y);
-      return c;
-    });
-    var layout = Object.assign({}, baseLayout, spec.layout, { template: template });
-    holder.setAttribute("data-drawn", "1");
-    window.Plotly.newPlot(holder, traces, layout, { displaylogo: false, responsive: true });
+    if (state === "pending") { return; }
+    holder.setAttribute("data-drawn", "pending");
+    runSpec(holder).then(function (got) {
+      var spec = got[0], unpack = got[1];
+      var traces = spec.traces.map(function (t) {
+        var c = Object.assign({}, t);
+        c.x = unpack(t.x);
+        c.y = unpack(t.y);
+        return c;
+      });
+      var layout = Object.assign({}, baseLayout, spec.layout, { template: template });
+      holder.setAttribute("data-drawn", "1");
+      return window.Plotly.newPlot(holder, traces, layout,
+                                   { displaylogo: false, responsive: true });
+    }).catch(showFailure);
   }
 
   function resizeInside(node) {
+    if (!window.Plotly) { return; }
     var plots = node.querySelectorAll(".js-plotly-plot");
     for (var i = 0; i < plots.length; i++) { window.Plotly.Plots.resize(plots[i]); }
   }

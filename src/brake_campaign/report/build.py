@@ -131,6 +131,7 @@ def build_campaign_report(
     responses: Sequence[str] = DEFAULT_RESPONSES,
     run_points: int = RUN_TRACE_POINTS,
     n_resamples: int = 999,
+    compress: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> ReportInfo:
     """Write the self-contained HTML report of one campaign.
@@ -155,6 +156,10 @@ def build_campaign_report(
         Points per trace of the per-run figures (MinMaxLTTB).
     n_resamples : int
         Bootstrap resamples and permutations of the robustness table.
+    compress : bool
+        Carry plotly.js and the figures' data deflated, inflated by the browser (the default:
+        about a third of the size); False writes them as plain text, for browsers without
+        ``DecompressionStream`` (see :mod:`brake_campaign.report.report`).
     progress : callable, optional
         Called with a short message as each part is done.
 
@@ -183,7 +188,7 @@ def build_campaign_report(
     say("statistics done")
     site = config_value(config, "site")
     report = Report(title=f"Braking campaign {campaign_id}" + (f" · {site}" if site else ""),
-                    campaign_id=campaign_id)
+                    campaign_id=campaign_id, compress=compress)
     colors = colors_for(runs, analysis)
     counts = count_runs(runs, analysis)
     add_overview(report, runs, analysis, config, counts)

@@ -7,15 +7,19 @@ The warehouse keeps every sample; a report shows a few hundred points per trace:
   gaps (NaN) stay gaps.
 - :func:`step_points` keeps only the change points of a piecewise-constant signal (ABS state,
   damper mode), drawn as a step line: exact, and usually far fewer points.
-- :func:`pack16` quantises a series to 16 bits over its own range and base64-encodes it
-  (about 2.7 bytes per value instead of 10 as JSON text); ``reports/static/report.js``
-  unpacks it in the browser before plotting. At 16 bits the display error is 1/65 534 of the
-  trace's range, far below a pixel.
+- :func:`pack16` quantises a series to 16-bit codes over its own range (:class:`Packed16`);
+  a series on a regular grid (time) is coded exactly as grid indices. At 16 bits the display
+  error is at most 1/131 068 of the trace's range, far below a pixel. The page carries the codes
+  of all runs in one compressed buffer (:mod:`brake_campaign.report.payload`), or, in the plain
+  page, each series base64-encoded (:meth:`Packed16.to_json`, about 2.7 bytes per value instead
+  of 10 as JSON text); ``reports/static/report.js`` unpacks them in the browser before plotting.
 """
 
 from __future__ import annotations
 
 import base64
+from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 from tsdownsample import MinMaxLTTBDownsampler, NaNMinMaxLTTBDownsampler
@@ -25,6 +29,8 @@ RUN_TRACE_POINTS = 400
 MAX_TRACE_POINTS = 1500
 _NAN_CODE = 65535
 _LEVELS = 65534
+# a value counts as on the grid when within this share of a step of a grid point
+_GRID_TOLERANCE = 1e-6
 
 
 def downsample(x: np.ndarray, y: np.ndarray, n_out: int = RUN_TRACE_POINTS
@@ -81,26 +87,74 @@ def step_points(x: np.ndarray, y: np.ndarray, max_points: int = MAX_TRACE_POINTS
     return x[keep], y[keep]
 
 
-def pack16(values: np.ndarray) -> dict[str, float | str | int]:
-    """A series as 16-bit codes over its range, base64 little-endian, NaN kept.
+@dataclass(frozen=True, eq=False)
+class Packed16:
+    """A series as 16-bit codes: value = ``offset`` + code × ``scale``, code 65535 = NaN.
 
-    Returns ``{"b64": ..., "offset": lo, "scale": step, "n": count}``: value = offset + code ×
-    scale, code 65535 = NaN. :func:`unpack16` (and ``report.js``) invert it.
+    Attributes
+    ----------
+    codes : ndarray of uint16
+        One code per value, little-endian.
+    offset : float
+        The value of code 0 [unit of the series].
+    scale : float
+        The value step of one code [unit of the series].
+    """
+
+    codes: np.ndarray
+    offset: float
+    scale: float
+
+    @property
+    def n(self) -> int:
+        return int(self.codes.size)
+
+    def to_json(self) -> dict[str, float | str | int]:
+        """``{"b64", "offset", "scale", "n"}``: the codes base64-encoded, for a plain page."""
+        return {"b64": base64.b64encode(self.codes.astype("<u2").tobytes()).decode("ascii"),
+                "offset": self.offset, "scale": self.scale, "n": self.n}
+
+
+def pack16(values: np.ndarray, *, step: float | None = None) -> Packed16:
+    """A series as 16-bit codes over its range, NaN kept.
+
+    Parameters
+    ----------
+    values : ndarray
+        The series [any unit]; NaN marks a gap.
+    step : float, optional
+        The spacing of the grid the values lie on (the sample interval of a time axis)
+        [unit of the series]. When every value is ``min + k × step`` and the range spans at
+        most 65 534 steps, the codes are the grid indices k: exact, and their differences
+        small integers that compress well. Otherwise the range is cut into 65 534 steps.
+
+    Returns
+    -------
+    Packed16
+        :func:`unpack16` (and ``report.js``) invert it.
     """
     v = np.asarray(values, dtype=np.float64)
     finite = np.isfinite(v)
     lo = float(v[finite].min()) if finite.any() else 0.0
     hi = float(v[finite].max()) if finite.any() else 0.0
     scale = (hi - lo) / _LEVELS if hi > lo else 1.0
+    if step is not None and step > 0 and hi > lo and (hi - lo) / step <= _LEVELS:
+        k = np.rint((v[finite] - lo) / step)
+        if np.all(np.abs(lo + k * step - v[finite]) <= _GRID_TOLERANCE * step):
+            scale = float(step)
     codes = np.full(v.shape, _NAN_CODE, dtype="<u2")
     codes[finite] = np.rint((v[finite] - lo) / scale).astype("<u2")
-    return {"b64": base64.b64encode(codes.tobytes()).decode("ascii"), "offset": lo,
-            "scale": scale, "n": int(v.size)}
+    return Packed16(codes=codes, offset=lo, scale=scale)
 
 
-def unpack16(packed: dict[str, float | str | int]) -> np.ndarray:
-    """Inverse of :func:`pack16` (the browser does the same in ``report.js``)."""
-    codes = np.frombuffer(base64.b64decode(str(packed["b64"])), dtype="<u2")
-    out = float(packed["offset"]) + codes.astype(np.float64) * float(packed["scale"])
+def unpack16(packed: Packed16 | Mapping[str, float | str | int]) -> np.ndarray:
+    """Inverse of :func:`pack16`, from the codes or their JSON form (``report.js`` does the
+    same in the browser)."""
+    if isinstance(packed, Packed16):
+        codes, offset, scale = packed.codes, packed.offset, packed.scale
+    else:
+        codes = np.frombuffer(base64.b64decode(str(packed["b64"])), dtype="<u2")
+        offset, scale = float(packed["offset"]), float(packed["scale"])
+    out = offset + codes.astype(np.float64) * scale
     out[codes == _NAN_CODE] = np.nan
     return out

@@ -10,6 +10,18 @@ and the project's static CSS and JavaScript.
 The page is self-contained: plotly.js is embedded once, top-level figures are drawn when the
 page loads, and per-run figures are drawn from embedded JSON the first time their
 ``<details>`` is opened (so a 200-run report opens as fast as a 20-run one).
+
+Two ways of embedding (``compress``):
+
+- compressed (the default): plotly.js, the figures and the per-run series travel deflated and
+  base64-encoded in data blocks at the end of the page (:mod:`brake_campaign.report.payload`);
+  ``report.js`` inflates plotly.js with the browser's ``DecompressionStream``, runs it and
+  then draws the figures. A 30-run report is about a third of the plain one.
+- plain: plotly.js as a script in the head, each figure as plotly's own ``<div>`` and script,
+  each run's spec as JSON text. Larger, but it opens in browsers without
+  ``DecompressionStream`` and is the reference the benchmark measures against.
+
+Tables and text are HTML in both, readable with JavaScript off.
 """
 
 from __future__ import annotations
@@ -29,12 +41,15 @@ import plotly.graph_objects as go
 import plotly.offline
 from jinja2.utils import htmlsafe_json_dumps
 from markupsafe import Markup
+from plotly.io.json import to_json_plotly
 
 from brake_campaign import __version__
 from brake_campaign.core.atomic import atomic_write_text
 from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import BrakeCampaignError, describe
+from brake_campaign.report.downsample import Packed16
 from brake_campaign.report.figures import TEMPLATE
+from brake_campaign.report.payload import ENCODING, SeriesBuffer, encode, plotly_js_payload
 from brake_campaign.report.run_figures import RunFigure, run_layout
 from brake_campaign.report.tables import TableData, table_from_frame, table_from_mapping
 
@@ -81,11 +96,35 @@ class RunDetail:
     flags: list[str]
     missing: list[str]
     remarks: str
-    spec_json: Markup | None
+    spec_json: Markup | None = None  # plain page: the spec as JSON text
+    spec_index: int | None = None  # compressed page: its place in the data payload
 
     @property
     def figure_count(self) -> int:
-        return 0 if self.spec_json is None else 1
+        return 0 if self.spec_json is None and self.spec_index is None else 1
+
+
+@dataclass(frozen=True)
+class Payload:
+    """The data blocks of a compressed page (see :mod:`brake_campaign.report.payload`).
+
+    Attributes
+    ----------
+    plotly, data, series : str
+        The blocks' text: deflated, base64-encoded.
+    data_bytes, series_bytes : int
+        Their size once inflated [bytes].
+    series_values : int
+        Codes in the series buffer.
+    """
+
+    plotly: str
+    data: str
+    series: str
+    data_bytes: int
+    series_bytes: int
+    series_values: int
+    encoding: str = ENCODING
 
 
 @dataclass
@@ -130,6 +169,23 @@ def plotly_js() -> Markup:
     return Markup(plotly.offline.get_plotlyjs())
 
 
+def _packed_json(obj: object) -> object:
+    """JSON form of what :func:`json.dumps` cannot write itself (a packed series)."""
+    if isinstance(obj, Packed16):
+        return obj.to_json()
+    raise TypeError(f"cannot write {type(obj).__name__} as JSON")
+
+
+def _figure_div(fig: go.Figure, div_id: str) -> str:
+    """The empty ``<div>`` the figure is drawn into, sized as plotly's own ``to_html`` does."""
+    height = fig.layout.height
+    if height is None and fig.layout.template is not None:
+        height = fig.layout.template.layout.height
+    size = "100%" if height is None else f"{float(height):g}px"
+    return (f'<div id="{div_id}" class="plotly-graph-div" style="height:{size}; width:100%;">'
+            "</div>")
+
+
 def write_text_atomic(text: str, path: str | PathLike[str]) -> Path:
     """Write ``text`` to ``path`` atomically (:mod:`brake_campaign.core.atomic`)."""
     path = Path(path)
@@ -147,15 +203,21 @@ class Report:
     title : str
         Page title (the campaign id and its site, for instance).
     campaign_id : str
+    compress : bool
+        Carry plotly.js and the figures' data deflated (the default), or as plain text.
     """
 
-    def __init__(self, *, title: str, campaign_id: str) -> None:
+    def __init__(self, *, title: str, campaign_id: str, compress: bool = True) -> None:
         self.title = title
         self.campaign_id = campaign_id
+        self.compress = compress
         self.sections = {k: Section(k, t) for k, t in SECTIONS.items()}
         self.runs: list[RunDetail] = []
         self.unavailable: list[str] = []
         self._n_figures = 0
+        self._figure_json: list[str] = []
+        self._run_json: list[str] = []
+        self._series = SeriesBuffer()
 
     @property
     def figure_count(self) -> int:
@@ -176,8 +238,16 @@ class Report:
                    caption: str = "") -> None:
         """A plotly figure, drawn at page load (plotly.js is not repeated per figure)."""
         self._n_figures += 1
-        html = fig.to_html(full_html=False, include_plotlyjs=False,
-                           div_id=f"fig-{self._n_figures}", config=PLOTLY_CONFIG)
+        div_id = f"fig-{self._n_figures}"
+        if self.compress:
+            html = _figure_div(fig, div_id)
+            d = fig.to_dict()
+            self._figure_json.append(
+                f'{{"id":{_json(div_id)},"data":{to_json_plotly(d["data"])},'
+                f'"layout":{to_json_plotly(d["layout"])},"config":{_json(PLOTLY_CONFIG)}}}')
+        else:
+            html = fig.to_html(full_html=False, include_plotlyjs=False, div_id=div_id,
+                               config=PLOTLY_CONFIG)
         self._section(section).items.append(Item("figure", title, caption, html=Markup(html)))
 
     def add_table(self, frame: pd.DataFrame, *, section: str, title: str, caption: str = "",
@@ -221,22 +291,42 @@ class Report:
                 figure: RunFigure | None, flags: Sequence[str] = (),
                 missing: Sequence[str] = (), remarks: str = "") -> None:
         """A run's collapsed details block; its figure is drawn on first opening."""
-        spec = None
+        spec_json, spec_index = None, None
         if figure is not None:
             try:
-                spec = Markup(htmlsafe_json_dumps(figure.spec, dumps=_json))
+                if self.compress:
+                    self._run_json.append(_json(self._series.embed(figure.spec)))
+                    spec_index = len(self._run_json) - 1
+                else:
+                    spec_json = Markup(htmlsafe_json_dumps(
+                        figure.spec, dumps=partial(_json, default=_packed_json)))
             except ValueError as err:
                 raise ReportError(describe(f"run figure cannot be serialised: {err}",
                                            run_id=run_id)) from err
         self.runs.append(RunDetail(run_id=run_id, summary=summary, status=status,
                                    facts=table_from_mapping(facts), flags=list(flags),
-                                   missing=list(missing), remarks=remarks, spec_json=spec))
+                                   missing=list(missing), remarks=remarks,
+                                   spec_json=spec_json, spec_index=spec_index))
+
+    def payload(self) -> Payload | None:
+        """The compressed page's data blocks (None for a plain page)."""
+        if not self.compress:
+            return None
+        data = (f'{{"figures":[{",".join(self._figure_json)}],'
+                f'"runs":[{",".join(self._run_json)}],'
+                f'"streams":{_json(self._series.stream_starts)}}}').encode()
+        series = self._series.to_bytes()
+        return Payload(plotly=plotly_js_payload(), data=encode(data), series=encode(series),
+                       data_bytes=len(data), series_bytes=len(series),
+                       series_values=self._series.n_values)
 
     def render(self) -> str:
         """The complete HTML page."""
+        payload = self.payload()
         return render_template(
             "campaign.html.j2", report=self, sections=list(self.sections.values()),
-            plotly_js=plotly_js(), css=static_text("report.css"), js=static_text("report.js"),
+            payload=payload, plotly_js=None if payload else plotly_js(),
+            css=static_text("report.css"), js=static_text("report.js"),
             template_json=Markup(htmlsafe_json_dumps(TEMPLATE.to_plotly_json(), dumps=_json)),
             run_layout_json=Markup(htmlsafe_json_dumps(run_layout(), dumps=_json)),
             generated=datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"), version=__version__,

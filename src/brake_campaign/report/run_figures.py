@@ -4,7 +4,7 @@ Six panels share the time axis: calibrated and raw speed with the detected event
 edges), deceleration, slip per wheel, ABS state per wheel, wheel load at the rim and at the contact
 patch (front left), damper currents. A run's figure is not drawn when the page opens:
 :func:`run_figure_spec` returns a JSON-able spec whose traces are packed 16-bit series
-(:func:`brake_campaign.report.downsample.pack16`), and ``reports/static/report.js`` unpacks and
+(:class:`brake_campaign.report.downsample.Packed16`), and ``reports/static/report.js`` unpacks and
 draws it the first time its ``<details>`` is opened. A channel the warehouse does not have leaves
 its panel with a "not available" note.
 
@@ -77,7 +77,9 @@ class RunFigure:
     Attributes
     ----------
     spec : dict
-        ``{"layout": ..., "traces": [...]}``; each trace's ``x`` and ``y`` are packed series.
+        ``{"layout": ..., "traces": [...]}``; each trace's ``x`` and ``y`` are
+        :class:`~brake_campaign.report.downsample.Packed16` series (JSON-able through
+        :meth:`~brake_campaign.report.downsample.Packed16.to_json`).
         ``layout`` holds only what is the run's own (event lines, notes); the layout all runs
         share is :func:`run_layout`, embedded once per page.
     missing : list of str
@@ -175,6 +177,8 @@ def run_events(events: pd.DataFrame | None) -> list[tuple[str, float]]:
 class _Builder:
     def __init__(self, time_s: np.ndarray, window: slice, n_points: int) -> None:
         self.t = time_s[window]
+        # the sample interval: time is packed as exact grid indices where it is regular
+        self.dt_s = float(np.median(np.diff(self.t))) if self.t.size > 1 else None
         self.window = window
         self.n_points = n_points
         self.traces: list[dict[str, Any]] = []
@@ -196,8 +200,8 @@ class _Builder:
         if step:
             line["shape"] = "hv"
         self.traces.append({"type": "scatter", "mode": "lines", "name": name, "xaxis": xa,
-                            "yaxis": ya, "line": line, "x": pack16(x), "y": pack16(y),
-                            "hoverinfo": "skip" if offset else "x+y+name"})
+                            "yaxis": ya, "line": line, "x": pack16(x, step=self.dt_s),
+                            "y": pack16(y), "hoverinfo": "skip" if offset else "x+y+name"})
 
     def absent(self, row: int, sentence: str) -> None:
         self.missing.append(sentence)
