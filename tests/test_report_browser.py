@@ -1,9 +1,13 @@
 """The report in a real browser: headless Debian Chromium driven by Playwright.
 
-Every top-level figure must render (plotly SVG roots counted against the report's own
-``data-figure-count``), a run's collapsed figure must draw at its full size when opened, the
-console must stay free of errors and the hostile run-sheet remark must open no dialog. A
-screenshot goes to ``artifacts/`` (gitignored) for CI to keep.
+The page opens offline and asks for nothing but itself; plotly.js, inflated from the page's
+data block, must define ``window.Plotly`` before every top-level figure renders (plotly SVG
+roots counted against the report's own ``data-figure-count``); a run's collapsed figure must
+draw at its full size when opened, from the inflated series; the console must stay free of
+errors and the hostile run-sheet remark must open no dialog. With JavaScript off the tables
+and text are there; without ``DecompressionStream`` every figure says why it is missing. The
+plain page (``compress=False``) renders as well. A screenshot goes to ``artifacts/``
+(gitignored) for CI to keep.
 
 Needs ``/usr/bin/chromium`` (``apt-get install -y chromium``): skipped without it, except in
 CI (``CI`` set), where its absence fails the test.
@@ -11,8 +15,10 @@ CI (``CI`` set), where its absence fails the test.
 
 from __future__ import annotations
 
+import re
 import shutil
 
+import plotly.offline
 import pytest
 
 from brake_campaign.report import build_campaign_report
@@ -33,13 +39,34 @@ def report(tmp_path_factory):
     return info, fake
 
 
+@pytest.fixture(scope="module")
+def plain_report(report, tmp_path_factory):
+    _, fake = report
+    out = tmp_path_factory.mktemp("report") / "plain.html"
+    return build_campaign_report(fake.root, fake.campaign_id, out, n_resamples=49,
+                                 compress=False)
+
+
+# the scripts report.js inserted, as inflated from the page's blocks (their first characters)
+INSERTED = """() => Array.from(document.querySelectorAll('script[data-inflated-from]'))
+    .map(e => [e.dataset.inflatedFrom, e.textContent.slice(0, 40)])"""
+
+
 def test_report_renders_in_chromium(page, report):
     info, fake = report
+    requests: list[str] = []
+    page.on("request", lambda r: requests.append(r.url))
+    page.context.set_offline(True)
     page.goto(info.path.as_uri(), wait_until="load")
     expected = int(page.get_attribute("#report", "data-figure-count"))
     assert expected == info.figure_count > 0
     page.wait_for_function(f"() => ({TOP_LEVEL_RENDERED})() >= {expected}", timeout=30_000)
     assert page.evaluate(TOP_LEVEL_RENDERED) == expected
+    # the figures were drawn by the plotly.js inflated from the page, nothing else
+    version = re.search(r"plotly\.js v([\d.]+)", plotly.offline.get_plotlyjs()[:200])
+    assert version and page.evaluate("window.Plotly.version") == version.group(1)
+    assert page.evaluate(INSERTED) == [["payload-plotly", plotly.offline.get_plotlyjs()[:40]]]
+    assert page.evaluate("document.querySelectorAll('script[src], link').length") == 0
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "report_screenshot.png"))
 
@@ -66,6 +93,7 @@ def test_report_renders_in_chromium(page, report):
 
     assert page.dialogs == []
     assert page.problems == []
+    assert requests == [info.path.as_uri()]  # the page itself, no other request
 
 
 def test_open_all_draws_every_run_and_the_failed_run_says_why(page, report):
@@ -80,6 +108,52 @@ def test_open_all_draws_every_run_and_the_failed_run_says_why(page, report):
     assert "no signals of this run" in failed and "truncated <file>" in failed
     assert page.dialogs == []
     assert page.problems == []
+
+
+def test_plain_report_renders_in_chromium(page, plain_report):
+    info = plain_report
+    requests: list[str] = []
+    page.on("request", lambda r: requests.append(r.url))
+    page.goto(info.path.as_uri(), wait_until="load")
+    page.wait_for_function(f"() => ({TOP_LEVEL_RENDERED})() >= {info.figure_count}",
+                           timeout=30_000)
+    page.click("button.toggle-all[data-open='1']")
+    page.wait_for_function(
+        f"() => document.querySelectorAll('details.run .run-figure svg.main-svg').length "
+        f">= {info.run_figure_count}", timeout=60_000)
+    assert page.evaluate(INSERTED) == []  # plotly.js came as text in the head
+    assert page.problems == []
+    assert requests == [info.path.as_uri()]
+
+
+def test_without_javascript_the_tables_and_text_are_there(browser, report):
+    info, fake = report
+    context = browser.new_context(java_script_enabled=False)
+    try:
+        pg = context.new_page()
+        pg.goto(info.path.as_uri(), wait_until="load")
+        assert "The figures need JavaScript" in pg.inner_text("header")
+        headline = pg.inner_text("table.headline")
+        assert "soft" in headline and "hard" in headline
+        assert pg.locator("table.data").count() >= 10
+        assert pg.locator("details.run").count() == N_RUNS
+        assert pg.locator("svg.main-svg").count() == 0
+        assert "payload" not in pg.inner_text("body")  # the data blocks are not shown
+    finally:
+        context.close()
+
+
+def test_a_browser_that_cannot_inflate_says_why_the_figures_are_missing(page, report):
+    info, _ = report
+    page.add_init_script("delete window.DecompressionStream;")
+    page.goto(info.path.as_uri(), wait_until="load")
+    page.wait_for_function("() => document.querySelectorAll('.plotly-graph-div "
+                           "p.unavailable').length > 0", timeout=15_000)
+    notes = page.locator(".plotly-graph-div p.unavailable").all_inner_texts()
+    assert len(notes) == info.figure_count
+    assert all("no DecompressionStream" in n for n in notes)
+    assert page.evaluate("typeof window.Plotly") == "undefined"
+    assert [p for p in page.problems if "Figures not drawn" in p] == page.problems != []
 
 
 def test_index_opens_without_errors(page, report, tmp_path):

@@ -48,8 +48,9 @@
 
   function text(buffer) { return new TextDecoder("utf-8").decode(buffer); }
 
-  function runScript(source) {
+  function runScript(source, from) {
     var s = document.createElement("script");
+    s.setAttribute("data-inflated-from", from);
     s.textContent = source;
     document.head.appendChild(s);  // an inline script runs as it is inserted
     if (!window.Plotly) { throw new Error("plotly.js did not define window.Plotly"); }
@@ -99,7 +100,7 @@
       "DecompressionStream: Chromium 103+, Firefox 113+ or Safari 16.4+ can)"));
   } else {
     ready = inflate("payload-plotly").then(function (buffer) {
-      runScript(text(buffer));
+      runScript(text(buffer), "payload-plotly");
       return inflate("payload-data");
     }).then(function (buffer) {
       data = JSON.parse(text(buffer));
