@@ -18,11 +18,13 @@ from __future__ import annotations
 import re
 import shutil
 
+import numpy as np
 import plotly.offline
 import pytest
 
 from brake_campaign.report import build_campaign_report
-from conftest import ARTIFACTS, CHROMIUM, TOP_LEVEL_RENDERED, browser_unavailable
+from brake_campaign.report.payload import b85encode
+from conftest import ARTIFACTS, CHROMIUM, REPO_ROOT, TOP_LEVEL_RENDERED, browser_unavailable
 from report_fakes import write_fake_campaign
 
 pytestmark = pytest.mark.browser
@@ -154,6 +156,34 @@ def test_a_browser_that_cannot_inflate_says_why_the_figures_are_missing(page, re
     assert all("no DecompressionStream" in n for n in notes)
     assert page.evaluate("typeof window.Plotly") == "undefined"
     assert [p for p in page.problems if "Figures not drawn" in p] == page.problems != []
+
+
+def test_report_js_decodes_base85_as_python_encodes_it(page):
+    js = (REPO_ROOT / "reports" / "static" / "report.js").read_text(encoding="utf-8")
+    decoder = js[js.index("  var B85 = "):js.index("  var DECODERS")]
+    page.set_content(f"<script>{decoder}</script>")
+    rng = np.random.default_rng(8)
+    cases = [b"", b"\0", b"\xff" * 7, b"\0\0\0\0\xff", *(rng.bytes(n) for n in range(1, 40))]
+    got = page.evaluate("(texts) => texts.map(t => Array.from(base85Bytes(t)))",
+                        [b85encode(c) for c in cases])
+    assert [bytes(g) for g in got] == cases
+    error = page.evaluate("() => { try { base85Bytes('ab<de'); return ''; } "
+                          "catch (e) { return e.message; } }")
+    assert error == "character 2 of a block is not base85"
+
+
+def test_base64_page_renders_in_chromium(page, report, tmp_path):
+    _, fake = report
+    info = build_campaign_report(fake.root, fake.campaign_id, tmp_path / "b64.html",
+                                 n_resamples=19, encoding="base64")
+    page.goto(info.path.as_uri(), wait_until="load")
+    page.wait_for_function(f"() => ({TOP_LEVEL_RENDERED})() >= {info.figure_count}",
+                           timeout=30_000)
+    run = f"#run-{fake.hostile_run}"
+    page.click(f"{run} > summary")
+    page.wait_for_selector(f"{run} .run-figure svg.main-svg", timeout=15_000)
+    assert page.locator(f"{run} .js-plotly-plot g.trace").count() >= 10
+    assert page.problems == []
 
 
 def test_index_opens_without_errors(page, report, tmp_path):

@@ -52,7 +52,7 @@ def _no_external_reference(html):
 def test_report_carries_plotly_compressed_and_needs_no_network(built):
     info, html = built
     assert plotly.offline.get_plotlyjs()[:300] not in html  # not as text
-    assert html.count('id="payload-plotly" data-encoding="deflate-raw+base64"') == 1
+    assert html.count('id="payload-plotly" data-encoding="deflate-raw+base85"') == 1
     _no_external_reference(html)
     assert info.size_bytes == len(html.encode("utf-8"))
     assert not list(info.path.parent.glob(".*.tmp"))  # atomic write left nothing behind

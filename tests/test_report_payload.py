@@ -11,10 +11,13 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from brake_campaign.report import Report, build_campaign_report
+from brake_campaign.report import Report, ReportError, build_campaign_report
 from brake_campaign.report.downsample import Packed16, pack16, unpack16
 from brake_campaign.report.payload import (
+    B85_ALPHABET,
     SeriesBuffer,
+    b85decode,
+    b85encode,
     decode,
     deflate_raw,
     encode,
@@ -27,7 +30,7 @@ from brake_campaign.report.run_figures import RunFigure
 from report_fakes import write_fake_campaign
 
 BLOCK = re.compile(r'<script type="application/octet-stream" id="(payload-\w+)" '
-                   r'data-encoding="deflate-raw\+base64"([^>]*)>([^<]*)</script>')
+                   r'data-encoding="deflate-raw\+(base85|base64)"([^>]*)>([^<]*)</script>')
 
 
 def _strict(text: str):
@@ -39,7 +42,8 @@ def _strict(text: str):
 
 def blocks(html: str) -> dict[str, tuple[str, bytes]]:
     """Each data block of a page: its attributes and its inflated bytes."""
-    return {m.group(1): (m.group(2), decode(m.group(3))) for m in BLOCK.finditer(html)}
+    return {m.group(1): (m.group(3), decode(m.group(4), m.group(2)))
+            for m in BLOCK.finditer(html)}
 
 
 @pytest.fixture(scope="module")
@@ -56,8 +60,38 @@ def test_deflate_raw_round_trips_and_has_no_header():
     packed = deflate_raw(data)
     assert inflate_raw(packed) == data and len(packed) < len(data) / 20
     assert packed[:2] not in (b"\x78\x9c", b"\x78\xda", b"\x1f\x8b")  # no zlib, no gzip
-    assert decode(encode(data)) == data
-    assert re.fullmatch(r"[A-Za-z0-9+/]*={0,2}", encode(data))  # safe inside <script>
+    for encoding in ("base85", "base64"):
+        assert decode(encode(data, encoding), encoding) == data
+    assert re.fullmatch(r"[A-Za-z0-9+/]*={0,2}", encode(data, "base64"))
+    with pytest.raises(ValueError, match="unknown payload encoding 'base32'"):
+        encode(data, "base32")
+    with pytest.raises(ReportError, match="unknown payload encoding 'hex'"):
+        Report(title="t", campaign_id="c", encoding="hex")
+
+
+def test_base85_alphabet_cannot_break_out_of_a_script_element():
+    assert len(B85_ALPHABET) == len(set(B85_ALPHABET)) == 85
+    assert all(0x21 <= ord(c) < 0x7F for c in B85_ALPHABET)
+    assert not set("<>&\"'\\`") & set(B85_ALPHABET)
+
+
+@given(st.binary(max_size=200))
+def test_base85_round_trips_five_characters_per_four_bytes(data):
+    text = b85encode(data)
+    assert set(text) <= set(B85_ALPHABET)
+    assert len(text) == len(data) // 4 * 5 + (len(data) % 4 + 1 if len(data) % 4 else 0)
+    assert b85decode(text) == data
+
+
+def test_base85_known_values_and_bad_text():
+    assert b85encode(b"") == "" and b85encode(b"\0\0\0\0") == "!!!!!"
+    assert b85encode(b"\xff\xff\xff\xff") == "".join(B85_ALPHABET[d] for d in (82, 23, 54, 12, 0))
+    with pytest.raises(ValueError, match="character '<' at 2 is not in the base85 alphabet"):
+        b85decode("ab<de")
+    with pytest.raises(ValueError, match="6 characters: no byte string"):
+        b85decode("abcdef")
+    with pytest.raises(ValueError, match="beyond 32 bits"):
+        b85decode(B85_ALPHABET[-1] * 5)
 
 
 def test_the_page_carries_plotly_js_byte_for_byte(page):
@@ -66,7 +100,7 @@ def test_the_page_carries_plotly_js_byte_for_byte(page):
     assert set(found) == {"payload-plotly", "payload-data", "payload-series"}
     assert found["payload-plotly"][1] == plotly.offline.get_plotlyjs().encode("utf-8")
     assert html.count(plotly_js_payload()) == 1
-    compressed = len(plotly_js_payload()) * 3 / 4
+    compressed = len(plotly_js_payload()) * 4 / 5
     assert compressed < 0.35 * len(found["payload-plotly"][1])
 
 
@@ -110,7 +144,8 @@ def test_every_run_series_is_inside_the_series_block(page):
     assert np.all(used == 1)  # every code belongs to exactly one series
 
 
-def test_a_run_figure_round_trips_through_the_page():
+@pytest.mark.parametrize("encoding", ["base85", "base64"])
+def test_a_run_figure_round_trips_through_the_page(encoding):
     t = np.arange(1_000, 9_000) / 2000.0
     rng = np.random.default_rng(5)
     y = np.cumsum(rng.normal(0, 1, t.size))
@@ -118,10 +153,12 @@ def test_a_run_figure_round_trips_through_the_page():
     spec = {"layout": {"shapes": []},
             "traces": [{"name": "a", "x": pack16(t, step=0.0005), "y": pack16(y)},
                        {"name": "b", "x": pack16(t[::7], step=0.0005), "y": pack16(-y[::7])}]}
-    report = Report(title="round trip", campaign_id="c")
+    report = Report(title="round trip", campaign_id="c", encoding=encoding)
     report.add_run(run_id="r1", summary="", status="ok", facts={},
                    figure=RunFigure(spec=spec))
-    found = blocks(report.render())
+    html = report.render()
+    assert html.count(f'data-encoding="deflate-raw+{encoding}"') == 3
+    found = blocks(html)
     data = _strict(found["payload-data"][1].decode("utf-8"))
     codes = series_from_bytes(found["payload-series"][1])
     (got,) = data["runs"]

@@ -3,9 +3,9 @@
  *
  * A compressed page (brake_campaign.report.payload) carries three data blocks,
  * <script type="application/octet-stream" id="payload-plotly|payload-data|payload-series">,
- * each deflate-raw then base64. Start-up is asynchronous: plotly.js is inflated with the
- * browser's DecompressionStream and run, and only then are the top-level figures of
- * payload-data drawn; a run opened before that waits for it. The series block is inflated when
+ * each deflated (deflate-raw), then base85- or base64-encoded (its data-encoding). Start-up is
+ * asynchronous: plotly.js is inflated with the browser's DecompressionStream and run, and only
+ * then are the top-level figures of payload-data drawn; a run opened before that waits for it. The series block is inflated when
  * the first run is opened: the 16-bit codes of all runs end to end, as differences from the
  * previous code (mod 2^16), low-byte plane then high-byte plane. A run's spec refers to its
  * series as {"s", "at", "n", "offset", "scale"}: n codes from "at" in stream "s", which starts
@@ -38,11 +38,42 @@
     return out;
   }
 
+  // printable ASCII without " & ' < > \ ` (brake_campaign.report.payload.B85_ALPHABET)
+  var B85 = "!#$%()*+,-./0123456789:;=?@ABCDEFGHIJKLMNOPQRSTUVWXYZ[]^_abcdefghijklmnopqrstuvwxyz{|";
+  var B85_VALUE = new Uint8Array(128).fill(255);
+  for (var a = 0; a < B85.length; a++) { B85_VALUE[B85.charCodeAt(a)] = a; }
+
+  function base85Bytes(text) {
+    // 5 characters per 4 bytes, big-endian; a last group of k + 1 characters is k bytes
+    var n = text.length;
+    var out = new Uint8Array(Math.ceil(n / 5) * 4);
+    var o = 0;
+    for (var i = 0; i < n; i += 5) {
+      var v = 0;
+      for (var k = i; k < i + 5; k++) {
+        var d = k < n ? B85_VALUE[text.charCodeAt(k) & 127] : 84;
+        if (d === 255) { throw new Error("character " + k + " of a block is not base85"); }
+        v = v * 85 + d;
+      }
+      out[o] = v / 16777216; out[o + 1] = v >>> 16; out[o + 2] = v >>> 8; out[o + 3] = v;
+      o += 4;
+    }
+    return out.subarray(0, Math.floor(n * 4 / 5));
+  }
+
+  var DECODERS = { "deflate-raw+base64": base64Bytes, "deflate-raw+base85": base85Bytes };
+
   function inflate(id) {
     var node = document.getElementById(id);
     if (!node) { return Promise.reject(new Error("the report has no block " + id)); }
-    var stream = new Blob([base64Bytes(node.textContent)]).stream()
-      .pipeThrough(new DecompressionStream("deflate-raw"));
+    var decoder = DECODERS[node.getAttribute("data-encoding")];
+    if (!decoder) {
+      return Promise.reject(new Error("block " + id + ": unknown encoding " +
+                                      node.getAttribute("data-encoding")));
+    }
+    var bytes;
+    try { bytes = decoder(node.textContent); } catch (err) { return Promise.reject(err); }
+    var stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("deflate-raw"));
     return new Response(stream).arrayBuffer();
   }
 

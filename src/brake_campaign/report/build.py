@@ -23,6 +23,7 @@ from brake_campaign import __version__
 from brake_campaign.errors import WarehouseError, describe, did_you_mean
 from brake_campaign.report.analysis import analyse, config_value
 from brake_campaign.report.downsample import RUN_TRACE_POINTS
+from brake_campaign.report.payload import DEFAULT_ENCODING
 from brake_campaign.report.report import Report, render_template, static_text, write_text_atomic
 from brake_campaign.report.run_figures import (
     DERIVED_PATTERNS,
@@ -132,6 +133,7 @@ def build_campaign_report(
     run_points: int = RUN_TRACE_POINTS,
     n_resamples: int = 999,
     compress: bool = True,
+    encoding: str = DEFAULT_ENCODING,
     progress: Callable[[str], None] | None = None,
 ) -> ReportInfo:
     """Write the self-contained HTML report of one campaign.
@@ -160,6 +162,9 @@ def build_campaign_report(
         Carry plotly.js and the figures' data deflated, inflated by the browser (the default:
         about a third of the size); False writes them as plain text, for browsers without
         ``DecompressionStream`` (see :mod:`brake_campaign.report.report`).
+    encoding : str
+        How the compressed blocks are written as text: ``"base85"`` (the default, 6 % smaller)
+        or ``"base64"`` (:mod:`brake_campaign.report.payload`).
     progress : callable, optional
         Called with a short message as each part is done.
 
@@ -188,7 +193,7 @@ def build_campaign_report(
     say("statistics done")
     site = config_value(config, "site")
     report = Report(title=f"Braking campaign {campaign_id}" + (f" · {site}" if site else ""),
-                    campaign_id=campaign_id, compress=compress)
+                    campaign_id=campaign_id, compress=compress, encoding=encoding)
     colors = colors_for(runs, analysis)
     counts = count_runs(runs, analysis)
     add_overview(report, runs, analysis, config, counts)

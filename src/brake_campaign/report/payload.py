@@ -1,4 +1,4 @@
-"""What a compressed report page carries: plotly.js and the data, deflated and base64-encoded.
+"""What a compressed report page carries: plotly.js and the data, deflated and base85-encoded.
 
 plotly.js is 4.8 MB of text and the run series of a 200-run campaign several more; deflated
 they shrink about threefold, and every browser the report targets (Chromium 103+, Firefox
@@ -20,9 +20,17 @@ the figures. Three blocks:
     bytes: the differences of a signal are small, so the high-byte plane is mostly 0 and 255
     and deflates to little.
 
-The encoding is base64 (4/3 of the bytes): the browser decodes it natively, and a base85
-alphabet safe inside ``<script>`` would save a further 6 % of the payload at the cost of a
-decoder in JavaScript (``benchmarks/bench_report.py`` measures both).
+Each block's ``data-encoding`` says how its bytes became text:
+
+``deflate-raw+base85`` (the default)
+    5 characters per 4 bytes, big-endian, in the alphabet :data:`B85_ALPHABET`: printable
+    ASCII but the double and single quote, ampersand, angle brackets, backslash and backtick,
+    so no ``</script`` or ``<!--`` can form and nothing needs escaping. A last group of k < 4
+    bytes is written as k + 1 characters (as Ascii85 does). 6 % smaller than base64;
+    report.js decodes it in about 9 ms for plotly.js in Chromium, where the browser's native
+    base64 takes about 1 ms (``benchmarks/bench_report.py``).
+``deflate-raw+base64``
+    4 characters per 3 bytes (RFC 4648), decoded natively by the browser.
 """
 
 from __future__ import annotations
@@ -38,8 +46,13 @@ import plotly.offline
 
 from brake_campaign.report.downsample import Packed16, unpack16
 
-ENCODING = "deflate-raw+base64"
+ENCODINGS: tuple[str, ...] = ("base85", "base64")
+DEFAULT_ENCODING = "base85"
 DEFLATE_LEVEL = 9
+B85_ALPHABET = "".join(c for c in map(chr, range(0x21, 0x7F)) if c not in "\"&'<>\\`")[:85]
+_B85 = np.frombuffer(B85_ALPHABET.encode("ascii"), dtype=np.uint8)
+_B85_VALUE = np.full(256, 255, dtype=np.uint8)
+_B85_VALUE[_B85] = np.arange(85, dtype=np.uint8)
 
 
 def deflate_raw(data: bytes, *, level: int = DEFLATE_LEVEL) -> bytes:
@@ -54,14 +67,60 @@ def inflate_raw(data: bytes) -> bytes:
     return zlib.decompress(data, -15)
 
 
-def encode(data: bytes) -> str:
-    """``data`` deflated and base64-encoded: the text of a payload block."""
-    return base64.b64encode(deflate_raw(data)).decode("ascii")
+def b85encode(data: bytes) -> str:
+    """``data`` in the alphabet :data:`B85_ALPHABET`, 5 characters per 4 bytes."""
+    pad = -len(data) % 4
+    words = np.frombuffer(data + b"\0" * pad, dtype=">u4").astype(np.int64)
+    digits = np.empty((words.size, 5), dtype=np.uint8)
+    for k in range(4, -1, -1):
+        words, digits[:, k] = np.divmod(words, 85)
+    text = _B85[digits].tobytes()
+    return text[:len(text) - pad].decode("ascii")
 
 
-def decode(text: str) -> bytes:
+def b85decode(text: str) -> bytes:
+    """Inverse of :func:`b85encode`.
+
+    Raises
+    ------
+    ValueError
+        A character outside the alphabet, a length that no byte string encodes to, or a group
+        beyond 32 bits.
+    """
+    raw = text.encode("ascii", errors="replace")
+    if len(raw) % 5 == 1:
+        raise ValueError(f"base85 text of {len(raw)} characters: no byte string has that length")
+    pad = -len(raw) % 5
+    values = _B85_VALUE[np.frombuffer(raw + B85_ALPHABET[-1:].encode() * pad, dtype=np.uint8)]
+    if (values == 255).any():
+        at = int(np.argmax(values == 255))
+        raise ValueError(f"character {text[at]!r} at {at} is not in the base85 alphabet")
+    digits = values.reshape(-1, 5).astype(np.int64)
+    words = np.zeros(digits.shape[0], dtype=np.int64)
+    for k in range(5):
+        words = words * 85 + digits[:, k]
+    if (words >= 2**32).any():
+        raise ValueError("a base85 group is beyond 32 bits")
+    return words.astype(">u4").tobytes()[:len(raw) * 4 // 5]
+
+
+def _check(encoding: str) -> None:
+    if encoding not in ENCODINGS:
+        raise ValueError(f"unknown payload encoding {encoding!r}; one of {list(ENCODINGS)}")
+
+
+def encode(data: bytes, encoding: str = DEFAULT_ENCODING) -> str:
+    """``data`` deflated and written as text (base85 or base64): a payload block."""
+    _check(encoding)
+    packed = deflate_raw(data)
+    return b85encode(packed) if encoding == "base85" else base64.b64encode(packed).decode()
+
+
+def decode(text: str, encoding: str = DEFAULT_ENCODING) -> bytes:
     """Inverse of :func:`encode` (what ``report.js`` does in the browser)."""
-    return inflate_raw(base64.b64decode(text, validate=True))
+    _check(encoding)
+    packed = b85decode(text) if encoding == "base85" else base64.b64decode(text, validate=True)
+    return inflate_raw(packed)
 
 
 @cache
@@ -71,9 +130,9 @@ def plotly_js_bytes() -> bytes:
 
 
 @cache
-def plotly_js_payload() -> str:
-    """plotly.js deflated and base64-encoded, made once per process (about 0.6 s)."""
-    return encode(plotly_js_bytes())
+def plotly_js_payload(encoding: str = DEFAULT_ENCODING) -> str:
+    """plotly.js as a payload block, made once per process (about 0.6 s)."""
+    return encode(plotly_js_bytes(), encoding)
 
 
 class SeriesBuffer:

@@ -14,7 +14,7 @@ page loads, and per-run figures are drawn from embedded JSON the first time thei
 Two ways of embedding (``compress``):
 
 - compressed (the default): plotly.js, the figures and the per-run series travel deflated and
-  base64-encoded in data blocks at the end of the page (:mod:`brake_campaign.report.payload`);
+  base85-encoded in data blocks at the end of the page (:mod:`brake_campaign.report.payload`);
   ``report.js`` inflates plotly.js with the browser's ``DecompressionStream``, runs it and
   then draws the figures. A 30-run report is about a third of the plain one.
 - plain: plotly.js as a script in the head, each figure as plotly's own ``<div>`` and script,
@@ -49,7 +49,13 @@ from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import BrakeCampaignError, describe
 from brake_campaign.report.downsample import Packed16
 from brake_campaign.report.figures import TEMPLATE
-from brake_campaign.report.payload import ENCODING, SeriesBuffer, encode, plotly_js_payload
+from brake_campaign.report.payload import (
+    DEFAULT_ENCODING,
+    ENCODINGS,
+    SeriesBuffer,
+    encode,
+    plotly_js_payload,
+)
 from brake_campaign.report.run_figures import RunFigure, run_layout
 from brake_campaign.report.tables import TableData, table_from_frame, table_from_mapping
 
@@ -111,11 +117,13 @@ class Payload:
     Attributes
     ----------
     plotly, data, series : str
-        The blocks' text: deflated, base64-encoded.
+        The blocks' text: deflated, then base85- or base64-encoded.
     data_bytes, series_bytes : int
         Their size once inflated [bytes].
     series_values : int
         Codes in the series buffer.
+    encoding : str
+        ``deflate-raw+base85`` or ``deflate-raw+base64`` (the blocks' ``data-encoding``).
     """
 
     plotly: str
@@ -124,7 +132,7 @@ class Payload:
     data_bytes: int
     series_bytes: int
     series_values: int
-    encoding: str = ENCODING
+    encoding: str
 
 
 @dataclass
@@ -205,12 +213,19 @@ class Report:
     campaign_id : str
     compress : bool
         Carry plotly.js and the figures' data deflated (the default), or as plain text.
+    encoding : str
+        How the compressed blocks are written as text: ``"base85"`` (the default) or
+        ``"base64"`` (see :mod:`brake_campaign.report.payload`).
     """
 
-    def __init__(self, *, title: str, campaign_id: str, compress: bool = True) -> None:
+    def __init__(self, *, title: str, campaign_id: str, compress: bool = True,
+                 encoding: str = DEFAULT_ENCODING) -> None:
+        if encoding not in ENCODINGS:
+            raise ReportError(f"unknown payload encoding {encoding!r}; one of {list(ENCODINGS)}")
         self.title = title
         self.campaign_id = campaign_id
         self.compress = compress
+        self.encoding = encoding
         self.sections = {k: Section(k, t) for k, t in SECTIONS.items()}
         self.runs: list[RunDetail] = []
         self.unavailable: list[str] = []
@@ -316,9 +331,11 @@ class Report:
                 f'"runs":[{",".join(self._run_json)}],'
                 f'"streams":{_json(self._series.stream_starts)}}}').encode()
         series = self._series.to_bytes()
-        return Payload(plotly=plotly_js_payload(), data=encode(data), series=encode(series),
+        return Payload(plotly=plotly_js_payload(self.encoding),
+                       data=encode(data, self.encoding), series=encode(series, self.encoding),
                        data_bytes=len(data), series_bytes=len(series),
-                       series_values=self._series.n_values)
+                       series_values=self._series.n_values,
+                       encoding=f"deflate-raw+{self.encoding}")
 
     def render(self) -> str:
         """The complete HTML page."""
