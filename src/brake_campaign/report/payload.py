@@ -48,17 +48,24 @@ from brake_campaign.report.downsample import Packed16, unpack16
 
 ENCODINGS: tuple[str, ...] = ("base85", "base64")
 DEFAULT_ENCODING = "base85"
-DEFLATE_LEVEL = 9
+# deflate level and strategy per block, from bench_report.py's 200-run campaign: plotly.js is
+# made once per process, so level 9 (1.469 MB, 0.35 s); the JSON deflates 5 % smaller
+# filtered (0.138 MB); the series block at level 6 filtered is 1 % larger than at level 9
+# (1.500 against 1.480 MB) in 0.17 s instead of 0.6 s
+DEFLATE: dict[str, tuple[int, int]] = {"plotly": (9, zlib.Z_DEFAULT_STRATEGY),
+                                       "data": (9, zlib.Z_FILTERED),
+                                       "series": (6, zlib.Z_FILTERED)}
 B85_ALPHABET = "".join(c for c in map(chr, range(0x21, 0x7F)) if c not in "\"&'<>\\`")[:85]
 _B85 = np.frombuffer(B85_ALPHABET.encode("ascii"), dtype=np.uint8)
 _B85_VALUE = np.full(256, 255, dtype=np.uint8)
 _B85_VALUE[_B85] = np.arange(85, dtype=np.uint8)
 
 
-def deflate_raw(data: bytes, *, level: int = DEFLATE_LEVEL) -> bytes:
+def deflate_raw(data: bytes, *, level: int = 9,
+                strategy: int = zlib.Z_DEFAULT_STRATEGY) -> bytes:
     """Raw deflate (RFC 1951, no zlib or gzip header), as ``DecompressionStream("deflate-raw")``
     inflates it."""
-    packer = zlib.compressobj(level, zlib.DEFLATED, -15, 9)
+    packer = zlib.compressobj(level, zlib.DEFLATED, -15, 9, strategy)
     return packer.compress(data) + packer.flush()
 
 
@@ -109,10 +116,12 @@ def _check(encoding: str) -> None:
         raise ValueError(f"unknown payload encoding {encoding!r}; one of {list(ENCODINGS)}")
 
 
-def encode(data: bytes, encoding: str = DEFAULT_ENCODING) -> str:
-    """``data`` deflated and written as text (base85 or base64): a payload block."""
+def encode(data: bytes, encoding: str = DEFAULT_ENCODING, *, block: str = "data") -> str:
+    """``data`` deflated (as :data:`DEFLATE` says for ``block``) and written as text (base85
+    or base64): a payload block."""
     _check(encoding)
-    packed = deflate_raw(data)
+    level, strategy = DEFLATE[block]
+    packed = deflate_raw(data, level=level, strategy=strategy)
     return b85encode(packed) if encoding == "base85" else base64.b64encode(packed).decode()
 
 
@@ -132,7 +141,7 @@ def plotly_js_bytes() -> bytes:
 @cache
 def plotly_js_payload(encoding: str = DEFAULT_ENCODING) -> str:
     """plotly.js as a payload block, made once per process (about 0.6 s)."""
-    return encode(plotly_js_bytes(), encoding)
+    return encode(plotly_js_bytes(), encoding, block="plotly")
 
 
 class SeriesBuffer:

@@ -332,7 +332,8 @@ class Report:
                 f'"streams":{_json(self._series.stream_starts)}}}').encode()
         series = self._series.to_bytes()
         return Payload(plotly=plotly_js_payload(self.encoding),
-                       data=encode(data, self.encoding), series=encode(series, self.encoding),
+                       data=encode(data, self.encoding),
+                       series=encode(series, self.encoding, block="series"),
                        data_bytes=len(data), series_bytes=len(series),
                        series_values=self._series.n_values,
                        encoding=f"deflate-raw+{self.encoding}")
