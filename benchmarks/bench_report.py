@@ -1,11 +1,23 @@
-"""Size and Chromium load time of the campaign report for a 40-run and a 200-run campaign.
+"""Size and Chromium load time of the campaign report, compressed against plain, same campaign.
 
-Builds each report from a warehouse, then opens it in headless Debian Chromium (Playwright)
-and times, from navigation to the ``load`` event, until every top-level figure is drawn.
-The reference in the same run is a page holding only plotly.js, whose parsing is the floor
-of any self-contained plotly page. Targets (issue 6): under 15 MB and under 5 s for 200 runs.
+For each campaign size the warehouse is made once and three reports are built from it:
 
-    python benchmarks/bench_report.py [--runs 40 200] [--source sim|fake] [--repeat 3]
+- ``plain``: the reference, the page as it was before issue 16: plotly.js as text in the
+  head, plotly's own script per figure, each run's series as JSON text
+  (``build_campaign_report(..., compress=False)``);
+- ``base64``: plotly.js, the figures and the series deflated and base64-encoded, inflated by
+  the page (``encoding="base64"``);
+- ``base85``: the same, base85-encoded (the default).
+
+Each is opened in headless Debian Chromium (Playwright), the variants taking turns, and timed
+from navigation until every top-level figure is drawn; then the first run is opened and timed
+until its figure is drawn (on a compressed page that includes inflating the series block).
+The compressed pages' own performance marks split their start-up into decoding and inflating
+plotly.js, running it, and drawing. A page holding only plotly.js as text is the floor of any
+self-contained plotly page. Targets (issue 16): 30 runs at most 2.5 MB, 200 runs at most 6 MB
+and loaded in under 2.5 s (worst of the repetitions), one self-contained file.
+
+    python benchmarks/bench_report.py [--runs 30 200] [--source sim|fake] [--repeat 5]
 
 ``--source sim`` (default) simulates the campaigns with the physical model and runs the
 real ingest and processing; ``--source fake`` writes a fake warehouse of the same shape
@@ -19,11 +31,14 @@ import statistics
 import sys
 import tempfile
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import plotly.offline
 
 from brake_campaign.report import build_campaign_report
+from brake_campaign.report.build import ReportInfo
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -33,8 +48,25 @@ ALL_DRAWN = """() => { const m = document.getElementById('report');
   const n = Array.from(document.querySelectorAll('.plotly-graph-div'))
     .filter(d => !d.closest('details.run') && d.querySelector('svg.main-svg')).length;
   return n >= +m.dataset.figureCount; }"""
-SIZE_TARGET_MB = 15.0
-LOAD_TARGET_S = 5.0
+MARKS = """() => Object.fromEntries(performance.getEntriesByType('mark')
+  .filter(m => m.name.startsWith('report:')).map(m => [m.name.slice(7), m.startTime]))"""
+FIRST_RUN = "details.run[data-figure-count='1']"
+VARIANTS: dict[str, dict[str, Any]] = {
+    "plain": {"compress": False},
+    "base64": {"compress": True, "encoding": "base64"},
+    "base85": {"compress": True, "encoding": "base85"},
+}
+SIZE_TARGET_MB = {30: 2.5, 200: 6.0}
+LOAD_TARGET_S = {200: 2.5}
+
+
+@dataclass
+class Measured:
+    info: ReportInfo
+    build_s: float
+    load_s: list[float] = field(default_factory=list)
+    first_run_s: list[float] = field(default_factory=list)
+    marks: list[dict[str, float]] = field(default_factory=list)
 
 
 def make_warehouse(root: Path, n_runs: int, source: str, seed: int) -> str:
@@ -53,64 +85,113 @@ def make_warehouse(root: Path, n_runs: int, source: str, seed: int) -> str:
     return run_campaign(truth.campaign_dir, root).campaign_id
 
 
-def load_times(browser, path: Path, repeat: int) -> list[float]:
-    """Seconds from navigation until load and every top-level figure drawn, per repetition."""
-    out = []
-    for _ in range(repeat):
-        page = browser.new_page(viewport={"width": 1280, "height": 900})
-        errors: list[str] = []
-        page.on("pageerror", lambda e, errors=errors: errors.append(str(e)))
+def load_once(browser, path: Path, *, open_run: bool) -> tuple[float, float, dict[str, float]]:
+    """Seconds to load with every top-level figure drawn, seconds to draw the first run
+    (NaN when not asked or no run has a figure), and the page's performance marks [ms]."""
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    errors: list[str] = []
+    requests: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("request", lambda r: requests.append(r.url))
+    try:
         t0 = time.perf_counter()
         page.goto(path.as_uri(), wait_until="load", timeout=120_000)
         page.wait_for_function(ALL_DRAWN, timeout=120_000)
-        out.append(time.perf_counter() - t0)
-        if errors:
-            raise RuntimeError(f"{path}: page errors {errors}")
+        load_s = time.perf_counter() - t0
+        marks = page.evaluate(MARKS)
+        run_s = float("nan")
+        if open_run and page.locator(FIRST_RUN).count():
+            t1 = time.perf_counter()
+            page.click(f"{FIRST_RUN} > summary")
+            page.wait_for_selector(f"{FIRST_RUN} .run-figure svg.main-svg", timeout=60_000)
+            run_s = time.perf_counter() - t1
+    finally:
         page.close()
-    return out
+    if errors:
+        raise RuntimeError(f"{path}: page errors {errors}")
+    if requests != [path.as_uri()]:
+        raise RuntimeError(f"{path}: requests other than the page itself: {requests}")
+    return load_s, run_s, marks
+
+
+def _row(n: int, name: str, m: Measured, plain_mb: float) -> str:
+    mb = m.info.size_bytes / 1e6
+    med, worst = statistics.median(m.load_s), max(m.load_s)
+    run = statistics.median(m.first_run_s)
+    if m.marks:
+        inflate = statistics.median(v["plotly-inflated"] - v["start"] for v in m.marks)
+        plotly_run = statistics.median(v["plotly-ready"] - v["plotly-inflated"] for v in m.marks)
+        split = f"{inflate:8.0f} {plotly_run:8.0f}"
+    else:
+        split = f"{'-':>8s} {'-':>8s}"
+    targets = []
+    if name != "plain":
+        if n in SIZE_TARGET_MB:
+            ok = mb <= SIZE_TARGET_MB[n]
+            targets.append(f"<= {SIZE_TARGET_MB[n]:g} MB {'ok' if ok else 'MISSED'}")
+        if n in LOAD_TARGET_S:
+            ok = worst < LOAD_TARGET_S[n]
+            targets.append(f"< {LOAD_TARGET_S[n]:g} s {'ok' if ok else 'MISSED'}")
+    return (f"{n:5d} {name:>7s} {mb:8.2f} {mb / plain_mb:6.2f} {m.build_s:8.1f} "
+            f"{med:7.2f} ({worst:5.2f}) {run:7.2f} {split}  {', '.join(targets)}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, nargs="+", default=[40, 200])
+    ap.add_argument("--runs", type=int, nargs="+", default=[30, 200])
     ap.add_argument("--source", choices=("sim", "fake"), default="sim")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--keep", type=Path, default=None, help="copy the reports to this folder")
     args = ap.parse_args()
     from playwright.sync_api import sync_playwright
 
+    results: list[tuple[int, float, dict[str, Measured], list[float]]] = []
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
         tmp_path = Path(tmp)
         ref = tmp_path / "plotly_only.html"
         ref.write_text("<!DOCTYPE html><html><head><script>" + plotly.offline.get_plotlyjs()
                        + "</script></head><body>reference</body></html>", encoding="utf-8")
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        load_times(browser, ref, 1)  # warm the browser up
-        rows = []
+        load_once(browser, ref, open_run=False)  # warm the browser up
         for n in args.runs:
             wh = tmp_path / f"wh-{n}"
             t0 = time.perf_counter()
             campaign_id = make_warehouse(wh, n, args.source, args.seed)
-            t1 = time.perf_counter()
-            out = (args.keep or tmp_path) / f"report-{n}.html"
-            info = build_campaign_report(wh, campaign_id, out)
-            t2 = time.perf_counter()
-            ref_s = statistics.median(load_times(browser, ref, args.repeat))
-            rep_s = load_times(browser, info.path, args.repeat)
-            rows.append((n, info, t1 - t0, t2 - t1, ref_s, rep_s))
+            make_s = time.perf_counter() - t0
+            measured: dict[str, Measured] = {}
+            for name, options in VARIANTS.items():
+                out = (args.keep or tmp_path) / f"report-{n}-{name}.html"
+                t1 = time.perf_counter()
+                info = build_campaign_report(wh, campaign_id, out, **options)
+                measured[name] = Measured(info, time.perf_counter() - t1)
+            ref_s = []
+            for _ in range(args.repeat):  # the variants take turns, so load drifts hit all
+                ref_s.append(load_once(browser, ref, open_run=False)[0])
+                for m in measured.values():
+                    load_s, run_s, marks = load_once(browser, m.info.path, open_run=True)
+                    m.load_s.append(load_s)
+                    m.first_run_s.append(run_s)
+                    if marks:
+                        m.marks.append(marks)
+            results.append((n, make_s, measured, ref_s))
         browser.close()
-    print(f"source: {args.source}; Chromium {CHROMIUM}; {args.repeat} loads each "
-          f"(median, max)\n")
-    print(f"{'runs':>5s} {'size MB':>8s} {'figures':>8s} {'run figs':>8s} {'warehouse s':>11s} "
-          f"{'build s':>8s} {'plotly.js only s':>16s} {'report load s':>18s}  targets")
-    for n, info, make_s, build_s, ref_s, rep_s in rows:
-        mb = info.size_bytes / 1e6
-        med, worst = statistics.median(rep_s), max(rep_s)
-        ok = "ok" if mb < SIZE_TARGET_MB and worst < LOAD_TARGET_S else "MISSED"
-        print(f"{n:5d} {mb:8.2f} {info.figure_count:8d} {info.run_figure_count:8d} "
-              f"{make_s:11.1f} {build_s:8.1f} {ref_s:16.2f} {med:9.2f} ({worst:5.2f})  "
-              f"< {SIZE_TARGET_MB:g} MB, < {LOAD_TARGET_S:g} s: {ok}")
+
+    print(f"source: {args.source}; Chromium {CHROMIUM}; {args.repeat} loads each, variants in "
+          f"turn (median, max)\n")
+    print(f"{'runs':>5s} {'variant':>7s} {'size MB':>8s} {'/plain':>6s} {'build s':>8s} "
+          f"{'load s':>15s} {'1st run':>7s} {'inflate':>8s} {'plotly':>8s}  targets")
+    print(f"{'':>5s} {'':>7s} {'':>8s} {'':>6s} {'':>8s} {'':>15s} {'s':>7s} "
+          f"{'ms':>8s} {'run ms':>8s}")
+    for n, make_s, measured, ref_s in results:
+        plain_mb = measured["plain"].info.size_bytes / 1e6
+        for name, m in measured.items():
+            print(_row(n, name, m, plain_mb))
+        print(f"{'':5s} warehouse of {n} runs made in {make_s:.1f} s; a page of plotly.js "
+              f"alone loads in {statistics.median(ref_s):.2f} s "
+              f"({measured['base85'].info.figure_count} figures, "
+              f"{measured['base85'].info.run_figure_count} run figures)")
 
 
 if __name__ == "__main__":

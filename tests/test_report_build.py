@@ -192,5 +192,10 @@ def test_cli_report_command(fake, tmp_path, capsys):
     assert out.is_file() and index.is_file()
     printed = capsys.readouterr().out
     assert "report:" in printed and "soft vs hard" in printed
+    assert 'id="payload-plotly"' in out.read_text(encoding="utf-8")
+    plain = tmp_path / "plain.html"
+    assert main(["report", fake.campaign_id, "--warehouse", str(fake.root), "-o", str(plain),
+                 "--plain"]) == 0
+    assert plotly.offline.get_plotlyjs()[:300] in plain.read_text(encoding="utf-8")
     assert main(["report", "missing", "--warehouse", str(fake.root), "-o", str(out)]) == 2
 

@@ -130,13 +130,17 @@
     ready = Promise.reject(new Error("this browser cannot inflate the report (no " +
       "DecompressionStream: Chromium 103+, Firefox 113+ or Safari 16.4+ can)"));
   } else {
+    // performance marks for benchmarks/bench_report.py
+    performance.mark("report:start");
     ready = inflate("payload-plotly").then(function (buffer) {
+      performance.mark("report:plotly-inflated");
       runScript(text(buffer), "payload-plotly");
+      performance.mark("report:plotly-ready");
       return inflate("payload-data");
     }).then(function (buffer) {
       data = JSON.parse(text(buffer));
       return drawFigures();
-    });
+    }).then(function () { performance.mark("report:figures-drawn"); });
   }
   ready.catch(showFailure);
 

@@ -9,8 +9,10 @@ from pathlib import Path
 HELP = """Write the self-contained HTML report of one campaign from the warehouse: headline
 result, comparison of the strategies, nuisance parameters, quality control, model diagnostics
 and every run's signals (drawn when its details are opened). The file needs no network and
-can be mailed or archived as it is. --config adds the campaign.toml's metadata, baseline and
-held-constant windows; --index also writes an index page listing the report."""
+can be mailed or archived as it is; plotly.js and the data travel compressed inside it and the
+browser inflates them (--plain writes them as text, for older browsers). --config adds the
+campaign.toml's metadata, baseline and held-constant windows; --index also writes an index page
+listing the report."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,6 +25,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the campaign's campaign.toml (metadata, baseline, windows)")
     parser.add_argument("--index", type=Path, default=None, metavar="FILE",
                         help="also write an index page listing this report")
+    parser.add_argument("--plain", action="store_true",
+                        help="carry plotly.js and the data as plain text (about 2.5 times "
+                             "larger), for browsers that cannot inflate the compressed page "
+                             "(older than Chromium 103, Firefox 113, Safari 16.4)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -31,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_campaign_config(args.config) if args.config is not None else None
     info = build_campaign_report(args.warehouse, args.campaign_id, args.output, config=config,
+                                 compress=not args.plain,
                                  progress=lambda msg: print(f"  {msg}", file=sys.stderr))
     print(f"report: {info.path} ({info.size_bytes / 1e6:.1f} MB, {info.figure_count} figures, "
           f"{info.counts['counted']} runs)")
