@@ -23,7 +23,7 @@ import plotly.offline
 import pytest
 
 from brake_campaign.report import build_campaign_report
-from brake_campaign.report.payload import b85encode
+from brake_campaign.report.payload import b85encode, cartesian_matches_plotly_py, plotly_js_bytes
 from conftest import ARTIFACTS, CHROMIUM, REPO_ROOT, TOP_LEVEL_RENDERED, browser_unavailable
 from report_fakes import write_fake_campaign
 
@@ -67,7 +67,10 @@ def test_report_renders_in_chromium(page, report):
     # the figures were drawn by the plotly.js inflated from the page, nothing else
     version = re.search(r"plotly\.js v([\d.]+)", plotly.offline.get_plotlyjs()[:200])
     assert version and page.evaluate("window.Plotly.version") == version.group(1)
-    assert page.evaluate(INSERTED) == [["payload-plotly", plotly.offline.get_plotlyjs()[:40]]]
+    bundle = page.get_attribute("#payload-plotly", "data-bundle")
+    assert bundle == "cartesian" or not cartesian_matches_plotly_py()
+    start = plotly_js_bytes(bundle)[:40].decode()
+    assert page.evaluate(INSERTED) == [["payload-plotly", start]]
     assert page.evaluate("document.querySelectorAll('script[src], link').length") == 0
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "report_screenshot.png"))

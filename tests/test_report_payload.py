@@ -2,27 +2,35 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 
 import numpy as np
+import plotly.graph_objects as go
 import plotly.offline
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from brake_campaign.report import Report, ReportError, build_campaign_report
+from brake_campaign.report import Report, ReportError, build_campaign_report, payload
 from brake_campaign.report.downsample import Packed16, pack16, unpack16
 from brake_campaign.report.payload import (
     B85_ALPHABET,
+    BUNDLES,
+    CARTESIAN_SHA256,
     SeriesBuffer,
     b85decode,
     b85encode,
+    cartesian_matches_plotly_py,
     decode,
     deflate_raw,
     encode,
     inflate_raw,
+    plotly_bundle,
+    plotly_js_bytes,
     plotly_js_payload,
+    plotly_js_version,
     series_from_bytes,
     unpack_ref,
 )
@@ -98,10 +106,55 @@ def test_the_page_carries_plotly_js_byte_for_byte(page):
     _, html = page
     found = blocks(html)
     assert set(found) == {"payload-plotly", "payload-data", "payload-series"}
+    attrs, source = found["payload-plotly"]
+    bundle = re.search(r'data-bundle="(\w+)"', attrs).group(1)
+    assert bundle == plotly_bundle({"scatter", "box", "bar"})
+    assert source == plotly_js_bytes(bundle)
+    assert html.count(plotly_js_payload("base85", bundle)) == 1
+    compressed = len(plotly_js_payload("base85", bundle)) * 4 / 5
+    assert compressed < 0.35 * len(source)
+
+
+def test_the_vendored_cartesian_bundle_is_the_published_file():
+    source = plotly_js_bytes("cartesian")
+    assert hashlib.sha256(source).hexdigest() == CARTESIAN_SHA256
+    assert source.startswith(b"/**\n* plotly.js (cartesian - minified) v")
+    assert b"window.Plotly = Plotly;" in source[-200:]
+    assert plotly_js_version(source) and plotly_js_version(plotly_js_bytes("full"))
+    with pytest.raises(ValueError, match="unknown plotly.js bundle 'gl3d'"):
+        plotly_js_bytes("gl3d")
+
+
+def test_vendored_cartesian_bundle_follows_plotly_py():
+    cartesian = plotly_js_version(plotly_js_bytes("cartesian"))
+    full = plotly_js_version(plotly_js_bytes("full"))
+    if cartesian != full:
+        pytest.skip(f"the vendored plotly.js cartesian bundle is v{cartesian}, plotly.py "
+                    f"writes for v{full}: reports carry the full bundle until "
+                    "reports/static/vendor/ is updated (see its README)")
+    assert cartesian_matches_plotly_py()
+
+
+def test_a_trace_outside_the_cartesian_bundle_brings_the_full_one(monkeypatch):
+    assert plotly_bundle(["scatter", "box", "bar", "scatter"]) in BUNDLES
+    assert plotly_bundle(["scatter", "scattergl"]) == "full"
+    report = Report(title="gl", campaign_id="c")
+    report.add_figure(go.Figure(go.Scattergl(x=[1, 2], y=[3, 4])), section="qc", title="gl")
+    found = blocks(report.render())
     assert found["payload-plotly"][1] == plotly.offline.get_plotlyjs().encode("utf-8")
-    assert html.count(plotly_js_payload()) == 1
-    compressed = len(plotly_js_payload()) * 4 / 5
-    assert compressed < 0.35 * len(found["payload-plotly"][1])
+    assert 'data-bundle="full"' in found["payload-plotly"][0]
+    # a plotly.py writing for another plotly.js than the vendored one: the full bundle
+    monkeypatch.setattr(payload, "cartesian_matches_plotly_py", lambda: False)
+    assert plotly_bundle(["scatter"]) == "full"
+    plain = Report(title="s", campaign_id="c")
+    plain.add_figure(go.Figure(go.Scatter(x=[1], y=[2])), section="qc", title="s")
+    assert 'data-bundle="full"' in plain.render()
+    forced = Report(title="s", campaign_id="c", plotly_bundle="full")
+    monkeypatch.undo()
+    forced.add_figure(go.Figure(go.Scatter(x=[1], y=[2])), section="qc", title="s")
+    assert 'data-bundle="full"' in forced.render()
+    with pytest.raises(ReportError, match="unknown plotly_bundle 'basic'"):
+        Report(title="s", campaign_id="c", plotly_bundle="basic")
 
 
 def test_the_data_block_holds_every_figure_and_run_spec(page):

@@ -134,6 +134,7 @@ def build_campaign_report(
     n_resamples: int = 999,
     compress: bool = True,
     encoding: str = DEFAULT_ENCODING,
+    plotly_bundle: str = "auto",
     progress: Callable[[str], None] | None = None,
 ) -> ReportInfo:
     """Write the self-contained HTML report of one campaign.
@@ -165,6 +166,10 @@ def build_campaign_report(
     encoding : str
         How the compressed blocks are written as text: ``"base85"`` (the default, 6 % smaller)
         or ``"base64"`` (:mod:`brake_campaign.report.payload`).
+    plotly_bundle : str
+        ``"auto"``: plotly.js's cartesian partial bundle where it draws every figure of the
+        page (a third of the full one's size and start-up), else the full one; ``"full"``:
+        always the full one.
     progress : callable, optional
         Called with a short message as each part is done.
 
@@ -193,7 +198,8 @@ def build_campaign_report(
     say("statistics done")
     site = config_value(config, "site")
     report = Report(title=f"Braking campaign {campaign_id}" + (f" · {site}" if site else ""),
-                    campaign_id=campaign_id, compress=compress, encoding=encoding)
+                    campaign_id=campaign_id, compress=compress, encoding=encoding,
+                    plotly_bundle=plotly_bundle)
     colors = colors_for(runs, analysis)
     counts = count_runs(runs, analysis)
     add_overview(report, runs, analysis, config, counts)

@@ -8,7 +8,8 @@ neither runs nor shows; ``reports/static/report.js`` inflates plotly.js, runs it
 the figures. Three blocks:
 
 ``payload-plotly``
-    plotly.js, UTF-8.
+    plotly.js, UTF-8: the cartesian partial bundle (``reports/static/vendor/``) when it draws
+    every trace of the page, else plotly.py's full bundle (:func:`plotly_bundle`).
 ``payload-data``
     JSON ``{"figures": [{"id", "data", "layout", "config"}], "runs": [spec, ...],
     "streams": [start, ...]}``: the top-level figures and the per-run figure specs, whose
@@ -36,14 +37,17 @@ Each block's ``data-encoding`` says how its bytes became text:
 from __future__ import annotations
 
 import base64
+import hashlib
+import re
 import zlib
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from functools import cache
 from typing import Any
 
 import numpy as np
 import plotly.offline
 
+from brake_campaign.core.resources import resource_dir
 from brake_campaign.report.downsample import Packed16, unpack16
 
 ENCODINGS: tuple[str, ...] = ("base85", "base64")
@@ -132,16 +136,72 @@ def decode(text: str, encoding: str = DEFAULT_ENCODING) -> bytes:
     return inflate_raw(packed)
 
 
-@cache
-def plotly_js_bytes() -> bytes:
-    """plotly.js as shipped with plotly.py, UTF-8."""
-    return plotly.offline.get_plotlyjs().encode("utf-8")
+# plotly.js bundles a compressed page can carry: plotly.py's full one, or the cartesian
+# partial bundle shipped in reports/static/vendor/ (npm plotly.js-cartesian-dist-min)
+BUNDLES: tuple[str, ...] = ("cartesian", "full")
+CARTESIAN_FILE = "vendor/plotly-cartesian.min.js"
+CARTESIAN_SHA256 = "79542150855a52c567260e3137095dbe2b744e6d702a5cabe67da246942fba7a"
+CARTESIAN_TRACES = frozenset({"bar", "box", "contour", "heatmap", "histogram", "histogram2d",
+                              "histogram2dcontour", "image", "pie", "scatter", "scatterternary",
+                              "violin"})
+_VERSION = re.compile(r"plotly\.js (?:\([^)]*\) )?v(\d+\.\d+\.\d+)")
+
+
+def plotly_js_version(source: bytes) -> str | None:
+    """The version a plotly.js bundle states in its header comment, or None."""
+    m = _VERSION.search(source[:300].decode("utf-8", errors="replace"))
+    return m.group(1) if m else None
 
 
 @cache
-def plotly_js_payload(encoding: str = DEFAULT_ENCODING) -> str:
-    """plotly.js as a payload block, made once per process (about 0.6 s)."""
-    return encode(plotly_js_bytes(), encoding, block="plotly")
+def plotly_js_bytes(bundle: str = "full") -> bytes:
+    """A plotly.js bundle, UTF-8: ``"full"`` as plotly.py ships it, or ``"cartesian"``.
+
+    Raises
+    ------
+    ValueError
+        An unknown bundle, or a cartesian file that is not the one vendored (checksum).
+    """
+    if bundle == "full":
+        return plotly.offline.get_plotlyjs().encode("utf-8")
+    if bundle != "cartesian":
+        raise ValueError(f"unknown plotly.js bundle {bundle!r}; one of {list(BUNDLES)}")
+    path = resource_dir("reports") / "static" / CARTESIAN_FILE
+    source = path.read_bytes()
+    if hashlib.sha256(source).hexdigest() != CARTESIAN_SHA256:
+        raise ValueError(f"{path}: not the vendored plotly.js cartesian bundle "
+                         f"(SHA-256 differs from {CARTESIAN_SHA256})")
+    return source
+
+
+@cache
+def cartesian_matches_plotly_py() -> bool:
+    """Whether the vendored cartesian bundle is the plotly.js version plotly.py writes for."""
+    try:
+        cartesian = plotly_js_bytes("cartesian")
+    except OSError:
+        return False
+    return plotly_js_version(cartesian) == plotly_js_version(plotly_js_bytes("full"))
+
+
+def plotly_bundle(trace_types: Iterable[str]) -> str:
+    """The smallest plotly.js bundle that draws every trace type of a page.
+
+    ``"cartesian"`` when every type is in :data:`CARTESIAN_TRACES` and the vendored bundle is
+    the version of plotly.py's plotly.js (figures are written by plotly.py for its own
+    plotly.js); ``"full"`` otherwise. The cartesian bundle is 1.5 MB against 4.8 MB: a third
+    of the page's size and of the time Chromium takes to run it.
+    """
+    if set(trace_types) <= CARTESIAN_TRACES and cartesian_matches_plotly_py():
+        return "cartesian"
+    return "full"
+
+
+@cache
+def plotly_js_payload(encoding: str = DEFAULT_ENCODING, bundle: str = "full") -> str:
+    """A plotly.js bundle as a payload block, made once per process (0.1 s cartesian, 0.4 s
+    full)."""
+    return encode(plotly_js_bytes(bundle), encoding, block="plotly")
 
 
 class SeriesBuffer:

@@ -16,7 +16,8 @@ Two ways of embedding (``compress``):
 - compressed (the default): plotly.js, the figures and the per-run series travel deflated and
   base85-encoded in data blocks at the end of the page (:mod:`brake_campaign.report.payload`);
   ``report.js`` inflates plotly.js with the browser's ``DecompressionStream``, runs it and
-  then draws the figures. A 30-run report is about a third of the plain one.
+  then draws the figures. plotly.js is the cartesian partial bundle where that draws every
+  trace of the page (1.5 MB instead of 4.8 MB). A 30-run report is a fifth of the plain one.
 - plain: plotly.js as a script in the head, each figure as plotly's own ``<div>`` and script,
   each run's spec as JSON text. Larger, but it opens in browsers without
   ``DecompressionStream`` and is the reference the benchmark measures against.
@@ -54,6 +55,7 @@ from brake_campaign.report.payload import (
     ENCODINGS,
     SeriesBuffer,
     encode,
+    plotly_bundle,
     plotly_js_payload,
 )
 from brake_campaign.report.run_figures import RunFigure, run_layout
@@ -124,6 +126,8 @@ class Payload:
         Codes in the series buffer.
     encoding : str
         ``deflate-raw+base85`` or ``deflate-raw+base64`` (the blocks' ``data-encoding``).
+    bundle : str
+        The plotly.js bundle carried: ``"cartesian"`` or ``"full"``.
     """
 
     plotly: str
@@ -133,6 +137,7 @@ class Payload:
     series_bytes: int
     series_values: int
     encoding: str
+    bundle: str
 
 
 @dataclass
@@ -216,12 +221,19 @@ class Report:
     encoding : str
         How the compressed blocks are written as text: ``"base85"`` (the default) or
         ``"base64"`` (see :mod:`brake_campaign.report.payload`).
+    plotly_bundle : str
+        ``"auto"`` (the default): the cartesian partial bundle of plotly.js where it draws
+        every trace of the page, else the full one; ``"full"``: always the full one.
     """
 
     def __init__(self, *, title: str, campaign_id: str, compress: bool = True,
-                 encoding: str = DEFAULT_ENCODING) -> None:
+                 encoding: str = DEFAULT_ENCODING, plotly_bundle: str = "auto") -> None:
         if encoding not in ENCODINGS:
             raise ReportError(f"unknown payload encoding {encoding!r}; one of {list(ENCODINGS)}")
+        if plotly_bundle not in ("auto", "full"):
+            raise ReportError(f"unknown plotly_bundle {plotly_bundle!r}; 'auto' or 'full'")
+        self.plotly_bundle = plotly_bundle
+        self._trace_types: set[str] = set()
         self.title = title
         self.campaign_id = campaign_id
         self.compress = compress
@@ -257,6 +269,7 @@ class Report:
         if self.compress:
             html = _figure_div(fig, div_id)
             d = fig.to_dict()
+            self._trace_types.update(str(t.get("type", "scatter")) for t in d["data"])
             self._figure_json.append(
                 f'{{"id":{_json(div_id)},"data":{to_json_plotly(d["data"])},'
                 f'"layout":{to_json_plotly(d["layout"])},"config":{_json(PLOTLY_CONFIG)}}}')
@@ -310,6 +323,8 @@ class Report:
         if figure is not None:
             try:
                 if self.compress:
+                    self._trace_types.update(str(t.get("type", "scatter"))
+                                             for t in figure.spec["traces"])
                     self._run_json.append(_json(self._series.embed(figure.spec)))
                     spec_index = len(self._run_json) - 1
                 else:
@@ -331,12 +346,13 @@ class Report:
                 f'"runs":[{",".join(self._run_json)}],'
                 f'"streams":{_json(self._series.stream_starts)}}}').encode()
         series = self._series.to_bytes()
-        return Payload(plotly=plotly_js_payload(self.encoding),
+        bundle = "full" if self.plotly_bundle == "full" else plotly_bundle(self._trace_types)
+        return Payload(plotly=plotly_js_payload(self.encoding, bundle),
                        data=encode(data, self.encoding),
                        series=encode(series, self.encoding, block="series"),
                        data_bytes=len(data), series_bytes=len(series),
                        series_values=self._series.n_values,
-                       encoding=f"deflate-raw+{self.encoding}")
+                       encoding=f"deflate-raw+{self.encoding}", bundle=bundle)
 
     def render(self) -> str:
         """The complete HTML page."""
