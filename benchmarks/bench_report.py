@@ -1,12 +1,14 @@
 """Size and Chromium load time of the campaign report, compressed against plain, same campaign.
 
-For each campaign size the warehouse is made once and three reports are built from it:
+For each campaign size the warehouse is made once and four reports are built from it:
 
 - ``plain``: the reference, the page as it was before issue 16: plotly.js as text in the
   head, plotly's own script per figure, each run's series as JSON text
   (``build_campaign_report(..., compress=False)``);
-- ``base64``: plotly.js, the figures and the series deflated and base64-encoded, inflated by
-  the page (``encoding="base64"``);
+- ``full85``: plotly's full bundle, the figures and the series deflated and base85-encoded,
+  inflated by the page (``plotly_bundle="full"``);
+- ``base64``: plotly.js's cartesian bundle where it draws every figure, deflated,
+  base64-encoded (``encoding="base64"``);
 - ``base85``: the same, base85-encoded (the default).
 
 Each is opened in headless Debian Chromium (Playwright), the variants taking turns, and timed
@@ -27,6 +29,7 @@ real ingest and processing; ``--source fake`` writes a fake warehouse of the sam
 from __future__ import annotations
 
 import argparse
+import re
 import statistics
 import sys
 import tempfile
@@ -53,9 +56,11 @@ MARKS = """() => Object.fromEntries(performance.getEntriesByType('mark')
 FIRST_RUN = "details.run[data-figure-count='1']"
 VARIANTS: dict[str, dict[str, Any]] = {
     "plain": {"compress": False},
+    "full85": {"compress": True, "encoding": "base85", "plotly_bundle": "full"},
     "base64": {"compress": True, "encoding": "base64"},
     "base85": {"compress": True, "encoding": "base85"},
 }
+BUNDLE = re.compile(r'id="payload-plotly" data-encoding="[^"]*" data-bundle="(\w+)"')
 SIZE_TARGET_MB = {30: 2.5, 200: 6.0}
 LOAD_TARGET_S = {200: 2.5}
 
@@ -64,6 +69,7 @@ LOAD_TARGET_S = {200: 2.5}
 class Measured:
     info: ReportInfo
     build_s: float
+    bundle: str
     load_s: list[float] = field(default_factory=list)
     first_run_s: list[float] = field(default_factory=list)
     marks: list[dict[str, float]] = field(default_factory=list)
@@ -133,7 +139,7 @@ def _row(n: int, name: str, m: Measured, plain_mb: float) -> str:
         if n in LOAD_TARGET_S:
             ok = worst < LOAD_TARGET_S[n]
             targets.append(f"< {LOAD_TARGET_S[n]:g} s {'ok' if ok else 'MISSED'}")
-    return (f"{n:5d} {name:>7s} {mb:8.2f} {mb / plain_mb:6.2f} {m.build_s:8.1f} "
+    return (f"{n:5d} {name:>7s} {m.bundle:>9s} {mb:8.2f} {mb / plain_mb:6.2f} {m.build_s:8.1f} "
             f"{med:7.2f} ({worst:5.2f}) {run:7.2f} {split}  {', '.join(targets)}")
 
 
@@ -165,7 +171,9 @@ def main() -> None:
                 out = (args.keep or tmp_path) / f"report-{n}-{name}.html"
                 t1 = time.perf_counter()
                 info = build_campaign_report(wh, campaign_id, out, **options)
-                measured[name] = Measured(info, time.perf_counter() - t1)
+                build_s = time.perf_counter() - t1
+                found = BUNDLE.search(out.read_text(encoding="utf-8"))
+                measured[name] = Measured(info, build_s, found.group(1) if found else "full")
             ref_s = []
             for _ in range(args.repeat):  # the variants take turns, so load drifts hit all
                 ref_s.append(load_once(browser, ref, open_run=False)[0])
@@ -180,9 +188,10 @@ def main() -> None:
 
     print(f"source: {args.source}; Chromium {CHROMIUM}; {args.repeat} loads each, variants in "
           f"turn (median, max)\n")
-    print(f"{'runs':>5s} {'variant':>7s} {'size MB':>8s} {'/plain':>6s} {'build s':>8s} "
-          f"{'load s':>15s} {'1st run':>7s} {'inflate':>8s} {'plotly':>8s}  targets")
-    print(f"{'':>5s} {'':>7s} {'':>8s} {'':>6s} {'':>8s} {'':>15s} {'s':>7s} "
+    print(f"{'runs':>5s} {'variant':>7s} {'plotly.js':>9s} {'size MB':>8s} {'/plain':>6s} "
+          f"{'build s':>8s} {'load s':>15s} {'1st run':>7s} {'inflate':>8s} {'plotly':>8s}  "
+          "targets")
+    print(f"{'':>5s} {'':>7s} {'':>9s} {'':>8s} {'':>6s} {'':>8s} {'':>15s} {'s':>7s} "
           f"{'ms':>8s} {'run ms':>8s}")
     for n, make_s, measured, ref_s in results:
         plain_mb = measured["plain"].info.size_bytes / 1e6
