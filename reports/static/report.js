@@ -5,11 +5,12 @@
  * <script type="application/octet-stream" id="payload-plotly|payload-data|payload-series">,
  * each deflated (deflate-raw), then base85- or base64-encoded (its data-encoding). Start-up is
  * asynchronous: plotly.js is inflated with the browser's DecompressionStream and run, and only
- * then are the top-level figures of payload-data drawn; a run opened before that waits for it. The series block is inflated when
- * the first run is opened: the 16-bit codes of all runs end to end, as differences from the
- * previous code (mod 2^16), low-byte plane then high-byte plane. A run's spec refers to its
- * series as {"s", "at", "n", "offset", "scale"}: n codes from "at" in stream "s", which starts
- * at data.streams[s] in the buffer.
+ * then are the top-level figures of payload-data drawn; a run opened before that waits for it.
+ * The series block is inflated when the browser is next idle, or when a run is opened: the
+ * 16-bit codes of all runs end to end, as differences from the previous code (mod 2^16),
+ * low-byte plane then high-byte plane. A run's spec refers to its series as
+ * {"s", "at", "n", "offset", "scale"}: n codes from "at" in stream "s", which starts at
+ * data.streams[s] in the buffer.
  *
  * A plain page has plotly.js in a <script> of the head, plotly's own script per figure and
  * each run's spec as JSON (<script type="application/json" id="run-spec-N">) whose series are
@@ -147,6 +148,15 @@
   function codes() {
     if (series === null) { series = inflate("payload-series").then(seriesCodes); }
     return series;
+  }
+
+  // once the figures stand, inflate the series while the browser is idle: the first run
+  // opened is then drawn at once
+  if (compressed) {
+    ready.then(function () {
+      var later = window.requestIdleCallback || function (f) { return setTimeout(f, 200); };
+      later(function () { codes().catch(showFailure); });
+    }, function () { /* already shown by showFailure */ });
   }
 
   // ---- a run's figure
