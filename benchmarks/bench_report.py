@@ -15,9 +15,13 @@ Each is opened in headless Debian Chromium (Playwright), the variants taking tur
 from navigation until every top-level figure is drawn; then the first run is opened and timed
 until its figure is drawn (on a compressed page that includes inflating the series block).
 The compressed pages' own performance marks split their start-up into decoding and inflating
-plotly.js, running it, and drawing. A page holding only plotly.js as text is the floor of any
-self-contained plotly page. Targets (issue 16): 30 runs at most 2.5 MB, 200 runs at most 6 MB
-and loaded in under 2.5 s (worst of the repetitions), one self-contained file.
+plotly.js, running it, and drawing. Beside the wall time the renderer's main-thread CPU time
+of the load is printed (Chromium's ``ThreadTime`` metric): the page's work is single-threaded,
+so on a machine that runs nothing else the wall time is close to it, while on a shared one
+the wall time also counts the waits for a core (the load average is printed). A page holding
+only plotly.js as text is the floor of any self-contained page with the full plotly.js.
+Targets (issue 16): 30 runs at most 2.5 MB, 200 runs at most 6 MB and loaded in under 2.5 s
+(worst of the repetitions), one self-contained file.
 
     python benchmarks/bench_report.py [--runs 30 200] [--source sim|fake] [--repeat 5]
 
@@ -29,6 +33,7 @@ real ingest and processing; ``--source fake`` writes a fake warehouse of the sam
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import statistics
 import sys
@@ -65,14 +70,24 @@ SIZE_TARGET_MB = {30: 2.5, 200: 6.0}
 LOAD_TARGET_S = {200: 2.5}
 
 
+@dataclass(frozen=True)
+class Load:
+    """One opening of a page: wall seconds until every top-level figure is drawn, the
+    renderer's main-thread CPU seconds in that time, wall seconds to draw the first run once
+    clicked (NaN when not asked), and the page's performance marks [ms]."""
+
+    wall_s: float
+    cpu_s: float
+    run_s: float
+    marks: dict[str, float]
+
+
 @dataclass
 class Measured:
     info: ReportInfo
     build_s: float
     bundle: str
-    load_s: list[float] = field(default_factory=list)
-    first_run_s: list[float] = field(default_factory=list)
-    marks: list[dict[str, float]] = field(default_factory=list)
+    loads: list[Load] = field(default_factory=list)
 
 
 def make_warehouse(root: Path, n_runs: int, source: str, seed: int) -> str:
@@ -91,20 +106,29 @@ def make_warehouse(root: Path, n_runs: int, source: str, seed: int) -> str:
     return run_campaign(truth.campaign_dir, root).campaign_id
 
 
-def load_once(browser, path: Path, *, open_run: bool) -> tuple[float, float, dict[str, float]]:
-    """Seconds to load with every top-level figure drawn, seconds to draw the first run
-    (NaN when not asked or no run has a figure), and the page's performance marks [ms]."""
+def _thread_time_s(cdp) -> float:
+    metrics = cdp.send("Performance.getMetrics")["metrics"]
+    return float(next(m["value"] for m in metrics if m["name"] == "ThreadTime"))
+
+
+def load_once(browser, path: Path, *, open_run: bool) -> Load:
+    """Open ``path`` in a new page and time it (:class:`Load`); fail on a page error, a
+    console error or any request but the page itself."""
     page = browser.new_page(viewport={"width": 1280, "height": 900})
+    cdp = page.context.new_cdp_session(page)
+    cdp.send("Performance.enable")
     errors: list[str] = []
     requests: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("request", lambda r: requests.append(r.url))
     try:
+        cpu0 = _thread_time_s(cdp)
         t0 = time.perf_counter()
         page.goto(path.as_uri(), wait_until="load", timeout=120_000)
         page.wait_for_function(ALL_DRAWN, timeout=120_000)
-        load_s = time.perf_counter() - t0
+        wall_s = time.perf_counter() - t0
+        cpu_s = _thread_time_s(cdp) - cpu0
         marks = page.evaluate(MARKS)
         run_s = float("nan")
         if open_run and page.locator(FIRST_RUN).count():
@@ -118,16 +142,19 @@ def load_once(browser, path: Path, *, open_run: bool) -> tuple[float, float, dic
         raise RuntimeError(f"{path}: page errors {errors}")
     if requests != [path.as_uri()]:
         raise RuntimeError(f"{path}: requests other than the page itself: {requests}")
-    return load_s, run_s, marks
+    return Load(wall_s, cpu_s, run_s, marks)
 
 
 def _row(n: int, name: str, m: Measured, plain_mb: float) -> str:
     mb = m.info.size_bytes / 1e6
-    med, worst = statistics.median(m.load_s), max(m.load_s)
-    run = statistics.median(m.first_run_s)
-    if m.marks:
-        inflate = statistics.median(v["plotly-inflated"] - v["start"] for v in m.marks)
-        plotly_run = statistics.median(v["plotly-ready"] - v["plotly-inflated"] for v in m.marks)
+    walls = [x.wall_s for x in m.loads]
+    med, worst = statistics.median(walls), max(walls)
+    cpu = statistics.median(x.cpu_s for x in m.loads)
+    run = statistics.median(x.run_s for x in m.loads)
+    marks = [x.marks for x in m.loads if x.marks]
+    if marks:
+        inflate = statistics.median(v["plotly-inflated"] - v["start"] for v in marks)
+        plotly_run = statistics.median(v["plotly-ready"] - v["plotly-inflated"] for v in marks)
         split = f"{inflate:8.0f} {plotly_run:8.0f}"
     else:
         split = f"{'-':>8s} {'-':>8s}"
@@ -140,7 +167,7 @@ def _row(n: int, name: str, m: Measured, plain_mb: float) -> str:
             ok = worst < LOAD_TARGET_S[n]
             targets.append(f"< {LOAD_TARGET_S[n]:g} s {'ok' if ok else 'MISSED'}")
     return (f"{n:5d} {name:>7s} {m.bundle:>9s} {mb:8.2f} {mb / plain_mb:6.2f} {m.build_s:8.1f} "
-            f"{med:7.2f} ({worst:5.2f}) {run:7.2f} {split}  {', '.join(targets)}")
+            f"{med:7.2f} ({worst:5.2f}) {cpu:7.2f} {run:7.2f} {split}  {', '.join(targets)}")
 
 
 def main() -> None:
@@ -153,7 +180,8 @@ def main() -> None:
     args = ap.parse_args()
     from playwright.sync_api import sync_playwright
 
-    results: list[tuple[int, float, dict[str, Measured], list[float]]] = []
+    results: list[tuple[int, float, dict[str, Measured], list[Load]]] = []
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
         tmp_path = Path(tmp)
         ref = tmp_path / "plotly_only.html"
@@ -176,29 +204,28 @@ def main() -> None:
                 measured[name] = Measured(info, build_s, found.group(1) if found else "full")
             ref_s = []
             for _ in range(args.repeat):  # the variants take turns, so load drifts hit all
-                ref_s.append(load_once(browser, ref, open_run=False)[0])
+                ref_s.append(load_once(browser, ref, open_run=False))
                 for m in measured.values():
-                    load_s, run_s, marks = load_once(browser, m.info.path, open_run=True)
-                    m.load_s.append(load_s)
-                    m.first_run_s.append(run_s)
-                    if marks:
-                        m.marks.append(marks)
+                    m.loads.append(load_once(browser, m.info.path, open_run=True))
             results.append((n, make_s, measured, ref_s))
         browser.close()
 
+    load_after = os.getloadavg()[0]
     print(f"source: {args.source}; Chromium {CHROMIUM}; {args.repeat} loads each, variants in "
-          f"turn (median, max)\n")
+          f"turn (median, max); {os.cpu_count()} cores, load average {load_before:.1f} before, "
+          f"{load_after:.1f} after\n")
     print(f"{'runs':>5s} {'variant':>7s} {'plotly.js':>9s} {'size MB':>8s} {'/plain':>6s} "
-          f"{'build s':>8s} {'load s':>15s} {'1st run':>7s} {'inflate':>8s} {'plotly':>8s}  "
-          "targets")
-    print(f"{'':>5s} {'':>7s} {'':>9s} {'':>8s} {'':>6s} {'':>8s} {'':>15s} {'s':>7s} "
-          f"{'ms':>8s} {'run ms':>8s}")
+          f"{'build s':>8s} {'load s':>15s} {'CPU s':>7s} {'1st run':>7s} {'inflate':>8s} "
+          f"{'plotly':>8s}  targets")
+    print(f"{'':>5s} {'':>7s} {'':>9s} {'':>8s} {'':>6s} {'':>8s} {'':>15s} {'':>7s} "
+          f"{'s':>7s} {'ms':>8s} {'run ms':>8s}")
     for n, make_s, measured, ref_s in results:
         plain_mb = measured["plain"].info.size_bytes / 1e6
         for name, m in measured.items():
             print(_row(n, name, m, plain_mb))
         print(f"{'':5s} warehouse of {n} runs made in {make_s:.1f} s; a page of plotly.js "
-              f"alone loads in {statistics.median(ref_s):.2f} s "
+              f"alone loads in {statistics.median(x.wall_s for x in ref_s):.2f} s, CPU "
+              f"{statistics.median(x.cpu_s for x in ref_s):.2f} s "
               f"({measured['base85'].info.figure_count} figures, "
               f"{measured['base85'].info.run_figure_count} run figures)")
 
