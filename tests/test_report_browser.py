@@ -23,7 +23,8 @@ import plotly.offline
 import pytest
 
 from brake_campaign.report import build_campaign_report
-from brake_campaign.report.payload import b85encode, cartesian_matches_plotly_py, plotly_js_bytes
+from brake_campaign.report.codec import b85encode
+from brake_campaign.report.payload import cartesian_matches_plotly_py, plotly_js_bytes
 from conftest import ARTIFACTS, CHROMIUM, REPO_ROOT, TOP_LEVEL_RENDERED, browser_unavailable
 from report_fakes import write_fake_campaign
 

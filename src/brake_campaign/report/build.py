@@ -22,8 +22,8 @@ import pandas as pd
 from brake_campaign import __version__
 from brake_campaign.errors import WarehouseError, describe, did_you_mean
 from brake_campaign.report.analysis import analyse, config_value
+from brake_campaign.report.codec import DEFAULT_ENCODING
 from brake_campaign.report.downsample import RUN_TRACE_POINTS
-from brake_campaign.report.payload import DEFAULT_ENCODING
 from brake_campaign.report.report import Report, render_template, static_text, write_text_atomic
 from brake_campaign.report.run_figures import (
     DERIVED_PATTERNS,

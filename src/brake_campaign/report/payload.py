@@ -1,4 +1,4 @@
-"""What a compressed report page carries: plotly.js and the data, deflated and base85-encoded.
+"""What a compressed report page carries: plotly.js, the figures and the run series.
 
 plotly.js is 4.8 MB of text and the run series of a 200-run campaign several more; deflated
 they shrink about threefold, and every browser the report targets (Chromium 103+, Firefox
@@ -21,120 +21,28 @@ the figures. Three blocks:
     bytes: the differences of a signal are small, so the high-byte plane is mostly 0 and 255
     and deflates to little.
 
-Each block's ``data-encoding`` says how its bytes became text:
-
-``deflate-raw+base85`` (the default)
-    5 characters per 4 bytes, big-endian, in the alphabet :data:`B85_ALPHABET`: printable
-    ASCII but the double and single quote, ampersand, angle brackets, backslash and backtick,
-    so no ``</script`` or ``<!--`` can form and nothing needs escaping. A last group of k < 4
-    bytes is written as k + 1 characters (as Ascii85 does). 6 % smaller than base64;
-    report.js decodes it in about 9 ms for plotly.js in Chromium, where the browser's native
-    base64 takes about 1 ms (``benchmarks/bench_report.py``).
-``deflate-raw+base64``
-    4 characters per 3 bytes (RFC 4648), decoded natively by the browser.
+Each block's ``data-encoding`` says how its bytes became text: deflated, then base85 (the
+default) or base64 (:mod:`brake_campaign.report.codec`).
 """
 
 from __future__ import annotations
 
-import base64
 import hashlib
+import json
 import re
-import zlib
 from collections.abc import Iterable, Mapping
-from functools import cache
+from dataclasses import dataclass
+from functools import cache, partial
 from typing import Any
 
 import numpy as np
+import plotly.graph_objects as go
 import plotly.offline
+from plotly.io.json import to_json_plotly
 
 from brake_campaign.core.resources import resource_dir
+from brake_campaign.report.codec import DEFAULT_ENCODING, encode
 from brake_campaign.report.downsample import Packed16, unpack16
-
-ENCODINGS: tuple[str, ...] = ("base85", "base64")
-DEFAULT_ENCODING = "base85"
-# deflate level and strategy per block, from bench_report.py's 200-run campaign: plotly.js is
-# made once per process, so level 9 (1.469 MB, 0.35 s); the JSON deflates 5 % smaller
-# filtered (0.138 MB); the series block at level 6 filtered is 1 % larger than at level 9
-# (1.500 against 1.480 MB) in 0.17 s instead of 0.6 s
-DEFLATE: dict[str, tuple[int, int]] = {"plotly": (9, zlib.Z_DEFAULT_STRATEGY),
-                                       "data": (9, zlib.Z_FILTERED),
-                                       "series": (6, zlib.Z_FILTERED)}
-B85_ALPHABET = "".join(c for c in map(chr, range(0x21, 0x7F)) if c not in "\"&'<>\\`")[:85]
-_B85 = np.frombuffer(B85_ALPHABET.encode("ascii"), dtype=np.uint8)
-_B85_VALUE = np.full(256, 255, dtype=np.uint8)
-_B85_VALUE[_B85] = np.arange(85, dtype=np.uint8)
-
-
-def deflate_raw(data: bytes, *, level: int = 9,
-                strategy: int = zlib.Z_DEFAULT_STRATEGY) -> bytes:
-    """Raw deflate (RFC 1951, no zlib or gzip header), as ``DecompressionStream("deflate-raw")``
-    inflates it."""
-    packer = zlib.compressobj(level, zlib.DEFLATED, -15, 9, strategy)
-    return packer.compress(data) + packer.flush()
-
-
-def inflate_raw(data: bytes) -> bytes:
-    """Inverse of :func:`deflate_raw`."""
-    return zlib.decompress(data, -15)
-
-
-def b85encode(data: bytes) -> str:
-    """``data`` in the alphabet :data:`B85_ALPHABET`, 5 characters per 4 bytes."""
-    pad = -len(data) % 4
-    words = np.frombuffer(data + b"\0" * pad, dtype=">u4").astype(np.int64)
-    digits = np.empty((words.size, 5), dtype=np.uint8)
-    for k in range(4, -1, -1):
-        words, digits[:, k] = np.divmod(words, 85)
-    text = _B85[digits].tobytes()
-    return text[:len(text) - pad].decode("ascii")
-
-
-def b85decode(text: str) -> bytes:
-    """Inverse of :func:`b85encode`.
-
-    Raises
-    ------
-    ValueError
-        A character outside the alphabet, a length that no byte string encodes to, or a group
-        beyond 32 bits.
-    """
-    raw = text.encode("ascii", errors="replace")
-    if len(raw) % 5 == 1:
-        raise ValueError(f"base85 text of {len(raw)} characters: no byte string has that length")
-    pad = -len(raw) % 5
-    values = _B85_VALUE[np.frombuffer(raw + B85_ALPHABET[-1:].encode() * pad, dtype=np.uint8)]
-    if (values == 255).any():
-        at = int(np.argmax(values == 255))
-        raise ValueError(f"character {text[at]!r} at {at} is not in the base85 alphabet")
-    digits = values.reshape(-1, 5).astype(np.int64)
-    words = np.zeros(digits.shape[0], dtype=np.int64)
-    for k in range(5):
-        words = words * 85 + digits[:, k]
-    if (words >= 2**32).any():
-        raise ValueError("a base85 group is beyond 32 bits")
-    return words.astype(">u4").tobytes()[:len(raw) * 4 // 5]
-
-
-def _check(encoding: str) -> None:
-    if encoding not in ENCODINGS:
-        raise ValueError(f"unknown payload encoding {encoding!r}; one of {list(ENCODINGS)}")
-
-
-def encode(data: bytes, encoding: str = DEFAULT_ENCODING, *, block: str = "data") -> str:
-    """``data`` deflated (as :data:`DEFLATE` says for ``block``) and written as text (base85
-    or base64): a payload block."""
-    _check(encoding)
-    level, strategy = DEFLATE[block]
-    packed = deflate_raw(data, level=level, strategy=strategy)
-    return b85encode(packed) if encoding == "base85" else base64.b64encode(packed).decode()
-
-
-def decode(text: str, encoding: str = DEFAULT_ENCODING) -> bytes:
-    """Inverse of :func:`encode` (what ``report.js`` does in the browser)."""
-    _check(encoding)
-    packed = b85decode(text) if encoding == "base85" else base64.b64decode(text, validate=True)
-    return inflate_raw(packed)
-
 
 # plotly.js bundles a compressed page can carry: plotly.py's full one, or the cartesian
 # partial bundle shipped in reports/static/vendor/ (npm plotly.js-cartesian-dist-min)
@@ -256,6 +164,78 @@ class SeriesBuffer:
         diffs = np.diff(self.codes(), prepend=np.uint16(0)).astype("<u2")
         planes = diffs.view(np.uint8).reshape(-1, 2)
         return planes[:, 0].tobytes() + planes[:, 1].tobytes()
+
+
+_json = partial(json.dumps, allow_nan=False, separators=(",", ":"))
+
+
+@dataclass(frozen=True)
+class Payload:
+    """The data blocks of a compressed page, as text.
+
+    Attributes
+    ----------
+    plotly, data, series : str
+        The blocks' text: deflated, then base85- or base64-encoded.
+    data_bytes, series_bytes : int
+        The size of the data and series blocks once inflated [bytes].
+    series_values : int
+        Codes in the series buffer.
+    encoding : str
+        ``deflate-raw+base85`` or ``deflate-raw+base64`` (the blocks' ``data-encoding``).
+    bundle : str
+        The plotly.js bundle carried: ``"cartesian"`` or ``"full"``.
+    """
+
+    plotly: str
+    data: str
+    series: str
+    data_bytes: int
+    series_bytes: int
+    series_values: int
+    encoding: str
+    bundle: str
+
+
+class PageData:
+    """What the data blocks of one page will hold, collected figure by figure, run by run."""
+
+    def __init__(self) -> None:
+        self._figures: list[str] = []
+        self._runs: list[str] = []
+        self._series = SeriesBuffer()
+        self.trace_types: set[str] = set()
+
+    def add_figure(self, div_id: str, fig: go.Figure, config: Mapping[str, Any]) -> None:
+        """A top-level figure, drawn into the ``<div id=div_id>`` when the page loads."""
+        d = fig.to_dict()
+        self.trace_types.update(str(t.get("type", "scatter")) for t in d["data"])
+        self._figures.append(f'{{"id":{_json(div_id)},"data":{to_json_plotly(d["data"])},'
+                             f'"layout":{to_json_plotly(d["layout"])},"config":{_json(config)}}}')
+
+    def add_run(self, spec: Mapping[str, Any]) -> int:
+        """A run figure's spec, its series moved to the series buffer; its index.
+
+        Raises
+        ------
+        ValueError
+            The spec cannot be written as strict JSON (a NaN outside a packed series).
+        """
+        text = _json(self._series.embed(spec))
+        self.trace_types.update(str(t.get("type", "scatter")) for t in spec["traces"])
+        self._runs.append(text)
+        return len(self._runs) - 1
+
+    def payload(self, encoding: str = DEFAULT_ENCODING, *, full_plotly: bool = False) -> Payload:
+        """The blocks as text, with the plotly.js bundle that draws every trace collected."""
+        data = (f'{{"figures":[{",".join(self._figures)}],"runs":[{",".join(self._runs)}],'
+                f'"streams":{_json(self._series.stream_starts)}}}').encode()
+        series = self._series.to_bytes()
+        bundle = "full" if full_plotly else plotly_bundle(self.trace_types)
+        return Payload(plotly=plotly_js_payload(encoding, bundle), data=encode(data, encoding),
+                       series=encode(series, encoding, block="series"), data_bytes=len(data),
+                       series_bytes=len(series), series_values=self._series.n_values,
+                       encoding=f"deflate-raw+{encoding}", bundle=bundle)
 
 
 def series_from_bytes(raw: bytes) -> np.ndarray:

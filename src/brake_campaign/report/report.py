@@ -42,22 +42,15 @@ import plotly.graph_objects as go
 import plotly.offline
 from jinja2.utils import htmlsafe_json_dumps
 from markupsafe import Markup
-from plotly.io.json import to_json_plotly
 
 from brake_campaign import __version__
 from brake_campaign.core.atomic import atomic_write_text
 from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import BrakeCampaignError, describe
+from brake_campaign.report.codec import DEFAULT_ENCODING, ENCODINGS
 from brake_campaign.report.downsample import Packed16
 from brake_campaign.report.figures import TEMPLATE
-from brake_campaign.report.payload import (
-    DEFAULT_ENCODING,
-    ENCODINGS,
-    SeriesBuffer,
-    encode,
-    plotly_bundle,
-    plotly_js_payload,
-)
+from brake_campaign.report.payload import PageData, Payload
 from brake_campaign.report.run_figures import RunFigure, run_layout
 from brake_campaign.report.tables import TableData, table_from_frame, table_from_mapping
 
@@ -110,34 +103,6 @@ class RunDetail:
     @property
     def figure_count(self) -> int:
         return 0 if self.spec_json is None and self.spec_index is None else 1
-
-
-@dataclass(frozen=True)
-class Payload:
-    """The data blocks of a compressed page (see :mod:`brake_campaign.report.payload`).
-
-    Attributes
-    ----------
-    plotly, data, series : str
-        The blocks' text: deflated, then base85- or base64-encoded.
-    data_bytes, series_bytes : int
-        Their size once inflated [bytes].
-    series_values : int
-        Codes in the series buffer.
-    encoding : str
-        ``deflate-raw+base85`` or ``deflate-raw+base64`` (the blocks' ``data-encoding``).
-    bundle : str
-        The plotly.js bundle carried: ``"cartesian"`` or ``"full"``.
-    """
-
-    plotly: str
-    data: str
-    series: str
-    data_bytes: int
-    series_bytes: int
-    series_values: int
-    encoding: str
-    bundle: str
 
 
 @dataclass
@@ -233,7 +198,6 @@ class Report:
         if plotly_bundle not in ("auto", "full"):
             raise ReportError(f"unknown plotly_bundle {plotly_bundle!r}; 'auto' or 'full'")
         self.plotly_bundle = plotly_bundle
-        self._trace_types: set[str] = set()
         self.title = title
         self.campaign_id = campaign_id
         self.compress = compress
@@ -242,9 +206,7 @@ class Report:
         self.runs: list[RunDetail] = []
         self.unavailable: list[str] = []
         self._n_figures = 0
-        self._figure_json: list[str] = []
-        self._run_json: list[str] = []
-        self._series = SeriesBuffer()
+        self._page = PageData()
 
     @property
     def figure_count(self) -> int:
@@ -268,11 +230,7 @@ class Report:
         div_id = f"fig-{self._n_figures}"
         if self.compress:
             html = _figure_div(fig, div_id)
-            d = fig.to_dict()
-            self._trace_types.update(str(t.get("type", "scatter")) for t in d["data"])
-            self._figure_json.append(
-                f'{{"id":{_json(div_id)},"data":{to_json_plotly(d["data"])},'
-                f'"layout":{to_json_plotly(d["layout"])},"config":{_json(PLOTLY_CONFIG)}}}')
+            self._page.add_figure(div_id, fig, PLOTLY_CONFIG)
         else:
             html = fig.to_html(full_html=False, include_plotlyjs=False, div_id=div_id,
                                config=PLOTLY_CONFIG)
@@ -323,10 +281,7 @@ class Report:
         if figure is not None:
             try:
                 if self.compress:
-                    self._trace_types.update(str(t.get("type", "scatter"))
-                                             for t in figure.spec["traces"])
-                    self._run_json.append(_json(self._series.embed(figure.spec)))
-                    spec_index = len(self._run_json) - 1
+                    spec_index = self._page.add_run(figure.spec)
                 else:
                     spec_json = Markup(htmlsafe_json_dumps(
                         figure.spec, dumps=partial(_json, default=_packed_json)))
@@ -342,17 +297,7 @@ class Report:
         """The compressed page's data blocks (None for a plain page)."""
         if not self.compress:
             return None
-        data = (f'{{"figures":[{",".join(self._figure_json)}],'
-                f'"runs":[{",".join(self._run_json)}],'
-                f'"streams":{_json(self._series.stream_starts)}}}').encode()
-        series = self._series.to_bytes()
-        bundle = "full" if self.plotly_bundle == "full" else plotly_bundle(self._trace_types)
-        return Payload(plotly=plotly_js_payload(self.encoding, bundle),
-                       data=encode(data, self.encoding),
-                       series=encode(series, self.encoding, block="series"),
-                       data_bytes=len(data), series_bytes=len(series),
-                       series_values=self._series.n_values,
-                       encoding=f"deflate-raw+{self.encoding}", bundle=bundle)
+        return self._page.payload(self.encoding, full_plotly=self.plotly_bundle == "full")
 
     def render(self) -> str:
         """The complete HTML page."""
