@@ -1,7 +1,8 @@
 """Self-contained HTML reports of braking campaigns, and the nightly index of them.
 
 ``build_campaign_report(warehouse_root, campaign_id, out_path)`` writes one page per campaign
-(plotly.js embedded once, per-run figures drawn on demand, every input string escaped);
+(plotly.js and the figures' data embedded compressed and inflated by the browser, per-run
+figures drawn on demand, every input string escaped);
 ``build_index(warehouse_root, out_path, reports)`` lists the night's reports with their
 headlines. Templates and static files live in the shipped ``reports/`` folder.
 """
