@@ -23,6 +23,7 @@ import pandas as pd
 from brake_campaign import __version__
 from brake_campaign.errors import WarehouseError, describe, did_you_mean
 from brake_campaign.report.analysis import analyse, config_value
+from brake_campaign.report.codec import DEFAULT_ENCODING
 from brake_campaign.report.downsample import RUN_TRACE_POINTS
 from brake_campaign.report.report import Report, render_template, static_text, write_text_atomic
 from brake_campaign.report.run_figures import (
@@ -134,6 +135,9 @@ def build_campaign_report(
     responses: Sequence[str] = DEFAULT_RESPONSES,
     run_points: int = RUN_TRACE_POINTS,
     n_resamples: int = 999,
+    compress: bool = True,
+    encoding: str = DEFAULT_ENCODING,
+    plotly_bundle: str = "auto",
     progress: Callable[[str], None] | None = None,
 ) -> ReportInfo:
     """Write the self-contained HTML report of one campaign.
@@ -158,6 +162,17 @@ def build_campaign_report(
         Points per trace of the per-run figures (MinMaxLTTB).
     n_resamples : int
         Bootstrap resamples and permutations of the robustness table.
+    compress : bool
+        Carry plotly.js and the figures' data deflated, inflated by the browser (the default:
+        about a third of the size); False writes them as plain text, for browsers without
+        ``DecompressionStream`` (see :mod:`brake_campaign.report.report`).
+    encoding : str
+        How the compressed blocks are written as text: ``"base85"`` (the default, 6 % smaller)
+        or ``"base64"`` (:mod:`brake_campaign.report.payload`).
+    plotly_bundle : str
+        ``"auto"``: plotly.js's cartesian partial bundle where it draws every figure of the
+        page (a third of the full one's size and start-up), else the full one; ``"full"``:
+        always the full one.
     progress : callable, optional
         Called with a short message as each part is done.
 
@@ -190,7 +205,8 @@ def build_campaign_report(
     say("statistics done")
     site = config_value(config, "site")
     report = Report(title=f"Braking campaign {campaign_id}" + (f" · {site}" if site else ""),
-                    campaign_id=campaign_id)
+                    campaign_id=campaign_id, compress=compress, encoding=encoding,
+                    plotly_bundle=plotly_bundle)
     colors = colors_for(runs, analysis)
     counts = count_runs(runs, analysis)
     add_overview(report, runs, analysis, config, counts)
