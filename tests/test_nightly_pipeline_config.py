@@ -85,3 +85,61 @@ def test_a_pipeline_file_of_its_own(tmp_path):
         load_pipeline(_write(tmp_path / "empty.toml", ""))
     with pytest.raises(ConfigError, match="cannot read the pipeline file"):
         load_pipeline(tmp_path / "absent.toml")
+
+
+@pytest.mark.parametrize("key, value, allowed", [
+    ("k_bound_fraction", "nan", r"\(0, 1\)"),       # NaN would switch the calibration check off
+    ("k_bound_fraction", "-0.03", r"\(0, 1\)"),     # negative would flag every run
+    ("k_bound_fraction", "inf", r"\(0, 1\)"),
+    ("k_bound_fraction", "1.5", r"\(0, 1\)"),
+    ("reflector_gap_tolerance_fraction", "0.0", r"\(0, 1\)"),
+    ("speed_smoothing_hz", "inf", r"\(0, 1000\)"),
+    ("speed_smoothing_hz", "1500.0", r"\(0, 1000\)"),
+    ("rim_pad_s", "-0.5", r"\[0, 10\]"),
+    ("pressure_rise_threshold_bar", "-nan", r"\(0, 100\]"),
+    ("standstill_speed_mps", "0", r"\(0, 10\]"),
+    ("damper_lowpass_order", "0", r"\[1, 10\]"),
+    ("outboard_mass_kg", "1e6", r"\[0, 100\]"),
+])
+def test_numeric_options_outside_their_range_are_errors_naming_file_key_and_range(
+        tmp_path, key, value, allowed):
+    _write(tmp_path / "pipeline.toml", f"[process]\n{key} = {value}\n")
+    with pytest.raises(ConfigError, match=rf"process\.{key}: expected a finite number in "
+                                          rf"{allowed}, found") as err:
+        campaign_pipeline(load_pipeline(), tmp_path)
+    assert str(tmp_path / "pipeline.toml") in str(err.value)
+
+
+def test_every_bad_option_is_named_at_once_and_ordered_pairs_are_checked(tmp_path):
+    _write(tmp_path / "pipeline.toml",
+           "[process]\nk_bound_fraction = nan\nrim_pad_s = -1.0\nmin_pulse_width_s = inf\n")
+    with pytest.raises(ConfigError) as err:
+        campaign_pipeline(load_pipeline(), tmp_path)
+    for key in ("k_bound_fraction", "rim_pad_s", "min_pulse_width_s"):
+        assert f"process.{key}: expected a finite number" in str(err.value)
+    # each fraction is in (0, 1), but the MFDD window would end above its start
+    _write(tmp_path / "pipeline.toml", "[process]\nmfdd_end_fraction = 0.9\n")
+    with pytest.raises(ConfigError, match=r"process.mfdd_end_fraction: must be smaller than "
+                                          r"mfdd_start_fraction \(0.8\), found 0.9"):
+        campaign_pipeline(load_pipeline(), tmp_path)
+    _write(tmp_path / "pipeline.toml",
+           "[process]\nwheel_load_band_low_hz = 35.0\nwheel_load_band_high_hz = 30.0\n")
+    with pytest.raises(ConfigError, match="wheel_load_band_low_hz: must be smaller than"):
+        campaign_pipeline(load_pipeline(), tmp_path)
+    # in range and in order: accepted
+    _write(tmp_path / "pipeline.toml", "[process]\nk_bound_fraction = 0.5\nrim_pad_s = 0.0\n")
+    assert campaign_pipeline(load_pipeline(), tmp_path).step_config("process") == {
+        "k_bound_fraction": 0.5, "rim_pad_s": 0.0}
+
+
+def test_process_options_refuse_values_outside_their_range_from_python_too():
+    from brake_campaign.process.options import OPTION_RANGES, ProcessOptions
+
+    with pytest.raises(ConfigError, match=r"k_bound_fraction: expected a finite number in "
+                                          r"\(0, 1\), found nan"):
+        ProcessOptions(k_bound_fraction=float("nan"))
+    with pytest.raises(ConfigError, match="hysteresis_lower_fraction: must be smaller"):
+        ProcessOptions(hysteresis_lower_fraction=0.8)
+    defaults = ProcessOptions().to_dict()
+    for key, rng in OPTION_RANGES.items():  # every default lies inside its own range
+        assert rng.contains(defaults[key]), key

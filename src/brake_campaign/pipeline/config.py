@@ -5,7 +5,11 @@ The shipped pipeline is ``pipelines/nightly.toml``. A campaign may change it wit
 contract; how the campaign is analysed belongs in a file of its own). The override holds only
 what it changes: ``steps`` replaces the list, and each step's table is merged key by key over
 the shipped one. Both files are validated strictly: an unknown step or key is an error that
-names the file, the key path and, for a misspelling, the key that was probably meant.
+names the file, the key path and, for a misspelling, the key that was probably meant. Every
+numeric process option must be finite and inside its range
+(:data:`brake_campaign.process.options.OPTION_RANGES`, e.g. ``k_bound_fraction`` in (0, 1)), and
+the ordered pairs (:data:`~brake_campaign.process.options.ORDERED_PAIRS`) in order: the error
+names the file, the key and the allowed range.
 
 Steps, in the order they run::
 
@@ -31,7 +35,8 @@ from os import PathLike
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
+from pydantic_core import PydanticCustomError
 
 from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import ConfigError, describe, did_you_mean
@@ -78,11 +83,49 @@ def _process_model() -> type[BaseModel] | None:
         if err.name and err.name.startswith("brake_campaign.process"):
             return None
         raise
+    from brake_campaign.process.options import OPTION_RANGES, ORDERED_PAIRS
+
     hints = typing.get_type_hints(ProcessOptions)
-    fields: dict[str, Any] = {f.name: (hints[f.name], f.default)
-                              for f in dataclasses.fields(ProcessOptions)}
-    model: type[BaseModel] = create_model("ProcessOptionsModel", __config__=_STRICT, **fields)
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(ProcessOptions):
+        rng = OPTION_RANGES.get(f.name)
+        if rng is None:
+            fields[f.name] = (hints[f.name], f.default)
+            continue
+        constraints: dict[str, Any] = {("gt" if rng.lo_open else "ge"): rng.lo,
+                                       ("lt" if rng.hi_open else "le"): rng.hi}
+        if hints[f.name] is float:
+            constraints["allow_inf_nan"] = False
+        fields[f.name] = (hints[f.name], Field(f.default, **constraints))
+
+    def ordered(model: BaseModel) -> BaseModel:
+        for small, large in ORDERED_PAIRS:
+            lo, hi = getattr(model, small), getattr(model, large)
+            if not lo < hi:
+                raise PydanticCustomError(
+                    "ordered_options", "{small}: must be smaller than {large} ({hi}), found {lo}",
+                    {"small": small, "large": large, "lo": repr(lo), "hi": repr(hi)})
+        return model
+
+    validators: dict[str, Any] = {"ordered": model_validator(mode="after")(ordered)}
+    model: type[BaseModel] = create_model("ProcessOptionsModel", __config__=_STRICT,
+                                          __validators__=validators, **fields)
     return model
+
+
+#: pydantic's error types of a number outside its bounds (or not finite)
+_RANGE_ERRORS = ("greater_than", "greater_than_equal", "less_than", "less_than_equal",
+                 "finite_number")
+
+
+def _range_text(step: str, key: str) -> str | None:
+    """The allowed range of a numeric option, as the error message states it."""
+    if step != "process":
+        return None
+    from brake_campaign.process.options import OPTION_RANGES
+
+    rng = OPTION_RANGES.get(key)
+    return None if rng is None else rng.text()
 
 
 def _step_model(step: str) -> type[BaseModel] | None:
@@ -173,6 +216,12 @@ def _option_problems(step: str, options: Mapping[str, Any], *, file: Path) -> li
                 lines.append(f"{path}: unknown key{did_you_mean(key, model.model_fields)}")
             elif e["type"] == "missing":
                 lines.append(f"{path}: missing required key")
+            elif e["type"] in _RANGE_ERRORS and (
+                    allowed := _range_text(step, str(e["loc"][-1]))) is not None:
+                lines.append(f"{path}: expected a finite number in {allowed}, "
+                             f"found {e['input']!r}")
+            elif e["type"] == "ordered_options":
+                lines.append(f"{step}.{e['msg']}")
             else:
                 lines.append(f"{path}: {e['msg']}, found {e['input']!r}")
         return [describe(line, file=file) for line in lines]

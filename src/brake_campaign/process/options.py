@@ -3,12 +3,126 @@
 These become pipeline configuration: each name carries its unit (``_s``, ``_mps``, ``_hz``,
 ``_bar``, ``_kg``, ``_a``, ``_v``) or says it is a fraction of something. A changed option
 changes the results, so the pipeline uses the options as part of a step's cache key.
+
+Every numeric option has an allowed range (:data:`OPTION_RANGES`), always finite, and a few
+pairs must be ordered (:data:`ORDERED_PAIRS`): a NaN bound would switch a check off, a negative
+one flag every run. :class:`ProcessOptions` refuses values outside them, and the pipeline file's
+validation (:mod:`brake_campaign.pipeline.config`) reports them with the file and the key.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+import math
+from dataclasses import asdict, dataclass, fields
 from typing import Any, Literal
+
+from brake_campaign.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class OptionRange:
+    """The allowed values of a numeric option: between ``lo`` and ``hi``, each bound open
+    (excluded) or closed (included), and always finite."""
+
+    lo: float
+    hi: float
+    lo_open: bool = True
+    hi_open: bool = True
+
+    def contains(self, value: float) -> bool:
+        if not math.isfinite(value):
+            return False
+        above = value > self.lo if self.lo_open else value >= self.lo
+        below = value < self.hi if self.hi_open else value <= self.hi
+        return above and below
+
+    def text(self) -> str:
+        """``"(0, 1)"``, ``"[0, 10]"``: the interval in the usual notation."""
+        return (f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"
+                f"{')' if self.hi_open else ']'}")
+
+
+def _open(lo: float, hi: float) -> OptionRange:
+    return OptionRange(lo, hi)
+
+
+def _closed(lo: float, hi: float) -> OptionRange:
+    return OptionRange(lo, hi, lo_open=False, hi_open=False)
+
+
+def _positive(hi: float) -> OptionRange:
+    """(0, hi]"""
+    return OptionRange(0.0, hi, lo_open=True, hi_open=False)
+
+
+FRACTION = _open(0.0, 1.0)
+#: Allowed range of every numeric option [in the option's unit]. Upper bounds are far beyond
+#: any sensible value; they catch a unit mistake (ms for s) and keep every value finite.
+OPTION_RANGES: dict[str, OptionRange] = {
+    "light_barrier_low_v": _closed(0.0, 30.0),
+    "light_barrier_high_v": _closed(0.0, 30.0),
+    "light_barrier_rise_s": _closed(0.0, 0.01),       # 0: linear interpolation of the edge
+    "hysteresis_lower_fraction": FRACTION,
+    "hysteresis_upper_fraction": FRACTION,
+    "min_pulse_width_s": _positive(0.1),
+    "min_pulse_gap_s": _closed(0.0, 0.1),             # 0: no bridging
+    "k_bound_fraction": FRACTION,
+    "reflector_gap_tolerance_fraction": FRACTION,
+    "reflector_gap_uncertainty_m": _closed(0.0, 1.0),
+    "correvit_bridge_max_s": _closed(0.0, 10.0),
+    "speed_smoothing_hz": _open(0.0, 1000.0),          # below the 2 kHz grid's Nyquist
+    "initial_speed_window_s": _positive(10.0),
+    "crossing_fit_half_window_s": _positive(1.0),
+    "standstill_speed_mps": _positive(10.0),
+    "standstill_fit_window_s": _positive(5.0),
+    "mfdd_start_fraction": FRACTION,
+    "mfdd_end_fraction": FRACTION,
+    "acceleration_tolerance_mps": _positive(10.0),
+    "pressure_baseline_window_s": _positive(10.0),
+    "pressure_rise_threshold_bar": _positive(100.0),
+    "pressure_gradient_low_fraction": FRACTION,
+    "pressure_gradient_high_fraction": FRACTION,
+    "brake_release_fraction": FRACTION,
+    "slip_min_speed_mps": _positive(50.0),
+    "friction_min_wheel_load_n": _positive(20000.0),
+    "damper_lowpass_hz": _open(0.0, 1000.0),
+    "damper_lowpass_order": _closed(1, 10),
+    "damper_hard_max_a": _closed(0.0, 5.0),
+    "damper_soft_a": _closed(0.0, 5.0),
+    "damper_soft_tolerance_a": _positive(5.0),
+    "damper_varying_std_a": _positive(5.0),
+    "outboard_mass_kg": _closed(0.0, 100.0),
+    "rim_min_gain": FRACTION,
+    "rim_pad_s": _closed(0.0, 10.0),
+    "wheel_load_band_low_hz": _open(0.0, 1000.0),
+    "wheel_load_band_high_hz": _open(0.0, 1000.0),
+    "disc_temp_window_s": _positive(60.0),
+}
+#: Options that must be smaller than their partner: (smaller, larger).
+ORDERED_PAIRS: tuple[tuple[str, str], ...] = (
+    ("light_barrier_low_v", "light_barrier_high_v"),
+    ("hysteresis_lower_fraction", "hysteresis_upper_fraction"),
+    ("mfdd_end_fraction", "mfdd_start_fraction"),
+    ("pressure_gradient_low_fraction", "pressure_gradient_high_fraction"),
+    ("wheel_load_band_low_hz", "wheel_load_band_high_hz"),
+)
+
+
+def option_problems(values: dict[str, Any]) -> list[tuple[str, str]]:
+    """``(key, problem)`` for every numeric option of ``values`` outside its range and every
+    ordered pair out of order (keys absent from ``values`` are not checked)."""
+    problems = []
+    for key, value in values.items():
+        rng = OPTION_RANGES.get(key)
+        if rng is None or isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        if not rng.contains(float(value)):
+            problems.append((key, f"expected a finite number in {rng.text()}, found {value!r}"))
+    for small, large in ORDERED_PAIRS:
+        if small in values and large in values and not values[small] < values[large]:
+            problems.append((small, f"must be smaller than {large} ({values[large]!r}), "
+                                    f"found {values[small]!r}"))
+    return problems
 
 
 @dataclass(frozen=True)
@@ -88,6 +202,24 @@ class ProcessOptions:
     # nuisance parameters
     disc_temp_window_s: float = 0.5
 
+    def __post_init__(self) -> None:
+        problems = option_problems(self.to_dict())
+        if problems:
+            raise ConfigError("; ".join(f"process option {key}: {text}"
+                                        for key, text in problems))
+
     def to_dict(self) -> dict[str, Any]:
         """The options as a plain dict (for config files and cache keys)."""
         return asdict(self)
+
+
+def _check_table() -> None:
+    """Every numeric option has a range (a new option without one fails at import)."""
+    numeric = {f.name for f in fields(ProcessOptions) if f.type in ("float", "int")}
+    missing = numeric - set(OPTION_RANGES)
+    if missing or set(OPTION_RANGES) - numeric:
+        raise ConfigError(f"OPTION_RANGES and ProcessOptions differ: {sorted(missing)}, "
+                          f"{sorted(set(OPTION_RANGES) - numeric)}")
+
+
+_check_table()
