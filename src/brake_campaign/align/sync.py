@@ -17,7 +17,8 @@ spec). Alignment is three pure steps:
    ``t_rim`` is expected near ``rim_start_offset_s + t_rim`` on the Autobox) and fits a
    straight line ``t_autobox = offset + t_rim / (1 + drift)`` by least squares through all
    pairs. The start times resolve which second is which; they must be right to well within
-   0.5 s.
+   0.5 s, and whether they are wrong by whole seconds, which the pulses cannot show, is
+   checked against physics by :mod:`brake_campaign.align.start_time`.
 
 The drift follows the ``runs`` table (``rim_clock_drift_ppm``: positive when the rim clock runs
 fast) and the simulator (:class:`brake_campaign.synthetic.physical.sensors.RimClock`): rim time is

@@ -1,9 +1,12 @@
 """One run's raw files to canonical signals on the run's 2 kHz Autobox grid.
 
 The Autobox recording defines the grid (its raster, seconds since the MDF start). The rim is
-aligned to it through the sync pulses (:func:`brake_campaign.align.sync.align_rim`); the CAN
-channels, shifted by the campaign's ``can_time_offset_s``, are held onto it. Nothing is
-written here: the caller stores the result.
+aligned to it through the sync pulses (:func:`brake_campaign.align.sync.align_rim`), and the
+pairing is checked against physics (:func:`brake_campaign.align.start_time.check_rim_start`):
+a rim header start time off by whole seconds is corrected when the brake onset and the wheel
+vibration agree on by how much (a warning and a QC flag say so), and fails the run when they
+do not. The CAN channels, shifted by the campaign's ``can_time_offset_s``, are held onto the
+grid. Nothing is written here: the caller stores the result.
 """
 
 from __future__ import annotations
@@ -13,16 +16,24 @@ from pathlib import Path
 
 import numpy as np
 
-from brake_campaign.align.sync import align_rim, start_offset_s
+from brake_campaign.align.start_time import StartTimeCheck, check_rim_start
+from brake_campaign.align.sync import RIM_SYNC_CHANNEL, ClockFit, align_rim, start_offset_s
 from brake_campaign.campaign.layout import RUN_FILES
 from brake_campaign.core import schema
 from brake_campaign.core.hashing import sha256_file
 from brake_campaign.core.recording import Recording
-from brake_campaign.errors import BrakeCampaignError, RunFailure, SignalError, describe
+from brake_campaign.errors import (
+    AlignmentError,
+    BrakeCampaignError,
+    RunFailure,
+    SignalError,
+    describe,
+)
 from brake_campaign.ingest.can.frames import read_can_log
 from brake_campaign.ingest.mdf.reader import read_mdf4
 from brake_campaign.ingest.rim_csv.reader import read_rim_csv
 from brake_campaign.pipeline.context import CampaignContext
+from brake_campaign.process.qc import flag
 
 #: The run grid's sample rate [Hz] (campaign-folder spec: one 2,000 Hz raster).
 GRID_RATE_HZ = 2000.0
@@ -39,6 +50,7 @@ class RunSignals:
     channels: dict[str, np.ndarray]
     fields: dict[str, object]
     warnings: list[str] = field(default_factory=list)
+    qc_flags: list[str] = field(default_factory=list)  # what ingestion found for the QC
 
 
 def input_hashes(ctx: CampaignContext, run_id: str) -> dict[str, str]:
@@ -113,17 +125,39 @@ def ingest_run(ctx: CampaignContext, run_id: str) -> RunSignals:
         if rim.start_time_utc is None or autobox.start_time_utc is None:
             raise SignalError(describe("rim or Autobox start time missing: cannot pair the sync "
                                        "pulses", file=run.rim_path, run_id=run_id))
-        aligned, fit = align_rim(
-            rim, grid, channels["sync_out_v"],
-            rim_start_offset_s=start_offset_s(rim.start_time_utc, autobox.start_time_utc),
-            run_id=run_id, file=run.rim_path)
+        offset_s = start_offset_s(rim.start_time_utc, autobox.start_time_utc)
+        aligned, fit = align_rim(rim, grid, channels["sync_out_v"], rim_start_offset_s=offset_s,
+                                 run_id=run_id, file=run.rim_path)
+        check = rim_start_check(rim, fit, grid, channels)
+        if check.shift_s is None:
+            raise AlignmentError(describe(
+                "the sync pulses pair, but the physics does not say which second is which: "
+                f"the rim's StartTime_UTC may be off by whole seconds ({check.summary()})",
+                file=run.rim_path, run_id=run_id,
+                expected="one whole-second shift that the brake onset and the wheel "
+                         "vibration both admit"))
+        if check.shift_s:
+            aligned, fit = align_rim(rim, grid, channels["sync_out_v"],
+                                     rim_start_offset_s=offset_s - check.shift_s,
+                                     run_id=run_id, file=run.rim_path)
     except BrakeCampaignError as err:
         raise RunFailure(str(err), file=_rel(ctx, run.rim_path)) from err
     warnings += rim.warnings
+    qc_flags = []
+    if check.verdict == "corrected":
+        shift = int(check.shift_s or 0)
+        text = (f"the rim's StartTime_UTC is {abs(shift)} s {'late' if shift > 0 else 'early'}; "
+                f"corrected by {-shift:+d} s ({check.summary()})")
+        warnings.append(text)
+        qc_flags.append(flag("rim_start_corrected", text))
+    elif check.verdict == "unchecked":
+        warnings.append("the rim's sync pairing could not be checked against physics "
+                        f"({check.summary()})")
     del rim  # its channels are on the grid now
     channels.update(aligned)
     fields.update(rim_clock_offset_s=fit.offset_s, rim_clock_drift_ppm=fit.drift_ppm,
-                  rim_alignment_residual_s=fit.residual_rms_s, rim_sync_edges=fit.n_edges)
+                  rim_alignment_residual_s=fit.residual_rms_s, rim_sync_edges=fit.n_edges,
+                  rim_start_correction_s=float(-(check.shift_s or 0)))
 
     if can_error is not None:
         raise RunFailure(str(can_error), file=_rel(ctx, run.can_path)) from can_error
@@ -135,4 +169,24 @@ def ingest_run(ctx: CampaignContext, run_id: str) -> RunSignals:
         if registry[name].dtype.startswith("float"):
             channels[name] = values.astype(np.float32, copy=False)
     return RunSignals(run_id=run_id, time_s=grid, channels=channels, fields=fields,
-                      warnings=warnings)
+                      warnings=warnings, qc_flags=qc_flags)
+
+
+def rim_start_check(rim: Recording, fit: ClockFit, grid: np.ndarray,
+                    channels: dict[str, np.ndarray]) -> StartTimeCheck:
+    """:func:`~brake_campaign.align.start_time.check_rim_start` of a run's rim recording (its
+    own samples, on the Autobox clock by the pairing ``fit``) and Autobox channels (on
+    ``grid``); a channel that is absent, or on another time base than the sync, is None."""
+    t_rim = rim.channels[RIM_SYNC_CHANNEL].time_s
+
+    def rim_values(name: str) -> np.ndarray | None:
+        ch = rim.channels.get(name)
+        if ch is None or ch.time_s.shape != t_rim.shape or not (
+                ch.time_s is t_rim or np.array_equal(ch.time_s, t_rim)):
+            return None
+        return ch.values
+
+    return check_rim_start(grid, fit.to_autobox(t_rim), p_bmc_bar=channels.get("p_bmc_bar"),
+                           fx_rim_n=rim_values("fx_rim_fl_n"),
+                           a_z_wheel_mps2=channels.get("a_z_wheel_fl_mps2"),
+                           fz_rim_n=rim_values("fz_rim_fl_n"))

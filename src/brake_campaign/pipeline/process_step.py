@@ -15,6 +15,7 @@ from brake_campaign.campaign.weather import WEATHER_COLUMNS, weather_at
 from brake_campaign.errors import BrakeCampaignError, WeatherCoverageWarning
 from brake_campaign.pipeline.context import CampaignContext
 from brake_campaign.pipeline.ingest_run import RunSignals
+from brake_campaign.process import qc
 from brake_campaign.process.columns import PASSTHROUGH_COLUMNS
 from brake_campaign.process.options import ProcessOptions
 from brake_campaign.process.run import process_run
@@ -92,6 +93,9 @@ def process_signals(ctx: CampaignContext, run_id: str, sig: RunSignals,
     # the run-sheet and weather columns the processing passes through are in the table already
     outcome.fields.update({k: v for k, v in result.metrics.items()
                            if k not in PASSTHROUGH_COLUMNS})
+    if sig.qc_flags:  # what ingestion found (a corrected rim start time) joins the QC
+        flags = [*sig.qc_flags, *result.qc_flags]
+        outcome.fields.update(qc_flags="\n".join(flags), qc_status=qc.qc_status(flags))
     outcome.fields.update(process_status="ok", process_error="")
     derived = result.derived
     if len(derived) and "time_s" in derived.columns:

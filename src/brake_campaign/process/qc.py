@@ -29,6 +29,8 @@ QC_CODES: dict[str, tuple[Severity, str]] = {
     "wheel_speed_missing": ("warn", "CAN wheel speed absent; no slip"),
     "rim_missing": ("warn", "measuring-rim channels absent; no wheel-load estimate"),
     "rim_gaps": ("warn", "measuring-rim channels have gaps inside the recording"),
+    "rim_start_corrected": ("warn", "the rim's start time was off by whole seconds and was "
+                                    "corrected from the brake onset and the wheel vibration"),
     "wheel_accel_missing": ("warn", "vertical wheel acceleration absent; no inertia term"),
     "damper_missing": ("warn", "damper displacement absent; no damper velocity"),
     "damper_can_missing": ("warn", "CAN damper currents and mode absent; strategy unchecked"),
