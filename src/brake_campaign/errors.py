@@ -8,6 +8,7 @@ read the same way.
 from __future__ import annotations
 
 import difflib
+import errno
 from collections.abc import Iterable
 from os import PathLike
 
@@ -42,6 +43,12 @@ class CampaignLayoutError(BrakeCampaignError):
 
 class WarehouseError(BrakeCampaignError):
     """The warehouse cannot be read or written (locked, unwritable, inconsistent)."""
+
+
+class WarehouseWriteError(WarehouseError):
+    """The system refused a write (a full disk, a read-only folder, a quota): the message names
+    the file and the system's reason. Nothing more can be stored, so the command stops; what
+    was written before stays as it was (every write is atomic)."""
 
 
 class ProcessingError(BrakeCampaignError):
@@ -123,3 +130,12 @@ def did_you_mean(name: str, candidates: Iterable[str]) -> str:
     """``"; did you mean 'x'?"`` for the closest candidate, or ``""`` when none is close."""
     close = difflib.get_close_matches(name, list(candidates), n=1)
     return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def os_error_text(err: OSError) -> str:
+    """The system's reason of an OSError: ``"No space left on device (ENOSPC)"``; pyarrow's
+    I/O errors, which carry no errno attribute, as their message."""
+    name = errno.errorcode.get(err.errno or 0)
+    if err.strerror:
+        return f"{err.strerror} ({name})" if name else err.strerror
+    return str(err) or type(err).__name__

@@ -9,7 +9,9 @@ Layout below the warehouse root (see ``data_schema/tables.toml``)::
     ingest_log/campaign_id=<id>/part-<stamp>.parquet        one row per run and attempt
 
 Every write goes to a temporary file in the target folder and is renamed into place, so a
-reader (or a process killed half-way) never sees a partial file. Float columns are written
+reader (or a process killed half-way) never sees a partial file; a write the system refuses
+(a full disk, a read-only folder) raises :class:`~brake_campaign.errors.WarehouseWriteError` naming
+the file and the reason, and leaves the old file as it was. Float columns are written
 without dictionary encoding and with byte-stream-split, zstd-compressed; the unit of every
 column is repeated in the Arrow field metadata.
 """
@@ -31,8 +33,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from brake_campaign.core import schema
-from brake_campaign.core.atomic import atomic_path
-from brake_campaign.errors import WarehouseError, describe
+from brake_campaign.core.atomic import atomic_path, remove_file
+from brake_campaign.errors import WarehouseError, describe, os_error_text
 
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 TABLES = ("signals", "derived", "runs", "events", "ingest_log")
@@ -138,7 +140,7 @@ class WarehouseWriter:
         try:
             self.root.mkdir(parents=True, exist_ok=True)
         except OSError as err:
-            raise WarehouseError(describe(f"cannot create the warehouse: {err}",
+            raise WarehouseError(describe(f"cannot create the warehouse: {os_error_text(err)}",
                                           file=self.root)) from err
         if not os.access(self.root, os.W_OK):
             raise WarehouseError(describe("the warehouse folder is not writable", file=self.root))
@@ -174,8 +176,8 @@ class WarehouseWriter:
 
     def remove_run_data(self, campaign_id: str, run_id: str) -> None:
         """Drop a run's signals and derived channels (a run that fails must keep no stale data)."""
-        self.signals_path(campaign_id, run_id).unlink(missing_ok=True)
-        self.derived_path(campaign_id, run_id).unlink(missing_ok=True)
+        remove_file(self.signals_path(campaign_id, run_id))
+        remove_file(self.derived_path(campaign_id, run_id))
 
     def write_table(self, table: str, campaign_id: str, frame: pd.DataFrame) -> Path:
         """Replace a campaign's partition of ``runs`` or ``events`` with ``frame``."""

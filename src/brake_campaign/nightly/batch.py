@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from brake_campaign.campaign.layout import discover_campaigns
+from brake_campaign.core.atomic import write_error
 from brake_campaign.errors import BrakeCampaignError, NightlyError, describe
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.finish import CampaignSteps
@@ -77,7 +78,7 @@ def clean_temp_files(warehouse: Path, *, older_than_s: float = TEMP_STALE_S) -> 
                     if path.stat().st_mtime < cutoff:
                         path.unlink()
                         removed += 1
-                except FileNotFoundError:
+                except OSError:  # gone already, or in a folder that refuses: left as it is
                     continue
     return removed
 
@@ -412,8 +413,11 @@ def run_nightly(root: str | PathLike[str], warehouse: str | PathLike[str], *,
 def night_log(path: Path) -> Iterator[None]:
     """The night's own log file: every INFO line of brake_campaign while the night runs,
     whatever the command line asked for (``<warehouse>/_nightly/logs/<nightly_id>.log``)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handler = logging.FileHandler(path, encoding="utf-8")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handler = logging.FileHandler(path, encoding="utf-8")
+    except OSError as err:
+        raise write_error(path, err, what="cannot write the night's log") from err
     handler.setLevel(logging.INFO)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     package = logging.getLogger("brake_campaign")

@@ -12,6 +12,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from brake_campaign.core.atomic import remove_file
 from brake_campaign.nightly.cache import sha256_json
 from brake_campaign.nightly.code import code_version
 from brake_campaign.nightly.failpoints import failpoint
@@ -122,7 +123,7 @@ class CampaignSteps:
 
             remove_stats(self.warehouse, cid)
         else:
-            (self.reports_dir / f"{cid}.html").unlink(missing_ok=True)
+            remove_file(self.reports_dir / f"{cid}.html")
 
     def index(self) -> None:
         """The index page of every campaign in the warehouse that has a report."""

@@ -29,7 +29,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from brake_campaign.core.atomic import atomic_write_text
+from brake_campaign.core.atomic import atomic_write_text, write_error
 from brake_campaign.errors import WarehouseError, describe
 from brake_campaign.nightly.cache import FileMemo
 from brake_campaign.warehouse import atomic_write_parquet, check_id, parquet_options
@@ -188,7 +188,10 @@ def log_row(run_id: str, nightly_id: str, status: str, step: str, duration_s: fl
 
 def control_dir(root: Path) -> Path:
     path = root / CONTROL_DIR
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise write_error(path, err, what="cannot create the folder") from err
     return path
 
 

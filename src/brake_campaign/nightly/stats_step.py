@@ -15,6 +15,7 @@ from typing import Any
 
 import pyarrow as pa
 
+from brake_campaign.core.atomic import remove_file
 from brake_campaign.errors import StatisticsError
 from brake_campaign.nightly.result import StepResult
 from brake_campaign.warehouse import atomic_write_parquet, check_id, parquet_options
@@ -48,7 +49,7 @@ def run_stats(root: Path, campaign_id: str, runs: Any, options: Mapping[str, Any
         notes += [f"{response}: {n}" for n in comparison.notes]
     path = comparisons_path(root, campaign_id)
     if not frames:
-        path.unlink(missing_ok=True)
+        remove_file(path)
         return StepResult("done", "\n".join(notes))
     table = pa.Table.from_pandas(pd.concat(frames, ignore_index=True), preserve_index=False)
     atomic_write_parquet(table, path, **parquet_options(table.schema))
@@ -56,4 +57,4 @@ def run_stats(root: Path, campaign_id: str, runs: Any, options: Mapping[str, Any
 
 
 def remove_stats(root: Path, campaign_id: str) -> None:
-    comparisons_path(root, campaign_id).unlink(missing_ok=True)
+    remove_file(comparisons_path(root, campaign_id))

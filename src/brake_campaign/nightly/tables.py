@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from brake_campaign.core.atomic import remove_file
 from brake_campaign.nightly.codec import dumps_record, dumps_records, loads_record, loads_records
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.state import RunState
@@ -50,7 +51,7 @@ def write_tables(writer: WarehouseWriter, ctx: CampaignContext, outcomes: list[R
     failpoint("campaign-tables")
     events = pd.DataFrame([e for o in outcomes for e in o.events])
     if events.empty:
-        table_path(writer.root, "events", cid).unlink(missing_ok=True)
+        remove_file(table_path(writer.root, "events", cid))
     else:
         writer.write_table("events", cid, events)
     return path

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
 
-from brake_campaign.errors import BrakeCampaignError, WorkerMismatchError
+from brake_campaign.core.atomic import remove_file
+from brake_campaign.errors import BrakeCampaignError, WarehouseWriteError, WorkerMismatchError
 from brake_campaign.nightly.code import code_version
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.pipeline.campaign import RunOutcome, do_run
@@ -124,7 +125,10 @@ def run_task(task: RunTask) -> RunReport:
     except BrakeCampaignError as err:
         return error_report(task, str(err), time.perf_counter() - t0)
     if not task.process:  # processed channels of an earlier night would be stale now
-        writer.derived_path(task.campaign_id, task.run_id).unlink(missing_ok=True)
+        try:
+            remove_file(writer.derived_path(task.campaign_id, task.run_id))
+        except WarehouseWriteError as err:
+            return error_report(task, str(err), time.perf_counter() - t0)
     options = None
     if task.process_options:
         from brake_campaign.process.options import ProcessOptions
@@ -133,6 +137,9 @@ def run_task(task: RunTask) -> RunReport:
     try:
         outcome = do_run(ctx, task.run_id, writer, process=task.process,
                          process_options=options)
+    except WarehouseWriteError as err:  # the warehouse refused a write: not the run's data
+        return error_report(task, f"{err}; retried next night", time.perf_counter() - t0,
+                            step="store")
     except BrakeCampaignError as err:  # bad data found outside do_run's own recording
         outcome = RunOutcome(task.run_id, "failed",
                              {"ingest_status": "failed", "ingest_error": str(err)})

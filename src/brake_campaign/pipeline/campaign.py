@@ -32,7 +32,12 @@ import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
 from brake_campaign.campaign.weather import run_weather
-from brake_campaign.errors import BrakeCampaignError, RunFailure, WeatherCoverageWarning
+from brake_campaign.errors import (
+    BrakeCampaignError,
+    RunFailure,
+    WarehouseWriteError,
+    WeatherCoverageWarning,
+)
 from brake_campaign.pipeline.context import CampaignContext, load_context
 from brake_campaign.pipeline.ingest_run import ingest_run, input_hashes
 from brake_campaign.warehouse import WarehouseWriter
@@ -157,9 +162,12 @@ def finish_run(run: RunInFlight, writer: WarehouseWriter) -> RunOutcome:
     try:
         done = run.stored.result()
     except BaseException:
-        if run.stored.done() and run.stored.exception() is not None:
+        failure = run.stored.exception() if run.stored.done() else None
+        if failure is not None and not isinstance(failure, WarehouseWriteError):
             # the store failed: raised as a write in the loop would be, and none of the run's
-            # data is kept (an interrupted wait leaves the store to finish and keeps it)
+            # data is kept (an interrupted wait leaves the store to finish and keeps it; a
+            # warehouse that refuses writes stops the command, and what the tables written
+            # before describe stays)
             writer.remove_run_data(run.campaign_id, outcome.run_id)
         raise
     outcome.log.insert(0, _log_row(outcome.run_id, "ingest", "ok", done - run.started))
@@ -216,6 +224,8 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
     def settle(run: RunInFlight) -> None:
         try:
             done(finish_run(run, writer))
+        except WarehouseWriteError:
+            raise  # the warehouse refuses writes: nothing more can be stored, stop here
         except BrakeCampaignError as err:  # a store that failed: the run fails, the rest go on
             done(_defect(run.outcome.run_id, err))
 
@@ -232,6 +242,8 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
             else:
                 try:
                     run = start_run(ctx, run_id, writer, helper, process=process)
+                except WarehouseWriteError:
+                    raise  # as in settle: the tables written before stay as they were
                 except BrakeCampaignError as err:  # a defect of ours must not stop the others
                     outcome = _defect(run_id, err)
             if pending is not None:

@@ -33,7 +33,7 @@ from markupsafe import Markup
 from brake_campaign import __version__
 from brake_campaign.core.atomic import atomic_write_text
 from brake_campaign.core.resources import resource_dir
-from brake_campaign.errors import ReportError, describe
+from brake_campaign.errors import ReportError, WarehouseWriteError, describe
 from brake_campaign.report.figures import TEMPLATE
 from brake_campaign.report.run_figures import RunFigure, run_layout
 from brake_campaign.report.tables import TableData, table_from_frame, table_from_mapping
@@ -131,8 +131,8 @@ def write_text_atomic(text: str, path: str | PathLike[str]) -> Path:
     path = Path(path)
     try:
         return atomic_write_text(path, text)
-    except OSError as err:
-        raise ReportError(describe(f"cannot write the report: {err}", file=path)) from err
+    except WarehouseWriteError as err:  # the system refused the write: the file and its reason
+        raise ReportError(f"cannot write the report: {err}") from err
 
 
 class Report:
