@@ -147,3 +147,17 @@ def test_a_nightly_whose_writes_are_refused_names_the_file_and_the_next_one_comp
     refuse_writes.allow()
     assert main(["nightly", str(root), "--warehouse", str(wh), "--jobs", "1", "-q"]) == 0
     assert_same_warehouse(wh, clean)
+
+
+def test_a_run_whose_store_is_refused_is_an_error_retried_next_night_not_quarantined(
+        campaign, tmp_path, refuse_writes):
+    from brake_campaign.nightly.worker import RunTask, run_task
+
+    wh = tmp_path / "wh"
+    refuse_writes(wh / "signals", errno.ENOSPC)
+    report = run_task(RunTask(str(campaign), "example_campaign", "r001", str(wh), "key",
+                              "campaign-key", process=True))
+    assert report.status == "error" and report.step == "store"
+    assert re.search(rf"signals/campaign_id=example_campaign/run_id=r001/part-0\.parquet: "
+                     rf"cannot write: {REASONS[errno.ENOSPC]}; retried next night", report.error)
+    assert temp_files(wh) == []
