@@ -227,21 +227,39 @@ class Warehouse:
         return sorted(p.name.split("=", 1)[1] for p in base.glob("campaign_id=*") if p.is_dir()
                       and (p / "part-0.parquet").is_file())
 
-    def _read_partitioned(self, table: str, campaign_id: str | None) -> pd.DataFrame:
+    def _partition_files(self, table: str, campaign_id: str | None) -> list[tuple[str, Path]]:
         base = self.root / table
+        if not base.is_dir():
+            return []
         ids = [campaign_id] if campaign_id is not None else sorted(
-            p.name.split("=", 1)[1] for p in base.glob("campaign_id=*")) if base.is_dir() else []
-        frames = []
-        for cid in ids:
-            files = sorted((base / f"campaign_id={cid}").glob("*.parquet"))
-            for f in files:
-                df = pq.read_table(f).to_pandas()
-                df.insert(0, "campaign_id", cid)
-                frames.append(df)
+            p.name.split("=", 1)[1] for p in base.glob("campaign_id=*"))
+        return [(cid, f) for cid in ids
+                for f in sorted((base / f"campaign_id={cid}").glob("*.parquet"))]
+
+    def read_parts(self, table: str, campaign_id: str | None = None
+                   ) -> tuple[pd.DataFrame, list[str]]:
+        """A partitioned table (one campaign's, or every campaign's) from the part files that
+        can be read, and a sentence for each that cannot (the file and the reason)."""
+        frames, unreadable = [], []
+        for cid, f in self._partition_files(table, campaign_id):
+            try:
+                df = read_part(f).to_pandas()
+            except WarehouseError as err:
+                unreadable.append(str(err))
+                continue
+            df.insert(0, "campaign_id", cid)
+            frames.append(df)
         if not frames:
-            return pd.DataFrame({"campaign_id": pd.Series(dtype="string")})
+            return pd.DataFrame({"campaign_id": pd.Series(dtype="string")}), unreadable
         frames = [f for f in frames if not f.empty] or frames[:1]
-        return pd.concat(frames, ignore_index=True)
+        return pd.concat(frames, ignore_index=True), unreadable
+
+    def _read_partitioned(self, table: str, campaign_id: str | None) -> pd.DataFrame:
+        frame, unreadable = self.read_parts(table, campaign_id)
+        if unreadable:
+            raise WarehouseError(unreadable[0] + (f" (and {len(unreadable) - 1} more part "
+                                                  "file(s))" if len(unreadable) > 1 else ""))
+        return frame
 
     @property
     def runs(self) -> pd.DataFrame:
@@ -254,6 +272,9 @@ class Warehouse:
     @property
     def events(self) -> pd.DataFrame:
         return self._read_partitioned("events", None)
+
+    def events_of(self, campaign_id: str) -> pd.DataFrame:
+        return self._read_partitioned("events", campaign_id)
 
     @property
     def ingest_log(self) -> pd.DataFrame:
@@ -279,9 +300,11 @@ class Warehouse:
         cols = None if channels is None else ["time_s", *[c for c in channels if c != "time_s"]]
         try:
             arrow = pq.read_table(path, columns=cols)
-        except (pa.ArrowInvalid, KeyError) as err:
-            raise WarehouseError(describe(f"cannot read {table}: {err}", file=path,
+        except KeyError as err:
+            raise WarehouseError(describe(f"cannot read {table}: no column {err}", file=path,
                                           run_id=run_id)) from err
+        except (pa.ArrowException, OSError) as err:
+            raise unreadable_error(path, err, run_id=run_id) from err
         return arrow.to_pandas().set_index("time_s")
 
     def signals(self, run_id: str, channels: list[str] | None = None, *,
@@ -301,8 +324,67 @@ class Warehouse:
     def units(self, run_id: str, *, campaign_id: str | None = None,
               table: str = "signals") -> dict[str, str]:
         """Unit of every column of a run's ``signals`` or ``derived`` table (field metadata)."""
-        sch = pq.read_schema(self._run_file(table, run_id, campaign_id))
+        path = self._run_file(table, run_id, campaign_id)
+        try:
+            sch = pq.read_schema(path)
+        except (pa.ArrowException, OSError) as err:
+            raise unreadable_error(path, err, run_id=run_id) from err
         return {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in sch}
+
+
+def unreadable_error(path: str | PathLike[str], err: Exception, *, run_id: str | None = None
+                     ) -> WarehouseError:
+    """The error of a part file that cannot be read (truncated, corrupt, not Parquet)."""
+    reason = os_error_text(err) if isinstance(err, OSError) else str(err)
+    return WarehouseError(describe(f"unreadable Parquet file (truncated or corrupt): {reason}",
+                                   file=path, run_id=run_id))
+
+
+def read_part(path: str | PathLike[str], columns: list[str] | None = None) -> pa.Table:
+    """One part file, whole; an unreadable one raises :class:`WarehouseError` naming it."""
+    try:
+        return pq.read_table(path, columns=columns)
+    except (pa.ArrowException, OSError) as err:
+        raise unreadable_error(path, err) from err
+
+
+#: The magic bytes at both ends of a Parquet file.
+PARQUET_MAGIC = b"PAR1"
+
+
+def part_problem(path: str | PathLike[str], *, full: bool = False) -> str | None:
+    """None if the part file is whole, else why not (naming it).
+
+    ``full=False`` reads 12 bytes: the magic at both ends and the footer's length, which must
+    fit in the file. A truncated file (a copy cut short, a write on a full disk without the
+    atomic rename) never passes, and the check is cheap enough for every run's files on every
+    night. ``full=True`` reads the whole file (for small tables), which also finds damaged
+    pages.
+    """
+    path = Path(path)
+    if full:
+        try:
+            read_part(path)
+        except WarehouseError as err:
+            return str(err)
+        return None
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(4)
+            size = fh.seek(0, os.SEEK_END)
+            if size >= 12:
+                fh.seek(size - 8)
+                tail = fh.read(8)
+    except OSError as err:
+        return str(unreadable_error(path, err))
+    if size < 12 or head != PARQUET_MAGIC or tail[4:] != PARQUET_MAGIC:
+        return str(unreadable_error(path, ValueError(
+            f"{size} bytes, without the Parquet magic at both ends (truncated?)")))
+    footer = int.from_bytes(tail[:4], "little")
+    if footer + 12 > size:
+        return str(unreadable_error(path, ValueError(
+            f"footer of {footer} bytes in a file of {size} bytes")))
+    return None
 
 
 def open_warehouse(path: str | PathLike[str]) -> Warehouse:

@@ -41,6 +41,7 @@ from brake_campaign.nightly.state import (
     append_log,
     control_dir,
     log_row,
+    set_aside_unreadable_logs,
     write_file_memo,
     write_json,
     write_run_states,
@@ -315,6 +316,7 @@ class _Night:
         cid = plan.campaign_id
         record = self.records[cid]
         try:
+            plan.notes += set_aside_unreadable_logs(self.warehouse, cid)
             for run_id in plan.removed:
                 if check_id_ok(run_id):
                     self.writer.remove_run_data(cid, run_id)

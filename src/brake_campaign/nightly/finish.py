@@ -2,7 +2,9 @@
 
 Each step is keyed on what it reads (:func:`brake_campaign.nightly.plan.tables_key`,
 :func:`brake_campaign.nightly.plan.step_key`) and recorded in ``nightly_steps`` once done, so a step
-is redone exactly when its key changed, or when a killed nightly left it undone.
+is redone exactly when its key changed, or when a killed nightly left it undone. A step whose
+output can no longer be read (a truncated runs, events or comparisons table; a report that is
+gone) is redone too, and so is every step of a campaign whose ``nightly_steps`` cannot be read.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from brake_campaign.core.atomic import remove_file
+from brake_campaign.errors import WarehouseError
 from brake_campaign.nightly.cache import sha256_json
 from brake_campaign.nightly.code import code_version
 from brake_campaign.nightly.failpoints import failpoint
@@ -26,7 +29,7 @@ from brake_campaign.nightly.state import (
     write_json,
     write_step_states,
 )
-from brake_campaign.warehouse import WarehouseWriter
+from brake_campaign.warehouse import WarehouseWriter, part_problem
 
 
 class CampaignSteps:
@@ -40,11 +43,18 @@ class CampaignSteps:
     def run(self, plan: CampaignPlan, record: CampaignRecord) -> None:
         """Rebuild the tables and redo the statistics and the report where their keys changed."""
         cid = plan.campaign_id
-        steps = read_step_states(self.warehouse, cid)
+        try:
+            steps = read_step_states(self.warehouse, cid)
+        except WarehouseError as err:
+            steps = {}
+            plan.notes.append(f"{err}; treated as absent: every step is redone")
         key = tables_key(plan)
         runs_file = self.warehouse / "runs" / f"campaign_id={cid}" / "part-0.parquet"
         old = steps.get("tables")
-        if old is None or old.cache_key != key or not runs_file.is_file():
+        broken = self._broken_tables(cid) if old is not None and old.cache_key == key else []
+        for problem in broken:
+            plan.notes.append(f"{problem}; the tables are rebuilt")
+        if old is None or old.cache_key != key or not runs_file.is_file() or broken:
             t0 = time.perf_counter()
             self._write_tables(plan)
             record.step_seconds["tables"] = time.perf_counter() - t0
@@ -63,7 +73,10 @@ class CampaignSteps:
                 continue
             key = step_key(key, step, plan.pipeline)
             old = steps.get(step)
-            if old is not None and old.cache_key == key:
+            lost = self._lost_output(old) if old is not None and old.cache_key == key else None
+            if lost is not None:
+                plan.notes.append(f"{step}: {lost}; redone")
+            if old is not None and old.cache_key == key and lost is None:
                 record.steps[step] = "unchanged" + (f" ({old.status}: {old.note})"
                                                     if old.status != "done" else "")
                 continue
@@ -76,6 +89,26 @@ class CampaignSteps:
             write_step_states(self.warehouse, cid, steps)
             record.steps[step] = res.status + (f": {res.note}" if res.note else "")
             failpoint(step)
+
+    def _broken_tables(self, cid: str) -> list[str]:
+        """Why the campaign's runs or events table cannot be read (each read whole: small)."""
+        out = []
+        for table in ("runs", "events"):
+            path = self.warehouse / table / f"campaign_id={cid}" / "part-0.parquet"
+            problem = part_problem(path, full=True) if path.exists() else None
+            if problem is not None:
+                out.append(problem)
+        return out
+
+    def _lost_output(self, old: StepState) -> str | None:
+        """Why a done step's output is gone or unreadable (None while it is there)."""
+        if old.status != "done" or not old.output:
+            return None
+        path = Path(old.output) if Path(old.output).is_absolute() else \
+            self.warehouse / old.output
+        if not path.is_file():
+            return f"its output {path} is gone"
+        return part_problem(path, full=True) if path.suffix == ".parquet" else None
 
     def _write_tables(self, plan: CampaignPlan) -> None:
         from brake_campaign.nightly.tables import outcome_of, write_tables
@@ -131,7 +164,11 @@ class CampaignSteps:
         base = self.warehouse / "nightly_steps"
         for part in sorted(base.glob("campaign_id=*")) if base.is_dir() else []:
             cid = part.name.split("=", 1)[1]
-            st = read_step_states(self.warehouse, cid).get("report")
+            try:
+                st = read_step_states(self.warehouse, cid).get("report")
+            except WarehouseError as err:  # rebuilt when that campaign is next planned
+                self.notes.append(f"index page: {err}; that campaign is left out")
+                continue
             if st is not None and st.status == "done" and st.detail_json:
                 reports[cid] = st
         if not reports:

@@ -3,6 +3,12 @@
 This is the path a night with nothing new takes from start to end, so it reads only the
 campaign's config and run sheet, the file sizes and modification times, and three small state
 tables; it imports none of the ingest code.
+
+It also finds what the nightly wrote and can no longer be read, and redoes it from the raw
+files: a state table that cannot be read is treated as absent (the runs it described are
+redone, a memo is rebuilt by hashing), and a run whose signals or derived channels are not a
+whole Parquet file (:func:`brake_campaign.warehouse.part_problem`, 12 bytes read per file) is
+redone. Each is a note of the night.
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from brake_campaign.campaign.layout import CampaignLayout, discover_campaign
+from brake_campaign.errors import WarehouseError
 from brake_campaign.nightly.cache import (
     FileMemo,
     campaign_inputs,
@@ -23,7 +30,7 @@ from brake_campaign.nightly.cache import (
 from brake_campaign.nightly.code import code_version
 from brake_campaign.nightly.state import RunState, read_file_memo, read_run_states
 from brake_campaign.pipeline.config import PipelineConfig, campaign_pipeline
-from brake_campaign.warehouse import check_id
+from brake_campaign.warehouse import check_id, part_problem
 
 
 @dataclass
@@ -49,7 +56,7 @@ class CampaignPlan:
     pending: int = 0
     dirty: bool = False
     fresh: set[str] = field(default_factory=set)
-    full_loaded: bool = False
+    full_loaded: bool = False  # also when the state could not be read: nothing to load
     log_rows: list[dict[str, Any]] = field(default_factory=list)
     attempt_rows: list[dict[str, Any]] = field(default_factory=list)
     ctx: Any = None
@@ -89,11 +96,22 @@ def plan_campaign(folder: Path, warehouse: Path, base: PipelineConfig, *,
     layout = discover_campaign(folder)
     cid = check_id(layout.config.campaign_id, "campaign id")
     pipeline = campaign_pipeline(base, folder)
-    memo = read_file_memo(warehouse, cid, rehash=rehash)
+    notes = list(layout.warnings)
+    try:
+        memo = read_file_memo(warehouse, cid, rehash=rehash)
+    except WarehouseError as err:
+        memo = FileMemo(rehash=rehash)
+        memo.changed = True
+        notes.append(f"{err}; treated as absent: every file is hashed again")
     inputs = campaign_inputs(layout, memo)
     campaign_key = sha256_json(inputs)
     run_steps, process = per_run_steps(pipeline)
-    previous = read_run_states(warehouse, cid, full=False)
+    state_readable = True
+    try:
+        previous = read_run_states(warehouse, cid, full=False)
+    except WarehouseError as err:
+        previous, state_readable = {}, False
+        notes.append(f"{err}; treated as absent: every run is redone")
 
     order = list(layout.runs) + [k for k in layout.problems if k not in layout.runs]
     keys, hashes, states, todo, invalid = {}, {}, {}, [], {}
@@ -119,6 +137,11 @@ def plan_campaign(folder: Path, warehouse: Path, base: PipelineConfig, *,
             prev.status == "quarantined"
             or (prev.status == "ok" and (signals / f"run_id={run_id}" / "part-0.parquet")
                 .is_file()))
+        if unchanged and prev is not None and prev.status == "ok":
+            broken = run_data_problem(warehouse, cid, run_id)
+            if broken is not None:
+                notes.append(f"run {run_id}: {broken}; redone from its raw files")
+                unchanged = False
         if not unchanged:
             todo.append(run_id)
     memo.sha256(layout.campaign_dir, layout.runsheet_path.name)
@@ -128,7 +151,21 @@ def plan_campaign(folder: Path, warehouse: Path, base: PipelineConfig, *,
                         campaign_key=campaign_key, run_steps=run_steps, process=process,
                         order=order, keys=keys, file_hashes=hashes, states=states,
                         previous=previous, todo=todo, invalid=invalid, removed=removed,
-                        notes=list(layout.warnings), pending=len(todo))
+                        notes=notes, pending=len(todo), full_loaded=not state_readable)
+
+
+def run_data_problem(warehouse: Path, campaign_id: str, run_id: str) -> str | None:
+    """Why a done run's signals or derived channels cannot be read (None when both are
+    whole; derived channels only where the run has them)."""
+    for table in ("signals", "derived"):
+        path = warehouse / table / f"campaign_id={campaign_id}" / f"run_id={run_id}" / \
+            "part-0.parquet"
+        if table == "derived" and not path.exists():
+            continue
+        problem = part_problem(path)
+        if problem is not None:
+            return problem
+    return None
 
 
 def tables_key(plan: CampaignPlan) -> str:

@@ -21,18 +21,24 @@ that died: retried every night).
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import asdict, dataclass, fields
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from brake_campaign.core.atomic import atomic_write_text, write_error
 from brake_campaign.errors import WarehouseError, describe
 from brake_campaign.nightly.cache import FileMemo
-from brake_campaign.warehouse import atomic_write_parquet, check_id, parquet_options
+from brake_campaign.warehouse import (
+    atomic_write_parquet,
+    check_id,
+    parquet_options,
+    part_problem,
+    read_part,
+)
 
 STATE_TABLE = "nightly_state"
 FILES_TABLE = "nightly_files"
@@ -98,14 +104,12 @@ def partition(root: Path, table: str, campaign_id: str) -> Path:
 
 
 def _read(path: Path, columns: list[str] | None = None) -> pa.Table | None:
+    """A state table, or None where there is none; one that cannot be read raises
+    :class:`WarehouseError` naming it (the plan then treats it as absent and redoes what it
+    described)."""
     if not path.is_file():
         return None
-    try:
-        return pq.read_table(path, columns=columns)
-    except (pa.ArrowInvalid, OSError) as err:
-        raise WarehouseError(describe(f"cannot read the nightly state: {err}; delete the "
-                                      "file to rebuild it (the runs are then redone)",
-                                      file=path)) from err
+    return read_part(path, columns)
 
 
 def _write(table: pa.Table, path: Path) -> None:
@@ -177,6 +181,32 @@ def append_log(root: Path, campaign_id: str, nightly_id: str, seq: int,
     table = pa.Table.from_pylist(rows, schema=_LOG_SCHEMA)
     path = partition(root, LOG_TABLE, campaign_id) / f"part-{nightly_id}-{seq:04d}.parquet"
     _write(table, path)
+
+
+#: Suffix of a log part that could not be read, set aside so that readers of ``*.parquet``
+#: (the report, DuckDB, pandas) are not stopped by it; its bytes are kept.
+UNREADABLE_SUFFIX = ".unreadable"
+
+
+def set_aside_unreadable_logs(root: Path, campaign_id: str) -> list[str]:
+    """Rename the campaign's ``ingest_log`` and ``nightly_log`` parts that are not whole
+    Parquet files to ``<name>.unreadable``; a sentence for each. The logs are history: they
+    cannot be rebuilt from the raw files, only kept out of the way."""
+    notes = []
+    for table in ("ingest_log", LOG_TABLE):
+        folder = partition(root, table, campaign_id)
+        for path in sorted(folder.glob("*.parquet")) if folder.is_dir() else []:
+            problem = part_problem(path)
+            if problem is None:
+                continue
+            aside = path.with_name(path.name + UNREADABLE_SUFFIX)
+            try:
+                os.replace(path, aside)
+            except OSError as err:
+                raise write_error(aside, err, what="cannot set the unreadable part aside") \
+                    from err
+            notes.append(f"{problem}; set aside as {aside.name}")
+    return notes
 
 
 def log_row(run_id: str, nightly_id: str, status: str, step: str, duration_s: float,

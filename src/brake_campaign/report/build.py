@@ -92,12 +92,6 @@ class ReportInfo:
     generated_utc: str = ""
 
 
-def _campaign_frame(frame: pd.DataFrame, campaign_id: str) -> pd.DataFrame:
-    if "campaign_id" not in frame.columns:
-        return frame.iloc[0:0]
-    return frame[frame["campaign_id"] == campaign_id].reset_index(drop=True)
-
-
 def _read_run(wh: Warehouse, campaign_id: str, run_id: str, events: pd.DataFrame,
               n_points: int) -> tuple[RunFigure | None, list[str]]:
     """The run's figure from its signals and derived channels; what is missing and why."""
@@ -116,7 +110,10 @@ def _read_run(wh: Warehouse, campaign_id: str, run_id: str, events: pd.DataFrame
                              for w in (WHEELS if "{w}" in DERIVED_PATTERNS[key] else (None,))
                              if (c := find_derived(columns, key, w)) is not None})
         reader = wh.signals if table == "signals" else wh.derived
-        frames[table] = reader(run_id, wanted, campaign_id=campaign_id)
+        try:
+            frames[table] = reader(run_id, wanted, campaign_id=campaign_id)
+        except WarehouseError as err:  # a footer that reads and pages that do not
+            missing.append(f"{table} not available: {err}")
     run_events = events[events["run_id"].astype(str) == run_id] if "run_id" in events else None
     figure = run_figure_spec(frames["signals"], frames["derived"], run_events,
                              n_points=n_points)
@@ -137,6 +134,9 @@ def build_campaign_report(
     progress: Callable[[str], None] | None = None,
 ) -> ReportInfo:
     """Write the self-contained HTML report of one campaign.
+
+    A part file of the campaign's events or ingest log that cannot be read is left out and
+    named in the report; so is a run's unreadable signals or derived file.
 
     Parameters
     ----------
@@ -182,8 +182,10 @@ def build_campaign_report(
         raise WarehouseError(describe(
             f"campaign {campaign_id!r} has no runs table{did_you_mean(campaign_id, known)}",
             file=warehouse_root, expected=f"one of {known}", found=repr(campaign_id)))
-    events = _campaign_frame(wh.events, campaign_id)
-    log = _campaign_frame(wh.ingest_log, campaign_id)
+    # the campaign's own parts only; one that cannot be read is named in the report, not
+    # fatal (another campaign's broken part never concerns this report)
+    events, bad_events = wh.read_parts("events", campaign_id)
+    log, bad_log = wh.read_parts("ingest_log", campaign_id)
     say(f"{len(runs)} runs read")
     analysis = analyse(runs, config=config, comparison=comparison, responses=responses,
                        n_resamples=n_resamples)
@@ -197,6 +199,11 @@ def build_campaign_report(
     add_comparison(report, runs, analysis, colors)
     add_nuisance(report, runs, analysis, colors)
     add_qc(report, runs, analysis, colors, ingest_log=log, failures=failures)
+    for title, unreadable in (("Events", bad_events), ("Ingest log", bad_log)):
+        for reason in unreadable:
+            logger.warning("report %s: %s", campaign_id, reason)
+            report.add_unavailable(section="qc", title=f"{title} (a part file)",
+                                   reason=f"{reason}; left out of this report")
     add_diagnostics(report, analysis, colors)
     for _, row in driving_order(runs).iterrows():
         run_id = str(row.get("run_id", ""))
