@@ -142,7 +142,8 @@ def test_two_nightlies_at_once_and_a_stale_lock(campaigns, tmp_path, capsys):
     time.sleep(0.2)  # the file is created and written in one go, but give it a moment
     assert main(["nightly", str(root), "--warehouse", str(wh)]) == 2
     err = capsys.readouterr().err
-    assert f"locked by another nightly: pid {first.pid} on host {socket.gethostname()}" in err
+    assert (f"locked by another brake-campaign command: pid {first.pid} on host "
+            f"{socket.gethostname()}") in err
     assert str(lock) in err
     first.send_signal(signal.SIGKILL)
     first.communicate(timeout=60)

@@ -77,7 +77,7 @@ class NightlyError(BrakeCampaignError):
 
 
 class WarehouseLockedError(WarehouseError):
-    """Another nightly holds the warehouse."""
+    """Another command (a nightly, an ingest or process) holds the warehouse."""
 
 
 class SchedulerError(BrakeCampaignError):

@@ -47,6 +47,7 @@ from brake_campaign.nightly.state import (
     write_run_states,
 )
 from brake_campaign.pipeline.config import PipelineConfig, load_pipeline
+from brake_campaign.pipeline.origin import check_origin
 from brake_campaign.warehouse import WarehouseWriter, check_id
 
 #: A temporary file of an atomic write older than this [s] was left by a killed writer.
@@ -122,6 +123,13 @@ class _Night:
                     f"campaign id {cid!r} is also the id of {self.plans[cid].folder}; "
                     "not processed (rename one campaign_id)", file=folder / "campaign.toml"))
                 continue
+            try:  # a campaign of that id from another folder, written by ingest or process
+                moved = check_origin(self.warehouse, plan.layout)
+            except BrakeCampaignError as err:
+                self._campaign_failed(cid, folder, str(err))
+                continue
+            if moved is not None:
+                plan.notes.append(moved)
             self.plans[cid] = plan
             logger.info("campaign %s: %d run(s), %d to redo (%s)", cid, len(plan.order),
                      len(plan.todo), folder)

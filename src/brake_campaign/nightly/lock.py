@@ -1,12 +1,14 @@
-"""One nightly at a time per warehouse: a lock file created atomically.
+"""One writer at a time per warehouse: a lock file created atomically.
+
+The nightly holds it for the night, ``ingest`` and ``process`` while they write a campaign.
 
 The lock is ``<warehouse>/_nightly/lock``, created with ``O_CREAT | O_EXCL`` (which fails if
 it exists, atomically, also on NFS v3 and later) and holding JSON: the holder's pid, host,
-start time and, on Linux, the kernel's start time of that process (so a recycled pid is not
-taken for the holder). A second nightly finds the file and stops with a message naming the
-holder. A lock whose holder is dead is stale and is taken over; that can only be decided on the
-holder's host. A lock file that cannot be read (its writer was killed between creating and
-filling it) is stale once it is older than :data:`UNREADABLE_STALE_S`.
+start time, the command and, on Linux, the kernel's start time of that process (so a recycled
+pid is not taken for the holder). A second command finds the file and stops with a message
+naming the holder. A lock whose holder is dead is stale and is taken over; that can only be
+decided on the holder's host. A lock file that cannot be read (its writer was killed between
+creating and filling it) is stale once it is older than :data:`UNREADABLE_STALE_S`.
 """
 
 from __future__ import annotations
@@ -159,8 +161,8 @@ class WarehouseLock:
         who = holder.describe() if holder else "a process whose lock file is being written"
         hint = ("" if holder is None or holder.host == socket.gethostname()
                 else "; it runs on another host: if it is gone, delete the lock file")
-        raise WarehouseLockedError(describe(f"the warehouse is locked by another nightly: {who}"
-                                            + hint, file=self.path))
+        raise WarehouseLockedError(describe("the warehouse is locked by another brake-campaign "
+                                            f"command: {who}{hint}", file=self.path))
 
     def release(self) -> None:
         if self._held:

@@ -19,6 +19,7 @@ from brake_campaign.nightly.state import RunState
 from brake_campaign.nightly.worker import RunReport
 from brake_campaign.pipeline.campaign import RunOutcome, assemble_runs, runsheet_fields
 from brake_campaign.pipeline.context import CampaignContext
+from brake_campaign.pipeline.origin import write_origin
 from brake_campaign.warehouse import WarehouseWriter, check_id
 
 
@@ -54,4 +55,5 @@ def write_tables(writer: WarehouseWriter, ctx: CampaignContext, outcomes: list[R
         remove_file(table_path(writer.root, "events", cid))
     else:
         writer.write_table("events", cid, events)
+    write_origin(writer.root, ctx.layout)
     return path

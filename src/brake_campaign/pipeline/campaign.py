@@ -4,7 +4,10 @@ Each run is done by :func:`do_run`, a function of the campaign folder, the run i
 warehouse root alone, so a process pool or a Dask worker can run it; it writes that run's
 signal tables and returns the run's row, events and log rows. :func:`run_campaign` gathers
 the rows and writes the campaign's runs, events and log tables. A failing run is recorded with
-its reason and the others go on; raw files are only ever read.
+its reason and the others go on; raw files are only ever read. :func:`run_campaign` holds the
+warehouse lock (:class:`~brake_campaign.nightly.lock.WarehouseLock`, the nightly's) while it
+writes, and refuses a campaign whose id the warehouse holds for another campaign folder
+(:mod:`brake_campaign.pipeline.origin`).
 
 A thread beside the run loop takes the work that releases the GIL: it hashes a run's files
 while the run is parsed, and stores a run's signals (Parquet encoding, zstd, fsync) while the
@@ -31,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
+from brake_campaign.campaign.layout import CampaignLayout
 from brake_campaign.campaign.weather import run_weather
 from brake_campaign.errors import (
     BrakeCampaignError,
@@ -38,8 +42,10 @@ from brake_campaign.errors import (
     WarehouseWriteError,
     WeatherCoverageWarning,
 )
+from brake_campaign.nightly.lock import WarehouseLock
 from brake_campaign.pipeline.context import CampaignContext, load_context
 from brake_campaign.pipeline.ingest_run import ingest_run, input_hashes
+from brake_campaign.pipeline.origin import check_origin, write_origin
 from brake_campaign.warehouse import WarehouseWriter
 
 logger = logging.getLogger(__name__)
@@ -200,9 +206,29 @@ def runsheet_fields(ctx: CampaignContext) -> pd.DataFrame:
 def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLike[str], *,
                  process: bool = True, progress: ProgressCallback | None = None
                  ) -> CampaignResult:
-    """Ingest and process every run of one campaign; write its runs, events and log tables."""
+    """Ingest and process every run of one campaign; write its runs, events and log tables.
+
+    Raises
+    ------
+    WarehouseLockedError
+        Another command (a nightly, another ``process``) writes into the warehouse.
+    WarehouseError
+        The warehouse holds the campaign id for another campaign folder (the message names
+        both), or refuses a write.
+    """
     ctx = load_context(campaign_dir)
     writer = WarehouseWriter(warehouse_root)
+    command = f"{'process' if process else 'ingest'} {ctx.campaign_dir.resolve()}"
+    with WarehouseLock(writer.root, command=command):
+        moved = check_origin(writer.root, ctx.layout)
+        if moved is not None:
+            ctx.notes.append(moved)
+        return _run_locked(ctx, writer, process=process, progress=progress)
+
+
+def _run_locked(ctx: CampaignContext, writer: WarehouseWriter, *, process: bool,
+                progress: ProgressCallback | None) -> CampaignResult:
+    """:func:`run_campaign` once the lock is held and the campaign id checked."""
     sheet = runsheet_fields(ctx)
     run_ids = list(ctx.layout.runs)
     for key in ctx.layout.problems:  # rows whose id was unusable still get reported
@@ -254,7 +280,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
         if pending is not None:
             settle(pending)
     runs = assemble_runs(sheet, outcomes)
-    write_campaign_tables(writer, ctx.campaign_id, runs, outcomes)
+    write_campaign_tables(writer, ctx.campaign_id, runs, outcomes, ctx.layout)
     logger.info("campaign %s: runs, events and log tables written", ctx.campaign_id)
     return CampaignResult(ctx.campaign_id, runs, outcomes, ctx.notes, ctx.config)
 
@@ -272,10 +298,14 @@ def assemble_runs(sheet: pd.DataFrame, outcomes: list[RunOutcome]) -> pd.DataFra
 
 
 def write_campaign_tables(writer: WarehouseWriter, campaign_id: str, runs: pd.DataFrame,
-                          outcomes: list[RunOutcome]) -> None:
-    """Write the campaign's runs and events tables and append its log rows."""
+                          outcomes: list[RunOutcome], layout: CampaignLayout | None = None
+                          ) -> None:
+    """Write the campaign's runs and events tables and append its log rows; record the
+    campaign folder they came from (``layout``) in the origin file."""
     events = pd.DataFrame([e for o in outcomes for e in o.events])
     writer.write_table("runs", campaign_id, runs)
     if not events.empty:
         writer.write_table("events", campaign_id, events)
     writer.append_log(campaign_id, [row for o in outcomes for row in o.log])
+    if layout is not None:
+        write_origin(writer.root, layout)
