@@ -19,7 +19,8 @@ The runs run on a local process pool (--jobs) or on a Dask cluster (--scheduler)
 bar on a terminal, plain lines otherwise; a JSON summary in DIR/_nightly/. Exit status: 0
 every run processed, 1 some runs (or a campaign, or a step) failed and the others are done,
 2 nothing could run (the warehouse is locked or unwritable, the pipeline file is invalid,
-no campaign below ROOT)."""
+no campaign below ROOT, the Dask scheduler cannot be reached) or the Dask scheduler went away
+during the night (the runs done before are kept, the summary lists those not done)."""
 
 
 def _positive(text: str) -> int:
@@ -116,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
         where = f" [{r.file}]" if r.file else ""
         if r.action == "done":
             print(f"FAILED {r.campaign_id}/{r.run_id} ({r.status}, {r.step}){where}: {r.error}")
+        elif r.action == "not_done":
+            print(f"NOT DONE {r.campaign_id}/{r.run_id}: {r.error}")
         else:
             print(f"QUARANTINED {r.campaign_id}/{r.run_id} (inputs unchanged since {r.since}; "
                   f"not retried){where}: {r.error}")
@@ -126,4 +129,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"nightly {result.nightly_id}: {done} run(s) done, "
           f"{len(result.failed_runs)} not ok, {counts['campaigns']} campaign(s), "
           f"{result.duration_s:.1f} s; summary {result.summary_path}")
+    if result.error:
+        print(f"brake-campaign nightly: error: {result.error}", file=sys.stderr)
     return result.exit_status

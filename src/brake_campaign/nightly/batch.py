@@ -30,7 +30,7 @@ from typing import Any
 
 from brake_campaign.campaign.layout import discover_campaigns
 from brake_campaign.core.atomic import write_error
-from brake_campaign.errors import BrakeCampaignError, NightlyError, describe
+from brake_campaign.errors import BrakeCampaignError, NightlyError, SchedulerError, describe
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.finish import CampaignSteps
 from brake_campaign.nightly.lock import WarehouseLock
@@ -237,11 +237,13 @@ class _Night:
         logger.info("%d run(s) to do on %s", len(tasks), executor.description)
         if self.on_start is not None:
             self.on_start(len(tasks), executor.description)
+        back: set[tuple[str, str]] = set()
         try:
             results = executor.map_unordered(run_task, tasks)
             for plan in idle:
                 self._finish(plan)
             for task, result in results:
+                back.add((task.campaign_id, task.run_id))
                 if not isinstance(result, RunReport):
                     result = error_report(task, f"{type(result).__name__}: {result}", 0.0)
                 plan = self.plans[task.campaign_id]
@@ -254,13 +256,41 @@ class _Night:
                     self._last_checkpoint = time.monotonic()
                 if plan.pending == 0:
                     self._finish(plan)
-        except BaseException:  # interrupted, or the cluster went away: keep what is done
+        except SchedulerError as err:  # the cluster went away: keep what is done, name the rest
+            self._lost(tasks, back, err)
+        except BaseException:  # interrupted: keep what is done
             for p in self.plans.values():
                 if p.dirty:
                     self._checkpoint(p)
             raise
         finally:
             executor.close()
+
+    def _lost(self, tasks: list[Any], back: set[tuple[str, str]], err: SchedulerError) -> None:
+        """The scheduler went away: checkpoint the runs that came back; the others are not
+        done (no state is stored for them, so the next night does them), and neither are
+        their campaigns' tables, statistics and report. The night's error says why."""
+        for p in self.plans.values():
+            if p.dirty:
+                self._checkpoint(p)
+        self.result.error = str(err)
+        logger.error("nightly %s: %s", self.nightly_id, err)
+        left: dict[str, int] = {}
+        for task in tasks:
+            if (task.campaign_id, task.run_id) in back:
+                continue
+            left[task.campaign_id] = left.get(task.campaign_id, 0) + 1
+            record = RunRecord(task.campaign_id, task.run_id, "error", "not_done", "worker",
+                               f"not done: {err}")
+            self.result.runs.append(record)
+            if self.on_run is not None:
+                self.on_run(record)
+        for cid, n in left.items():
+            rec = self.records[cid]
+            rec.status = "failed"
+            rec.error = (f"{n} of {rec.redone} run(s) to redo not done (the Dask scheduler went "
+                         "away); tables, statistics and report not updated: the next night "
+                         "does them")
 
     def _record(self, plan: CampaignPlan, report: Any) -> None:
         from brake_campaign.nightly.tables import state_of

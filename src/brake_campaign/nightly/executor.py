@@ -12,7 +12,10 @@ as soon as it is done, in whatever order the runs finish:
 * :class:`DaskExecutor` (``--scheduler ADDRESS``): ``distributed.Client(ADDRESS)``; the
   workers, on any machine, must see the campaign folders and the warehouse under the same
   paths as the nightly (a shared folder) and run the same brake_campaign (checked per run).
-  Dask retries a task whose worker died and gives up with ``KilledWorker``.
+  Dask retries a task whose worker died and gives up with ``KilledWorker``. A scheduler that
+  goes away during the night (its machine stops, the network fails) cancels every run not yet
+  back: the results stop with :class:`~brake_campaign.errors.SchedulerError`, and the nightly
+  keeps what came back before.
 """
 
 from __future__ import annotations
@@ -187,6 +190,7 @@ class DaskExecutor:
         except (OSError, TimeoutError) as err:
             raise SchedulerError(describe(f"cannot reach the Dask scheduler: {err}",
                                           found=address)) from err
+        self.address = address
         self.workers = len(self.client.scheduler_info().get("workers", {}))
         self.description = f"Dask scheduler {address}, {self.workers} worker(s)"
 
@@ -205,16 +209,25 @@ class DaskExecutor:
         try:
             for future in as_completed(futures):
                 task = by_key[future.key]
-                if future.status == "error":
-                    yield task, future.exception()
-                else:
-                    yield task, future.result()
+                try:
+                    result = future.result()
+                except Exception as err:  # the task's own exception, handed on
+                    if future.status == "cancelled" and self.client.status != "running":
+                        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+                        raise SchedulerError(f"lost the Dask scheduler {self.address} during "
+                                             f"the night ({reason})") from err
+                    result = err
+                yield task, result
                 future.release()
         finally:
-            self.client.cancel([f for f in futures if not f.done()])
+            if self.client.status == "running":
+                self.client.cancel([f for f in futures if not f.done()])
 
     def close(self) -> None:
-        self.client.close()
+        try:
+            self.client.close(timeout=5)
+        except (OSError, TimeoutError):  # the scheduler is gone already: nothing to close
+            pass
 
 
 def make_executor(jobs: int | None, scheduler: str | None) -> Executor:

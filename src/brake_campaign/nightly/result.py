@@ -8,12 +8,13 @@ from typing import Any
 
 @dataclass
 class RunRecord:
-    """What became of one run tonight: ``done`` (redone) or ``unchanged`` (not redone)."""
+    """What became of one run tonight: ``done`` (redone), ``unchanged`` (not redone) or
+    ``not_done`` (to redo, but the night could not: its scheduler went away)."""
 
     campaign_id: str
     run_id: str
     status: str  # ok, quarantined, error
-    action: str  # done, unchanged
+    action: str  # done, unchanged, not_done
     step: str = ""
     error: str = ""
     file: str = ""
@@ -49,6 +50,7 @@ class NightlyResult:
     runs: list[RunRecord] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     summary_path: str = ""
+    error: str = ""  # why the night stopped before its runs were done (its scheduler went away)
 
     @property
     def failed_runs(self) -> list[RunRecord]:
@@ -61,7 +63,10 @@ class NightlyResult:
 
     @property
     def exit_status(self) -> int:
-        """0: every run and step done; 1: some runs, steps or campaigns failed."""
+        """0: every run and step done; 1: some runs, steps or campaigns failed (the others are
+        done); 2: the night stopped before its runs were done (``error``)."""
+        if self.error:
+            return 2
         bad = self.failed_runs or self.failed_steps or any(
             c.status != "ok" for c in self.campaigns)
         return 1 if bad else 0
