@@ -124,12 +124,12 @@ class _Night:
                     "not processed (rename one campaign_id)", file=folder / "campaign.toml"))
                 continue
             try:  # a campaign of that id from another folder, written by ingest or process
-                moved = check_origin(self.warehouse, plan.layout)
+                check_origin(self.warehouse, plan.layout)
             except BrakeCampaignError as err:
                 self._campaign_failed(cid, folder, str(err))
                 continue
-            if moved is not None:
-                plan.notes.append(moved)
+            # the same campaign moved is no news to the nightly, whose keys do not depend on
+            # where the share is mounted: no note (the origin follows with the next tables)
             self.plans[cid] = plan
             logger.info("campaign %s: %d run(s), %d to redo (%s)", cid, len(plan.order),
                      len(plan.todo), folder)

@@ -3,8 +3,9 @@
 Each step is keyed on what it reads (:func:`brake_campaign.nightly.plan.tables_key`,
 :func:`brake_campaign.nightly.plan.step_key`) and recorded in ``nightly_steps`` once done, so a step
 is redone exactly when its key changed, or when a killed nightly left it undone. A step whose
-output can no longer be read (a truncated runs, events or comparisons table; a report that is
-gone) is redone too, and so is every step of a campaign whose ``nightly_steps`` cannot be read.
+output is not whole (a truncated runs, events or comparisons table, by
+:func:`brake_campaign.warehouse.part_problem`; a report that is gone) is redone too, and so is
+every step of a campaign whose ``nightly_steps`` cannot be read.
 """
 
 from __future__ import annotations
@@ -91,11 +92,13 @@ class CampaignSteps:
             failpoint(step)
 
     def _broken_tables(self, cid: str) -> list[str]:
-        """Why the campaign's runs or events table cannot be read (each read whole: small)."""
+        """Why the campaign's runs or events table is not a whole Parquet file (12 bytes read
+        of each, as of the runs' signals: truncation is what a crash or a copy cut short
+        leaves; damage inside a file is named by whatever reads it)."""
         out = []
         for table in ("runs", "events"):
             path = self.warehouse / table / f"campaign_id={cid}" / "part-0.parquet"
-            problem = part_problem(path, full=True) if path.exists() else None
+            problem = part_problem(path) if path.exists() else None
             if problem is not None:
                 out.append(problem)
         return out
@@ -108,7 +111,7 @@ class CampaignSteps:
             self.warehouse / old.output
         if not path.is_file():
             return f"its output {path} is gone"
-        return part_problem(path, full=True) if path.suffix == ".parquet" else None
+        return part_problem(path) if path.suffix == ".parquet" else None
 
     def _write_tables(self, plan: CampaignPlan) -> None:
         from brake_campaign.nightly.tables import outcome_of, write_tables

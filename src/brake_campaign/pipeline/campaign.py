@@ -298,8 +298,7 @@ def assemble_runs(sheet: pd.DataFrame, outcomes: list[RunOutcome]) -> pd.DataFra
 
 
 def write_campaign_tables(writer: WarehouseWriter, campaign_id: str, runs: pd.DataFrame,
-                          outcomes: list[RunOutcome], layout: CampaignLayout | None = None
-                          ) -> None:
+                          outcomes: list[RunOutcome], layout: CampaignLayout) -> None:
     """Write the campaign's runs and events tables and append its log rows; record the
     campaign folder they came from (``layout``) in the origin file."""
     events = pd.DataFrame([e for o in outcomes for e in o.events])
@@ -307,5 +306,4 @@ def write_campaign_tables(writer: WarehouseWriter, campaign_id: str, runs: pd.Da
     if not events.empty:
         writer.write_table("events", campaign_id, events)
     writer.append_log(campaign_id, [row for o in outcomes for row in o.log])
-    if layout is not None:
-        write_origin(writer.root, layout)
+    write_origin(writer.root, layout)
