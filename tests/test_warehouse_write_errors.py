@@ -117,19 +117,21 @@ def test_a_refused_write_exits_2_naming_the_file_and_the_next_run_recovers(
     assert_same_warehouse(wh, clean)
 
 
-@pytest.mark.parametrize("folder, status", [
-    ("runs", 1),           # the campaign's tables: that campaign fails, the night goes on
-    ("nightly_state", 1),  # its state: likewise
-    ("_nightly", 2),       # its control files (index state, summary): the night stops
+@pytest.mark.parametrize("folder, status, checkpoint_s", [
+    ("runs", 1, "60"),           # the campaign's tables: that campaign fails, the night goes on
+    ("nightly_state", 1, "60"),  # its state, written once its runs are in: likewise
+    ("nightly_state", 1, "0"),   # its state, checkpointed after every run: likewise
+    ("_nightly", 2, "60"),       # the night's control files (index state, summary): it stops
 ])
 def test_a_nightly_whose_writes_are_refused_names_the_file_and_the_next_one_completes(
-        tmp_path, refuse_writes, capsys, folder, status):
+        tmp_path, refuse_writes, capsys, folder, status, checkpoint_s):
     root = example_root(tmp_path / "root", n_runs=2, seed=4)
     clean, wh = tmp_path / "clean", tmp_path / "wh"
     assert main(["nightly", str(root), "--warehouse", str(clean), "--jobs", "1", "-q"]) == 0
     refuse_writes(wh / folder, errno.ENOSPC)
     capsys.readouterr()
-    assert main(["nightly", str(root), "--warehouse", str(wh), "--jobs", "1", "-q"]) == status
+    assert main(["nightly", str(root), "--warehouse", str(wh), "--jobs", "1", "-q",
+                 "--checkpoint-seconds", checkpoint_s]) == status
     out, err = capsys.readouterr()
     where = re.escape(str(wh / folder)) + (r"/\S+\.json" if folder == "_nightly" else
                                            r"/campaign_id=example_campaign/part-0\.parquet")

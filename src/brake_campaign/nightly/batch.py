@@ -250,18 +250,14 @@ class _Night:
                 self._record(plan, result)
                 failpoint("run-result")
                 if time.monotonic() - self._last_checkpoint >= self.checkpoint_s:
-                    for p in self.plans.values():
-                        if p.dirty:
-                            self._checkpoint(p)
+                    self._checkpoint_all()
                     self._last_checkpoint = time.monotonic()
                 if plan.pending == 0:
                     self._finish(plan)
         except SchedulerError as err:  # the cluster went away: keep what is done, name the rest
             self._lost(tasks, back, err)
         except BaseException:  # interrupted: keep what is done
-            for p in self.plans.values():
-                if p.dirty:
-                    self._checkpoint(p)
+            self._checkpoint_all()
             raise
         finally:
             executor.close()
@@ -270,9 +266,7 @@ class _Night:
         """The scheduler went away: checkpoint the runs that came back; the others are not
         done (no state is stored for them, so the next night does them), and neither are
         their campaigns' tables, statistics and report. The night's error says why."""
-        for p in self.plans.values():
-            if p.dirty:
-                self._checkpoint(p)
+        self._checkpoint_all()
         self.result.error = str(err)
         logger.error("nightly %s: %s", self.nightly_id, err)
         left: dict[str, int] = {}
@@ -334,6 +328,19 @@ class _Night:
             self.on_run(record)
 
     # writing ------------------------------------------------------------------------------
+    def _checkpoint_all(self) -> None:
+        """Checkpoint every campaign with news; one whose state cannot be written fails (the
+        others go on, as when its tables cannot be written)."""
+        for plan in self.plans.values():
+            if not plan.dirty:
+                continue
+            try:
+                self._checkpoint(plan)
+            except BrakeCampaignError as err:
+                record = self.records[plan.campaign_id]
+                record.status, record.error = "failed", str(err)
+                logger.error("campaign %s failed: %s", plan.campaign_id, err)
+
     def _checkpoint(self, plan: CampaignPlan) -> None:
         cid = plan.campaign_id
         plan.load_full_states(self.warehouse)
