@@ -12,10 +12,15 @@ from nightly_helpers import assert_same_warehouse, example_root
 distributed = pytest.importorskip("distributed")
 
 
+#: Loopback only, the dashboard on a free port: ``dashboard_address=None`` still serves it on
+#: 8787, and when another process holds that port the warning fails the test.
+LOOPBACK = {"host": "127.0.0.1", "dashboard_address": "127.0.0.1:0"}
+
+
 @pytest.fixture(scope="module")
 def cluster():
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                  dashboard_address=None, silence_logs=40) as c:
+                                  silence_logs=40, **LOOPBACK) as c:
         yield c
 
 
@@ -54,8 +59,7 @@ def test_a_scheduler_lost_during_the_night_keeps_what_is_done_and_exits_2(tmp_pa
     # the cluster's own close waits for the gone scheduler no longer than this
     monkeypatch.setitem(dask.config.config["distributed"]["comm"]["timeouts"], "connect", "3s")
     lost = distributed.LocalCluster(n_workers=1, processes=True, threads_per_worker=1,
-                                    host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                                    silence_logs=50)
+                                    silence_logs=50, **LOOPBACK)
     address = lost.scheduler_address
     shown = cli_nightly._Progress.run
 
