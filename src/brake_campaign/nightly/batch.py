@@ -29,7 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from brake_campaign.campaign.layout import discover_campaigns
-from brake_campaign.errors import BrakeCampaignError, NightlyError, describe
+from brake_campaign.core.atomic import write_error
+from brake_campaign.errors import BrakeCampaignError, NightlyError, SchedulerError, describe
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.finish import CampaignSteps
 from brake_campaign.nightly.lock import WarehouseLock
@@ -40,11 +41,13 @@ from brake_campaign.nightly.state import (
     append_log,
     control_dir,
     log_row,
+    set_aside_unreadable_logs,
     write_file_memo,
     write_json,
     write_run_states,
 )
 from brake_campaign.pipeline.config import PipelineConfig, load_pipeline
+from brake_campaign.pipeline.origin import check_origin
 from brake_campaign.warehouse import WarehouseWriter, check_id
 
 #: A temporary file of an atomic write older than this [s] was left by a killed writer.
@@ -77,7 +80,7 @@ def clean_temp_files(warehouse: Path, *, older_than_s: float = TEMP_STALE_S) -> 
                     if path.stat().st_mtime < cutoff:
                         path.unlink()
                         removed += 1
-                except FileNotFoundError:
+                except OSError:  # gone already, or in a folder that refuses: left as it is
                     continue
     return removed
 
@@ -120,6 +123,13 @@ class _Night:
                     f"campaign id {cid!r} is also the id of {self.plans[cid].folder}; "
                     "not processed (rename one campaign_id)", file=folder / "campaign.toml"))
                 continue
+            try:  # a campaign of that id from another folder, written by ingest or process
+                check_origin(self.warehouse, plan.layout)
+            except BrakeCampaignError as err:
+                self._campaign_failed(cid, folder, str(err))
+                continue
+            # the same campaign moved is no news to the nightly, whose keys do not depend on
+            # where the share is mounted: no note (the origin follows with the next tables)
             self.plans[cid] = plan
             logger.info("campaign %s: %d run(s), %d to redo (%s)", cid, len(plan.order),
                      len(plan.todo), folder)
@@ -227,30 +237,54 @@ class _Night:
         logger.info("%d run(s) to do on %s", len(tasks), executor.description)
         if self.on_start is not None:
             self.on_start(len(tasks), executor.description)
+        back: set[tuple[str, str]] = set()
         try:
             results = executor.map_unordered(run_task, tasks)
             for plan in idle:
                 self._finish(plan)
             for task, result in results:
+                back.add((task.campaign_id, task.run_id))
                 if not isinstance(result, RunReport):
                     result = error_report(task, f"{type(result).__name__}: {result}", 0.0)
                 plan = self.plans[task.campaign_id]
                 self._record(plan, result)
                 failpoint("run-result")
                 if time.monotonic() - self._last_checkpoint >= self.checkpoint_s:
-                    for p in self.plans.values():
-                        if p.dirty:
-                            self._checkpoint(p)
+                    self._checkpoint_all()
                     self._last_checkpoint = time.monotonic()
                 if plan.pending == 0:
                     self._finish(plan)
-        except BaseException:  # interrupted, or the cluster went away: keep what is done
-            for p in self.plans.values():
-                if p.dirty:
-                    self._checkpoint(p)
+        except SchedulerError as err:  # the cluster went away: keep what is done, name the rest
+            self._lost(tasks, back, err)
+        except BaseException:  # interrupted: keep what is done
+            self._checkpoint_all()
             raise
         finally:
             executor.close()
+
+    def _lost(self, tasks: list[Any], back: set[tuple[str, str]], err: SchedulerError) -> None:
+        """The scheduler went away: checkpoint the runs that came back; the others are not
+        done (no state is stored for them, so the next night does them), and neither are
+        their campaigns' tables, statistics and report. The night's error says why."""
+        self._checkpoint_all()
+        self.result.error = str(err)
+        logger.error("nightly %s: %s", self.nightly_id, err)
+        left: dict[str, int] = {}
+        for task in tasks:
+            if (task.campaign_id, task.run_id) in back:
+                continue
+            left[task.campaign_id] = left.get(task.campaign_id, 0) + 1
+            record = RunRecord(task.campaign_id, task.run_id, "error", "not_done", "worker",
+                               f"not done: {err}")
+            self.result.runs.append(record)
+            if self.on_run is not None:
+                self.on_run(record)
+        for cid, n in left.items():
+            rec = self.records[cid]
+            rec.status = "failed"
+            rec.error = (f"{n} of {rec.redone} run(s) to redo not done (the Dask scheduler went "
+                         "away); tables, statistics and report not updated: the next night "
+                         "does them")
 
     def _record(self, plan: CampaignPlan, report: Any) -> None:
         from brake_campaign.nightly.tables import state_of
@@ -294,6 +328,19 @@ class _Night:
             self.on_run(record)
 
     # writing ------------------------------------------------------------------------------
+    def _checkpoint_all(self) -> None:
+        """Checkpoint every campaign with news; one whose state cannot be written fails (the
+        others go on, as when its tables cannot be written)."""
+        for plan in self.plans.values():
+            if not plan.dirty:
+                continue
+            try:
+                self._checkpoint(plan)
+            except BrakeCampaignError as err:
+                record = self.records[plan.campaign_id]
+                record.status, record.error = "failed", str(err)
+                logger.error("campaign %s failed: %s", plan.campaign_id, err)
+
     def _checkpoint(self, plan: CampaignPlan) -> None:
         cid = plan.campaign_id
         plan.load_full_states(self.warehouse)
@@ -314,6 +361,7 @@ class _Night:
         cid = plan.campaign_id
         record = self.records[cid]
         try:
+            plan.notes += set_aside_unreadable_logs(self.warehouse, cid)
             for run_id in plan.removed:
                 if check_id_ok(run_id):
                     self.writer.remove_run_data(cid, run_id)
@@ -419,8 +467,11 @@ def run_nightly(root: str | PathLike[str], warehouse: str | PathLike[str], *,
 def night_log(path: Path) -> Iterator[None]:
     """The night's own log file: every INFO line of brake_campaign while the night runs,
     whatever the command line asked for (``<warehouse>/_nightly/logs/<nightly_id>.log``)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handler = logging.FileHandler(path, encoding="utf-8")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handler = logging.FileHandler(path, encoding="utf-8")
+    except OSError as err:
+        raise write_error(path, err, what="cannot write the night's log") from err
     handler.setLevel(logging.INFO)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     package = logging.getLogger("brake_campaign")

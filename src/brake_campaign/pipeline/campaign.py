@@ -8,6 +8,10 @@ its reason and the others go on; raw files are only ever read. That holds for an
 file that cannot be read fails its run naming the file, and an exception that is a defect of
 brake_campaign (not one of :mod:`brake_campaign.errors`) fails its run too, recorded as such
 (:attr:`RunOutcome.defect`), and never stops the campaign or its tables.
+:func:`run_campaign` holds the warehouse lock
+(:class:`~brake_campaign.nightly.lock.WarehouseLock`, the nightly's) while it writes, and
+refuses a campaign whose id the warehouse holds for another campaign folder
+(:mod:`brake_campaign.pipeline.origin`).
 
 A thread beside the run loop takes the work that releases the GIL: it hashes a run's files
 while the run is parsed, and stores a run's signals (Parquet encoding, zstd, fsync) while the
@@ -34,15 +38,19 @@ import numpy as np
 import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
+from brake_campaign.campaign.layout import CampaignLayout
 from brake_campaign.campaign.weather import run_weather
 from brake_campaign.errors import (
     BrakeCampaignError,
     RunFailure,
+    WarehouseWriteError,
     WeatherCoverageWarning,
     defect_message,
 )
+from brake_campaign.nightly.lock import WarehouseLock
 from brake_campaign.pipeline.context import CampaignContext, load_context
 from brake_campaign.pipeline.ingest_run import ingest_run, input_hashes
+from brake_campaign.pipeline.origin import check_origin, write_origin
 from brake_campaign.warehouse import WarehouseWriter
 
 logger = logging.getLogger(__name__)
@@ -171,6 +179,8 @@ def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter,
         t_process = time.perf_counter()
         try:
             process_signals(ctx, run_id, sig, writer, outcome, options=process_options)
+        except WarehouseWriteError:
+            raise  # the warehouse refuses writes: the command stops (see run_campaign)
         except Exception as err:  # process_signals records the data's errors; this is ours
             message = defect_message(err, doing="processing the run")
             outcome.status, outcome.defect = "failed", message
@@ -197,9 +207,12 @@ def finish_run(run: RunInFlight, writer: WarehouseWriter) -> RunOutcome:
     try:
         done = run.stored.result()
     except BaseException:
-        if run.stored.done() and run.stored.exception() is not None:
+        failure = run.stored.exception() if run.stored.done() else None
+        if failure is not None and not isinstance(failure, WarehouseWriteError):
             # the store failed: raised as a write in the loop would be, and none of the run's
-            # data is kept (an interrupted wait leaves the store to finish and keeps it)
+            # data is kept (an interrupted wait leaves the store to finish and keeps it; a
+            # warehouse that refuses writes stops the command, and what the tables written
+            # before describe stays)
             writer.remove_run_data(run.campaign_id, outcome.run_id)
         raise
     outcome.log.insert(0, _log_row(outcome.run_id, "ingest", "ok", done - run.started))
@@ -264,8 +277,11 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
     ------
     CampaignLayoutError, ConfigError, InputFileError
         The folder, its ``campaign.toml`` or its ``runsheet.csv`` cannot be used at all.
+    WarehouseLockedError
+        Another command (a nightly, another ``process``) writes into the warehouse.
     WarehouseError
-        The warehouse cannot be written.
+        The warehouse holds the campaign id for another campaign folder (the message names
+        both), or refuses a write.
 
     Examples
     --------
@@ -275,6 +291,17 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
     """
     ctx = load_context(campaign_dir)
     writer = WarehouseWriter(warehouse_root)
+    command = f"{'process' if process else 'ingest'} {ctx.campaign_dir.resolve()}"
+    with WarehouseLock(writer.root, command=command):
+        moved = check_origin(writer.root, ctx.layout)
+        if moved is not None:
+            ctx.notes.append(moved)
+        return _run_locked(ctx, writer, process=process, progress=progress)
+
+
+def _run_locked(ctx: CampaignContext, writer: WarehouseWriter, *, process: bool,
+                progress: ProgressCallback | None) -> CampaignResult:
+    """:func:`run_campaign` once the lock is held and the campaign id checked."""
     sheet = runsheet_fields(ctx)
     run_ids = list(ctx.layout.runs)
     for key in ctx.layout.problems:  # rows whose id was unusable still get reported
@@ -296,6 +323,8 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
     def settle(run: RunInFlight) -> None:
         try:
             done(finish_run(run, writer))
+        except WarehouseWriteError:
+            raise  # the warehouse refuses writes: nothing more can be stored, stop here
         except Exception as err:  # a store that failed: the run fails, the rest go on
             done(_defect(run.outcome.run_id, err))
 
@@ -312,6 +341,8 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
             else:
                 try:
                     run = start_run(ctx, run_id, writer, helper, process=process)
+                except WarehouseWriteError:
+                    raise  # as in settle: the tables written before stay as they were
                 except Exception as err:  # a defect of ours must not stop the others
                     outcome = _defect(run_id, err)
             if pending is not None:
@@ -322,7 +353,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
         if pending is not None:
             settle(pending)
     runs = assemble_runs(sheet, outcomes)
-    write_campaign_tables(writer, ctx.campaign_id, runs, outcomes)
+    write_campaign_tables(writer, ctx.campaign_id, runs, outcomes, ctx.layout)
     logger.info("campaign %s: runs, events and log tables written", ctx.campaign_id)
     return CampaignResult(ctx.campaign_id, runs, outcomes, ctx.notes, ctx.config)
 
@@ -340,10 +371,12 @@ def assemble_runs(sheet: pd.DataFrame, outcomes: list[RunOutcome]) -> pd.DataFra
 
 
 def write_campaign_tables(writer: WarehouseWriter, campaign_id: str, runs: pd.DataFrame,
-                          outcomes: list[RunOutcome]) -> None:
-    """Write the campaign's runs and events tables and append its log rows."""
+                          outcomes: list[RunOutcome], layout: CampaignLayout) -> None:
+    """Write the campaign's runs and events tables and append its log rows; record the
+    campaign folder they came from (``layout``) in the origin file."""
     events = pd.DataFrame([e for o in outcomes for e in o.events])
     writer.write_table("runs", campaign_id, runs)
     if not events.empty:
         writer.write_table("events", campaign_id, events)
     writer.append_log(campaign_id, [row for o in outcomes for row in o.log])
+    write_origin(writer.root, layout)
