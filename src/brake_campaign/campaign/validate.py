@@ -33,6 +33,7 @@ from brake_campaign.campaign.layout import (
     scan_runs,
 )
 from brake_campaign.campaign.runsheet import RunSheet, read_runsheet
+from brake_campaign.campaign.vehicle import VEHICLE_FILE, load_vehicle_config
 from brake_campaign.campaign.weather import read_weather, uncovered
 from brake_campaign.core.channel_map import ChannelMap, load_channel_map
 from brake_campaign.core.recording import Recording
@@ -186,6 +187,12 @@ def _campaign_files(campaign_dir: Path, config: CampaignConfig | None, out: _Fin
             read_frf_csv(frf)
         except BrakeCampaignError as err:
             out.error(err, file=TRANSFER_FILE)
+    vehicle = campaign_dir / VEHICLE_FILE
+    if vehicle.is_file():
+        try:
+            load_vehicle_config(vehicle)
+        except BrakeCampaignError as err:
+            out.error(err, file=VEHICLE_FILE)
     return cmap, dbc_path
 
 

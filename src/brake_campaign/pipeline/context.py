@@ -12,6 +12,12 @@ import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
 from brake_campaign.campaign.layout import CampaignLayout, discover_campaign
+from brake_campaign.campaign.vehicle import (
+    VEHICLE_FILE,
+    VehicleConfig,
+    default_vehicle,
+    load_vehicle_config,
+)
 from brake_campaign.campaign.weather import read_weather
 from brake_campaign.core.channel_map import ChannelMap, load_channel_map
 from brake_campaign.errors import InputFileError
@@ -32,6 +38,8 @@ class CampaignContext:
     weather: pd.DataFrame | None
     rim_frf: MeasuredFrf | RimTransferModel
     notes: list[str]
+    #: the campaign's vehicle.toml, or the documented default vehicle (Table 3.1)
+    vehicle: VehicleConfig = dataclasses.field(default_factory=default_vehicle)
 
     @property
     def config(self) -> CampaignConfig:
@@ -75,5 +83,12 @@ def load_context(campaign_dir: str | PathLike[str]) -> CampaignContext:
         rim_frf = dataclasses.replace(
             read_frf_csv(layout.transfer_frf_path),
             source=str(layout.transfer_frf_path.relative_to(layout.campaign_dir)))
+    vehicle_path = layout.campaign_dir / VEHICLE_FILE
+    if vehicle_path.is_file():
+        vehicle = load_vehicle_config(vehicle_path)
+    else:
+        vehicle = default_vehicle()
+        notes.append("no vehicle.toml: wheel loads and braking forces use the documented "
+                     "default vehicle (data_schema/vehicle.toml, the seed's Table 3.1)")
     return CampaignContext(layout=layout, channel_map=cmap, dbc=dbc, weather=weather,
-                           rim_frf=rim_frf, notes=notes)
+                           rim_frf=rim_frf, notes=notes, vehicle=vehicle)

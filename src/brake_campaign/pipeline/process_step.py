@@ -83,7 +83,7 @@ def process_signals(ctx: CampaignContext, run_id: str, sig: RunSignals,
             nominal_speed_mps=ctx.config.nominal_speed_mps, runsheet_row=row,
             weather=weather_at_start(ctx, row), held_constant=held_constant_windows(ctx),
             track_heading_deg=ctx.config.track_heading_deg, rim_frf=ctx.rim_frf,
-            options=options)
+            options=options, vehicle=ctx.vehicle)
     except BrakeCampaignError as err:
         outcome.status = "failed"
         outcome.fields.update(process_status="failed", process_error=str(err))

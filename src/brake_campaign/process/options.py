@@ -81,9 +81,25 @@ class ProcessOptions:
     rim_pad_s: float = 0.5
     fx_inversion: Literal["inertia_only", "fz_frf"] = "inertia_only"
 
-    # wheel load during braking (seed 3.2.2 names 20-30 Hz)
-    wheel_load_band_low_hz: float = 20.0
-    wheel_load_band_high_hz: float = 30.0
+    # wheel forces at every wheel (process.wheel_forces, process.mu_slip, process.fz_fb_lag):
+    # pressure and wheel speed low-passed alike for the braking force; steady driving is the
+    # steady_window_s before the trigger (wheel-speed scales, steady loads); the μ-slip fit and
+    # the CAN latency use the ABS phase from abs_settle_s after the deceleration onset between
+    # the speed fractions of v0; the Fz -> F_B lag the band lag_speed_*; the first ABS cycle
+    # ends first_cycle_margin_s after its release; outboard_inertia_kgm2 turns with the wheel
+    # outboard of the rim's sensor (My)
+    wheel_force_lowpass_hz: float = 25.0
+    steady_window_s: float = 2.0
+    abs_settle_s: float = 0.15
+    mu_fit_speed_low_fraction: float = 0.3
+    mu_fit_speed_high_fraction: float = 0.8
+    mu_fit_max_points: int = 800
+    can_latency_max_s: float = 0.025
+    lag_speed_high_fraction: float = 0.8
+    lag_speed_low_fraction: float = 0.4
+    first_cycle_margin_s: float = 0.05
+    force_balance_tolerance_fraction: float = 0.05
+    outboard_inertia_kgm2: float = 1.0
 
     # nuisance parameters
     disc_temp_window_s: float = 0.5

@@ -39,6 +39,9 @@ QC_CODES: dict[str, tuple[Severity, str]] = {
     "held_constant_unknown": ("warn", "a held-constant parameter could not be determined"),
     "weather_missing": ("warn", "no weather values at the run start"),
     "disc_temp_missing": ("warn", "no disc temperature"),
+    "wheel_load_missing": ("warn", "suspension travel absent; no wheel load at that wheel"),
+    "wheel_inertia_gear": ("warn", "no wheel inertia for the run's gear; the neutral one used"),
+    "braking_force_balance": ("warn", "sum of the braking forces off m a + drag beyond 5 %"),
 }
 
 

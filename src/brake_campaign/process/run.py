@@ -15,6 +15,7 @@ from typing import Any
 
 import pandas as pd
 
+from brake_campaign.campaign.vehicle import VehicleConfig, default_vehicle
 from brake_campaign.process import qc
 from brake_campaign.process.chain.base import Metrics, Part, RunInputs
 from brake_campaign.process.chain.braking import (
@@ -25,6 +26,7 @@ from brake_campaign.process.chain.braking import (
 )
 from brake_campaign.process.chain.budget import uncertainty_step
 from brake_campaign.process.chain.conditions import nuisance_step
+from brake_campaign.process.chain.forces import levers_step, wheel_forces_step
 from brake_campaign.process.chain.wheels import abs_step, damper_step, rim_step, slip_step
 from brake_campaign.process.columns import empty_metrics
 from brake_campaign.process.nuisance import NuisanceValue
@@ -70,7 +72,7 @@ def process_run(
     signals: pd.DataFrame, *, reflector_gap_m: float, nominal_speed_mps: float,
     runsheet_row: Mapping[str, Any], weather: Mapping[str, Any] | None,
     held_constant: Mapping[str, Any], track_heading_deg: float, rim_frf: RimFrfArg = None,
-    options: ProcessOptions | None = None,
+    options: ProcessOptions | None = None, vehicle: VehicleConfig | None = None,
 ) -> RunResult:
     """Process one run's canonical signals into its runs-table row, QC flags and events.
 
@@ -93,8 +95,11 @@ def process_run(
     rim_frf : path, MeasuredFrf, RimTransferModel or None
         The campaign's measured rim transfer function; None: the default model.
     options : ProcessOptions, optional
+    vehicle : VehicleConfig, optional
+        The campaign's ``vehicle.toml``; None: the documented default vehicle (Table 3.1).
     """
     o = options or ProcessOptions()
+    veh = vehicle or default_vehicle()
     run_id = runsheet_row.get("run_id")
     inp = RunInputs.from_frame(signals, o, None if run_id is None else str(run_id))
     edges = light_barrier_step(inp)
@@ -103,7 +108,8 @@ def process_run(
     pressure = pressure_step(inp, kin)
     abs_ = abs_step(inp, kin)
     slip = slip_step(inp, cal, kin)
-    dampers = damper_step(inp, kin, strategy=str(runsheet_row.get("strategy") or ""))
+    dampers = damper_step(inp, kin, strategy=str(runsheet_row.get("strategy") or ""),
+                          damper_ratios=tuple(float(x) for x in veh.damper_ratios()))
     rim = rim_step(inp, cal, kin, rim_frf=rim_frf)
     budget = uncertainty_step(inp, edges, cal, kin, pressure, abs_,
                               reflector_gap_m=reflector_gap_m)
@@ -113,6 +119,12 @@ def process_run(
                              held_constant=held_constant, track_heading_deg=track_heading_deg)
     parts.append(nuisance)
     metrics.update(nuisance.metrics)
+    forces = wheel_forces_step(inp, cal, kin, abs_, rim, vehicle=veh, runsheet_row=runsheet_row,
+                               conditions=metrics)
+    levers = levers_step(kin)
+    parts += [forces, levers]
+    metrics.update(forces.metrics)
+    metrics.update(levers.metrics)
     flags = [f for part in parts for f in part.flags]
     metrics["transfer_function"] = rim.transfer_function_used
     metrics["qc_status"] = qc.qc_status(flags)

@@ -1,8 +1,11 @@
-"""Wheel load during braking: mean, spread, and the share of the 20–30 Hz band.
+"""Wheel load at the rim during braking: mean, spread (and a band share for exploration).
 
-The seed (section 3.2.2) places the relevant wheel-load fluctuations at 20–30 Hz. The band
-share is the power of the fluctuation (the segment less its mean, Hann-windowed) in that band
-over its total power.
+The runs table keeps the mean, standard deviation and coefficient of variation of the rim's and
+the contact-patch wheel load at FL. The wheel-load dynamics per band at every wheel are
+:mod:`brake_campaign.process.load_dynamics`: the seed's 20-30 Hz (section 3.2.2) is where the
+relevant content ends, not where it lies, so the former 20-30 Hz share column is gone.
+:func:`band_share` stays as a tool: the power of the fluctuation (the segment less its mean,
+Hann-windowed) in a band over its total power.
 """
 
 from __future__ import annotations

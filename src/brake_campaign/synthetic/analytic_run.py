@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 from scipy import signal
 
+from brake_campaign.campaign.vehicle import default_vehicle
 from brake_campaign.process.columns import WHEELS
 from brake_campaign.process.rim_transfer import DEFAULT_MODEL
 
@@ -142,8 +143,15 @@ def analytic_run(spec: AnalyticRunSpec | None = None) -> tuple[pd.DataFrame, Tru
     if sp.pressure_release_s is not None:
         p = np.where(t >= sp.pressure_release_s, 0.0, p)
     out["p_bmc_bar"] = p + sp.pressure_noise_bar * rng.standard_normal(n)
-    for w in WHEELS:
-        out[f"p_wbc_{w}_bar"] = p.copy()
+    # wheel pressures that brake the default vehicle (data_schema/vehicle.toml) at the run's
+    # deceleration, 75 % at the front, at full pressure (seed eq. 2.30: k p = F_B r + J a / r)
+    veh = default_vehicle()
+    inertia, _ = veh.wheel_inertias_kgm2("N")
+    f_b = veh.mass_kg * sp.deceleration_mps2 * np.array([0.375, 0.375, 0.125, 0.125])
+    p_full = ((f_b * veh.r_eff_m + inertia * sp.deceleration_mps2 / veh.r_eff_m)
+              / veh.brake_factors_nmpbar())
+    for k, w in enumerate(WHEELS):
+        out[f"p_wbc_{w}_bar"] = p * (p_full[k] / sp.pressure_level_bar)
 
     # ABS: increase 55 %, hold 15 %, release 30 % of each cycle
     t_rel = t_b + sp.abs_first_release_after_onset_s

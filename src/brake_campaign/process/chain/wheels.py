@@ -100,20 +100,23 @@ def slip_step(inp: RunInputs, cal: Calibration, kin: Kinematics) -> Part:
 # ---------------------------------------------------------------- dampers
 
 
-def damper_step(inp: RunInputs, kin: Kinematics, *, strategy: str) -> Part:
+def damper_step(inp: RunInputs, kin: Kinematics, *, strategy: str,
+                damper_ratios: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)) -> Part:
+    """Damper velocity at the damper (``i_D`` times the travel's rate at the wheel; Table 3.1:
+    i_D,r = 0.68) and the strategy the CAN shows."""
     o, t = inp.options, inp.t
     metrics: Metrics = {}
     derived: dict[str, np.ndarray] = {}
     flags: list[str] = []
     missing = []
     t_trig = kin.trigger_s
-    for w in WHEELS:
+    for w, i_d in zip(WHEELS, damper_ratios, strict=True):
         s_susp = inp.signals.get(f"s_susp_{w}_m")
         if s_susp is None:
             missing.append(w)
             derived[f"v_damper_{w}_mps"] = inp.nan()
             continue
-        vd = damper_velocity(t, s_susp, o.damper_lowpass_hz, o.damper_lowpass_order)
+        vd = i_d * damper_velocity(t, s_susp, o.damper_lowpass_hz, o.damper_lowpass_order)
         derived[f"v_damper_{w}_mps"] = vd
         if math.isfinite(t_trig):
             metrics[f"damper_velocity_rms_{w}_mps"] = rms(vd[window(t, kin.braking_from_s,
@@ -180,13 +183,11 @@ def rim_step(inp: RunInputs, cal: Calibration, kin: Kinematics, *, rim_frf: RimF
         if seg.size >= 20 and np.isfinite(seg).all():
             metrics["friction_use_fl_max"] = float(np.convolve(seg, np.ones(20) / 20,
                                                                "valid").max())
-    lo, hi = o.wheel_load_band_low_hz, o.wheel_load_band_high_hz
     for label, x in (("rim", fz_rim), ("contact", fz_c)):
-        st = wheel_load_stats(t, x, kin.braking_from_s, kin.end_s, lo, hi)
+        st = wheel_load_stats(t, x, kin.braking_from_s, kin.end_s)
         metrics[f"fz_{label}_fl_mean_n"] = st.mean_n
         metrics[f"fz_{label}_fl_std_n"] = st.std_n
         metrics[f"fz_{label}_fl_cv"] = st.cv
-        metrics[f"fz_{label}_fl_share_20_30hz"] = st.band_share
     return Rim(metrics=metrics, flags=tuple(flags),
                derived={"fz_contact_fl_n": fz_c, "fx_contact_fl_n": fx_c, "friction_use_fl": mu},
                transfer_function_used=name)

@@ -74,6 +74,7 @@ from brake_campaign.synthetic.physical.nuisance import (
 )
 from brake_campaign.synthetic.physical.physics import PhysicsRun, RunConditions, simulate_run
 from brake_campaign.synthetic.physical.rim_dynamics import draw_rim_dynamics, rig_measurement
+from brake_campaign.synthetic.physical.tire_truth import tire_truth
 from brake_campaign.synthetic.writers.campaign_files import (
     write_campaign_toml,
     write_runsheet,
@@ -111,6 +112,10 @@ BENIGN_REMARKS = (
     "sun low, Correvit lens cleaned",
 )
 PROGRESS = Callable[[int, int, str], None]
+#: per-wheel true signals written beside FL's (name, unit suffix): wheel load and braking force
+#: at the contact patch, the friction used, the true damper velocity (at the damper)
+PER_WHEEL_TRUTH: tuple[tuple[str, str], ...] = (
+    ("fz_contact", "_n"), ("fx_contact", "_n"), ("mu_used", ""), ("damper_velocity", "_mps"))
 
 
 @dataclass(frozen=True)
@@ -288,7 +293,11 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
         "fz_contact_fl_n": np.asarray(sig["fz_contact_fl_n"], dtype=np.float64),
         "fx_contact_fl_n": np.asarray(sig["fx_contact_fl_n"], dtype=np.float64),
         **{f"slip_{w}": np.asarray(sig[f"slip_{w}"], dtype=np.float64) for w in sensors.WHEELS},
+        **{f"{name}_{w}{unit}": np.asarray(sig[f"{name}_{w}{unit}"], dtype=np.float64)
+           for name, unit in PER_WHEEL_TRUTH for w in sensors.WHEELS
+           if f"{name}_{w}{unit}" not in ("fz_contact_fl_n", "fx_contact_fl_n")},
     })
+    truth_row.update(tire_truth(cond, sig, t, truth))
     return truth_row, true_signals
 
 

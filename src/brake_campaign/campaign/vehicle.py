@@ -1,0 +1,253 @@
+"""Read a campaign's optional ``vehicle.toml``: the vehicle's parameters beyond the channels.
+
+Every key, its unit and its default are documented in ``data_schema/vehicle.toml`` (the seed's
+testing vehicle of Table 3.1; the physical simulator's parameters where the table is silent).
+A campaign's file holds only what differs. It is validated strictly like ``campaign.toml``:
+an unknown key, a wrong type or an impossible value is one
+:class:`~brake_campaign.errors.ConfigError` naming the file, the key and, for a misspelled key,
+the key that was probably meant.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from functools import cache
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic_core import PydanticCustomError
+
+from brake_campaign.core.resources import resource_dir
+from brake_campaign.errors import ConfigError, describe, did_you_mean
+
+VEHICLE_FILE = "vehicle.toml"
+GRAVITY_MPS2 = 9.80665
+WHEELS: tuple[str, ...] = ("fl", "fr", "rl", "rr")
+
+
+@cache
+def vehicle_registry() -> dict[str, dict[str, Any]]:
+    """``data_schema/vehicle.toml``: key -> ``{default, unit, source, description}``."""
+    with (resource_dir("data_schema") / "vehicle.toml").open("rb") as fh:
+        return tomllib.load(fh)
+
+
+def _default(key: str) -> Any:
+    return vehicle_registry()[key]["default"]
+
+
+class DamperLines(BaseModel):
+    """Characteristic lines of one axle's damper: force over velocity at the damper."""
+
+    model_config = ConfigDict(frozen=True, strict=True, extra="forbid", allow_inf_nan=False)
+
+    velocity_mps: list[float] = Field(min_length=2)
+    force_hard_n: list[float] = Field(min_length=2)
+    force_soft_n: list[float] = Field(min_length=2)
+
+    @model_validator(mode="after")
+    def _check(self) -> DamperLines:
+        n = len(self.velocity_mps)
+        if len(self.force_hard_n) != n or len(self.force_soft_n) != n:
+            raise PydanticCustomError(
+                "vehicle", "{detail}",
+                {"detail": f"velocity_mps, force_hard_n and force_soft_n need one value each "
+                           f"per point, found {n}, {len(self.force_hard_n)}, "
+                           f"{len(self.force_soft_n)}"})
+        if not all(b > a for a, b in zip(self.velocity_mps, self.velocity_mps[1:],
+                                         strict=False)):
+            raise PydanticCustomError("vehicle", "{detail}",
+                                      {"detail": "velocity_mps must increase strictly"})
+        return self
+
+    def force_n(self, velocity_mps: np.ndarray, soft_share: np.ndarray | float) -> np.ndarray:
+        """Damper force [N] at damper velocities [m/s] for a soft share in [0, 1] of the current.
+
+        Linear between the points, the end segments extended; linear in the share between the
+        hard (0) and the soft (1) line.
+        """
+        v = np.asarray(velocity_mps, dtype=np.float64)
+        hard = _interp_extended(v, self.velocity_mps, self.force_hard_n)
+        soft = _interp_extended(v, self.velocity_mps, self.force_soft_n)
+        w = np.clip(soft_share, 0.0, 1.0)
+        return hard + w * (soft - hard)
+
+
+def _interp_extended(x: np.ndarray, xp: list[float], fp: list[float]) -> np.ndarray:
+    xa, fa = np.asarray(xp, dtype=np.float64), np.asarray(fp, dtype=np.float64)
+    y = np.interp(x, xa, fa)
+    lo, hi = x < xa[0], x > xa[-1]
+    if lo.any():
+        y[lo] = fa[0] + (x[lo] - xa[0]) * (fa[1] - fa[0]) / (xa[1] - xa[0])
+    if hi.any():
+        y[hi] = fa[-1] + (x[hi] - xa[-1]) * (fa[-1] - fa[-2]) / (xa[-1] - xa[-2])
+    return y
+
+
+_POS = {"gt": 0.0}
+_RATIO = {"gt": 0.0, "le": 3.0}
+
+
+class VehicleConfig(BaseModel):
+    """The vehicle's parameters (``data_schema/vehicle.toml`` documents each key)."""
+
+    model_config = ConfigDict(frozen=True, strict=True, extra="forbid", allow_inf_nan=False)
+
+    mass_kg: float = Field(_default("mass_kg"), **_POS)
+    static_load_front_kg: float = Field(_default("static_load_front_kg"), **_POS)
+    static_load_rear_kg: float = Field(_default("static_load_rear_kg"), **_POS)
+    l_front_m: float = Field(_default("l_front_m"), **_POS)
+    l_rear_m: float = Field(_default("l_rear_m"), **_POS)
+    cg_height_m: float = Field(_default("cg_height_m"), **_POS)
+    r_eff_m: float = Field(_default("r_eff_m"), gt=0.1, lt=1.0)
+    wheel_inertia_front_kgm2: dict[str, float] = Field(
+        default_factory=lambda: dict(_default("wheel_inertia_front_kgm2")), min_length=1)
+    wheel_inertia_rear_kgm2: float = Field(_default("wheel_inertia_rear_kgm2"), **_POS)
+    brake_torque_front_nmpbar: float = Field(_default("brake_torque_front_nmpbar"), **_POS)
+    brake_torque_rear_nmpbar: float = Field(_default("brake_torque_rear_nmpbar"), **_POS)
+    spring_ratio_front: float = Field(_default("spring_ratio_front"), **_RATIO)
+    spring_ratio_rear: float = Field(_default("spring_ratio_rear"), **_RATIO)
+    damper_ratio_front: float = Field(_default("damper_ratio_front"), **_RATIO)
+    damper_ratio_rear: float = Field(_default("damper_ratio_rear"), **_RATIO)
+    support_angle_front_deg: float = Field(_default("support_angle_front_deg"), gt=-60, lt=60)
+    support_angle_rear_deg: float = Field(_default("support_angle_rear_deg"), gt=-60, lt=60)
+    spring_rate_front_npm: float = Field(_default("spring_rate_front_npm"), **_POS)
+    spring_rate_rear_npm: float = Field(_default("spring_rate_rear_npm"), **_POS)
+    unsprung_mass_front_kg: float = Field(_default("unsprung_mass_front_kg"), **_POS)
+    unsprung_mass_rear_kg: float = Field(_default("unsprung_mass_rear_kg"), **_POS)
+    damper_current_hard_a: float = Field(_default("damper_current_hard_a"), ge=0.0)
+    damper_current_soft_a: float = Field(_default("damper_current_soft_a"), ge=0.0)
+    damper_valve_time_constant_s: float = Field(_default("damper_valve_time_constant_s"),
+                                                ge=0.0, le=1.0)
+    damper_front: DamperLines = Field(
+        default_factory=lambda: DamperLines.model_validate(_default("damper_front")))
+    damper_rear: DamperLines = Field(
+        default_factory=lambda: DamperLines.model_validate(_default("damper_rear")))
+    rolling_resistance_coeff: float = Field(_default("rolling_resistance_coeff"), ge=0.0,
+                                            lt=0.2)
+    drag_coeff: float = Field(_default("drag_coeff"), ge=0.0, lt=2.0)
+    frontal_area_m2: float = Field(_default("frontal_area_m2"), ge=0.0, lt=20.0)
+    tire_relaxation_length_m: float = Field(_default("tire_relaxation_length_m"), ge=0.0,
+                                            lt=2.0)
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> VehicleConfig:
+        if self.damper_current_soft_a == self.damper_current_hard_a:
+            raise PydanticCustomError("vehicle", "{detail}", {
+                "detail": "damper_current_soft_a must differ from damper_current_hard_a",
+                "path": "damper_current_soft_a"})
+        return self
+
+    # ---------------------------------------------------------------- per wheel (fl fr rl rr)
+    @property
+    def wheelbase_m(self) -> float:
+        return self.l_front_m + self.l_rear_m
+
+    def per_wheel(self, front: float, rear: float) -> np.ndarray:
+        return np.array([front, front, rear, rear], dtype=np.float64)
+
+    def static_loads_n(self, slope_pct: float = 0.0) -> np.ndarray:
+        """Static wheel loads (fl, fr, rl, rr) [N], on a slope of ``slope_pct`` [%]."""
+        g_n = GRAVITY_MPS2 * math.cos(math.atan(slope_pct / 100.0))
+        return self.per_wheel(self.static_load_front_kg, self.static_load_rear_kg) * g_n
+
+    def wheel_rates_npm(self) -> np.ndarray:
+        """Spring rates at the wheel k i_S² [N/m]."""
+        return self.per_wheel(self.spring_rate_front_npm * self.spring_ratio_front**2,
+                              self.spring_rate_rear_npm * self.spring_ratio_rear**2)
+
+    def damper_ratios(self) -> np.ndarray:
+        return self.per_wheel(self.damper_ratio_front, self.damper_ratio_rear)
+
+    def unsprung_masses_kg(self) -> np.ndarray:
+        return self.per_wheel(self.unsprung_mass_front_kg, self.unsprung_mass_rear_kg)
+
+    def support_factors(self) -> np.ndarray:
+        """``tan ε`` front, ``−tan ε`` rear [1]: wheel load added per unit braking force."""
+        return self.per_wheel(math.tan(math.radians(self.support_angle_front_deg)),
+                              -math.tan(math.radians(self.support_angle_rear_deg)))
+
+    def brake_factors_nmpbar(self) -> np.ndarray:
+        return self.per_wheel(self.brake_torque_front_nmpbar, self.brake_torque_rear_nmpbar)
+
+    def damper_lines(self) -> tuple[DamperLines, ...]:
+        return (self.damper_front, self.damper_front, self.damper_rear, self.damper_rear)
+
+    def wheel_inertias_kgm2(self, gear: str | None) -> tuple[np.ndarray, str]:
+        """Wheel inertias (fl, fr, rl, rr) [kg m²] in ``gear``, and a note when it is unknown.
+
+        A gear the table has no inertia for takes the neutral value (or the smallest) and the
+        note says so.
+        """
+        table = self.wheel_inertia_front_kgm2
+        key = str(gear).strip().upper() if gear is not None else ""
+        note = ""
+        if key not in table:
+            fallback = "N" if "N" in table else min(table, key=table.__getitem__)
+            note = (f"no front wheel inertia for gear {gear!r} in {sorted(table)}: "
+                    f"the value for {fallback!r} is used")
+            key = fallback
+        return self.per_wheel(table[key], self.wheel_inertia_rear_kgm2), note
+
+    def soft_share(self, current_a: np.ndarray) -> np.ndarray:
+        """Where a current lies between the hard (0) and the soft (1) line [1], clipped."""
+        i = np.asarray(current_a, dtype=np.float64)
+        return np.clip((i - self.damper_current_hard_a)
+                       / (self.damper_current_soft_a - self.damper_current_hard_a), 0.0, 1.0)
+
+
+def default_vehicle() -> VehicleConfig:
+    """The seed's testing vehicle (Table 3.1) with the simulator's values where it is silent."""
+    return VehicleConfig()
+
+
+def _error_line(err: Any) -> str:
+    ctx = err.get("ctx") or {}
+    loc = [str(p) for p in err["loc"]]
+    path = ctx.get("path") or ".".join(loc) or "(top level)"
+    if err["type"] == "extra_forbidden":
+        known = (VehicleConfig.model_fields if len(loc) == 1
+                 else DamperLines.model_fields if loc[0] in ("damper_front", "damper_rear")
+                 else ())
+        return f"{path}: unknown key{did_you_mean(loc[-1], known)}"
+    if err["type"] == "missing":
+        return f"{path}: missing required key"
+    msg = err["msg"]
+    if err["type"] != "vehicle":
+        msg += f", found {err['input']!r}"
+    return f"{path}: {msg}"
+
+
+def parse_vehicle_config(data: dict[str, Any], *, file: str | PathLike[str]) -> VehicleConfig:
+    """Validate parsed TOML; ``file`` names the source in error messages."""
+    try:
+        return VehicleConfig.model_validate(data)
+    except ValidationError as err:
+        lines = [describe(_error_line(e), file=file) for e in err.errors()]
+        raise ConfigError("\n".join(lines)) from err
+
+
+def load_vehicle_config(path: str | PathLike[str] | None) -> VehicleConfig:
+    """Read and validate a ``vehicle.toml``; ``None`` gives :func:`default_vehicle`.
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read, is not TOML, or holds an unknown key or an impossible value.
+    """
+    if path is None:
+        return default_vehicle()
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as err:
+        raise ConfigError(describe(f"cannot read vehicle config: {err.strerror}",
+                                   file=path)) from err
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ConfigError(describe(f"not valid TOML: {err}", file=path)) from err
+    return parse_vehicle_config(data, file=path)

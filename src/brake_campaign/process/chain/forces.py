@@ -1,0 +1,369 @@
+"""The wheel-force steps of the chain: wheel load, braking force and friction at every wheel,
+where each wheel runs on its μ-slip curve, the wheel-load to braking-force lag, the wheel-load
+dynamics per band, and the two levers of the braking distance (seed 2.3, 2.4, 3.2.2)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from brake_campaign.campaign.vehicle import GRAVITY_MPS2, VehicleConfig
+from brake_campaign.process import qc
+from brake_campaign.process._signal import derivative, lowpass, window
+from brake_campaign.process.chain.base import NAN, Metrics, Part, RunInputs, finite_or_nan
+from brake_campaign.process.chain.braking import Calibration, Kinematics
+from brake_campaign.process.chain.wheels import Abs, Rim
+from brake_campaign.process.columns import WHEELS
+from brake_campaign.process.fz_fb_lag import effective_load, fz_fb_lag, transient_slip
+from brake_campaign.process.load_dynamics import (
+    band_agreement,
+    load_dynamics,
+    load_transfer_n,
+)
+from brake_campaign.process.mu_slip import (
+    Latency,
+    MuSlipFit,
+    burckhardt,
+    can_latency,
+    fit_mu_slip,
+    slip_use,
+    wheel_speed_scale,
+)
+from brake_campaign.process.slip import braking_slip
+from brake_campaign.process.wheel_forces import (
+    braking_force_from_rim_torque,
+    braking_force_from_wheel,
+    dynamic_wheel_load,
+    force_balance,
+    friction_coefficient,
+    valve_current,
+)
+
+
+@dataclass(frozen=True)
+class WheelForces(Part):
+    """Per wheel (fl, fr, rl, rr): wheel load [N], braking force [N], μ [1]; None if absent."""
+
+    fz_n: tuple[np.ndarray | None, ...] = ()
+    fb_n: tuple[np.ndarray | None, ...] = ()
+
+
+def _filled(x: np.ndarray | None, t: np.ndarray) -> np.ndarray | None:
+    if x is None:
+        return None
+    ok = np.isfinite(x)
+    if ok.all():
+        return x
+    return np.interp(t, t[ok], x[ok]) if ok.any() else None
+
+
+def _number(value: Any, default: float) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return default
+    return x if math.isfinite(x) else default
+
+
+def wheel_forces_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: Abs, rim: Rim,
+                      *, vehicle: VehicleConfig, runsheet_row: Mapping[str, Any],
+                      conditions: Mapping[str, Any]) -> WheelForces:
+    """Wheel load, braking force and μ at every wheel, their QC, the μ-slip curves, the lag."""
+    o, t, fs = inp.options, inp.t, inp.fs
+    metrics: Metrics = {}
+    flags: list[str] = []
+    derived: dict[str, np.ndarray] = {}
+    gear = runsheet_row.get("gear")
+    inertia, note = vehicle.wheel_inertias_kgm2(None if gear is None else str(gear))
+    if note:
+        flags.append(qc.flag("wheel_inertia_gear", note))
+    slope_pct = _number(runsheet_row.get("slope_pct"), 0.0)
+    static = vehicle.static_loads_n(slope_pct)
+    t_trig, t_end = kin.trigger_s, kin.end_s
+    v0 = kin.kinematics.initial_speed_mps
+    usable = cal.calibrated and cal.finite_speed and math.isfinite(t_trig)
+    v = cal.smoothed_mps if usable else inp.nan()
+    steady = (t >= t_trig - o.steady_window_s) & (t < t_trig) if usable else np.zeros(inp.n,
+                                                                                      bool)
+    moving = t < t_end if math.isfinite(t_end) else np.ones(inp.n, bool)
+
+    # wheel speeds: scale to zero slip in free rolling, then the CAN latency removed
+    raw = [_filled(inp.signals.get(f"speed_wheel_{w}_mps"), t) for w in WHEELS]
+    scales = [wheel_speed_scale(v, x, steady) if x is not None and usable else NAN for x in raw]
+    pressures = [_filled(inp.signals.get(f"p_wbc_{w}_bar"), t) for w in WHEELS]
+    abs_sel = (usable & (t > kin.braking_from_s + o.abs_settle_s)
+               & (v <= o.mu_fit_speed_high_fraction * v0) & (v >= o.mu_fit_speed_low_fraction
+                                                                 * v0)) if usable else steady
+    fb_rim = None
+    fx_c = rim.derived.get("fx_contact_fl_n")
+    if fx_c is not None and np.isfinite(fx_c[abs_sel]).all() and abs_sel.any():
+        fb_rim = -np.asarray(fx_c)
+    lat = Latency()
+    if usable:
+        lat = can_latency(t, pressures, raw, abs_sel,
+                          brake_factors_nmpbar=vehicle.brake_factors_nmpbar(),
+                          inertias_kgm2=inertia, r_eff_m=vehicle.r_eff_m,
+                          cutoff_hz=o.wheel_force_lowpass_hz, reference_fb_fl_n=fb_rim,
+                          search_s=(-o.can_latency_max_s / 5.0, o.can_latency_max_s))
+    latency = lat.latency_s if math.isfinite(lat.latency_s) else 0.0
+    metrics["can_latency_s"] = finite_or_nan(lat.latency_s)
+    metrics["can_latency_u_s"] = finite_or_nan(lat.uncertainty_s)
+    metrics["can_latency_method"] = lat.method
+    speeds: list[np.ndarray | None] = []
+    for w, x, k in zip(WHEELS, raw, scales, strict=True):
+        metrics[f"wheel_speed_scale_{w}"] = finite_or_nan(k)
+        if x is None:
+            speeds.append(None)
+            continue
+        x = np.interp(t + latency, t, x)
+        speeds.append(x * (k if math.isfinite(k) else 1.0))
+
+    # braking force per wheel (eq. 2.30) and wheel load per wheel (Newton on the unsprung mass)
+    fbs: list[np.ndarray | None] = []
+    fzs: list[np.ndarray | None] = []
+    missing: list[str] = []
+    currents = [_filled(inp.signals.get(f"i_damper_{w}_a"), t) for w in WHEELS]
+    strategy = str(runsheet_row.get("strategy") or "").strip().lower()
+    default_current = (vehicle.damper_current_soft_a if strategy == "soft"
+                       else vehicle.damper_current_hard_a)
+    for k, w in enumerate(WHEELS):
+        p, x = pressures[k], speeds[k]
+        fb = None
+        if p is not None and x is not None:
+            fb = braking_force_from_wheel(
+                t, p, x, r_eff_m=vehicle.r_eff_m, inertia_kgm2=float(inertia[k]),
+                brake_factor_nmpbar=float(vehicle.brake_factors_nmpbar()[k]),
+                cutoff_hz=o.wheel_force_lowpass_hz, wheel_load_n=float(static[k]),
+                rolling_coeff=vehicle.rolling_resistance_coeff)
+            fb = np.where(moving, fb, 0.0)      # at rest the brake holds: no braking force
+        s_susp = _filled(inp.signals.get(f"s_susp_{w}_m"), t)
+        fz = None
+        if s_susp is not None:
+            rate = derivative(lowpass(s_susp, fs, o.damper_lowpass_hz, o.damper_lowpass_order), t)
+            current = currents[k] if currents[k] is not None else np.full(inp.n, default_current)
+            share = vehicle.soft_share(valve_current(t, current,
+                                                     vehicle.damper_valve_time_constant_s))
+            fz = dynamic_wheel_load(
+                travel_m=s_susp, travel_rate_mps=rate,
+                a_z_wheel_mps2=_filled(inp.signals.get(f"a_z_wheel_{w}_mps2"), t),
+                soft_share=share, braking_force_n=fb, static_load_n=float(static[k]),
+                wheel_rate_npm=float(vehicle.wheel_rates_npm()[k]),
+                damper_ratio=float(vehicle.damper_ratios()[k]),
+                damper=vehicle.damper_lines()[k],
+                unsprung_mass_kg=float(vehicle.unsprung_masses_kg()[k]),
+                support_factor=float(vehicle.support_factors()[k]))
+        else:
+            missing.append(w.upper())
+        fbs.append(fb)
+        fzs.append(fz)
+        derived[f"fz_{w}_n"] = fz if fz is not None else inp.nan()
+        derived[f"fb_{w}_n"] = fb if fb is not None else inp.nan()
+        mu = (friction_coefficient(fb, fz, o.friction_min_wheel_load_n)
+              if fb is not None and fz is not None else inp.nan())
+        derived[f"mu_{w}"] = mu
+        slip = (braking_slip(cal.speed_mps, x, o.slip_min_speed_mps)
+                if x is not None and usable else inp.nan())
+        derived[f"slip_corrected_{w}"] = slip
+    if missing:
+        flags.append(qc.flag("wheel_load_missing", "suspension travel absent at "
+                             + ", ".join(missing) + ": no wheel load there"))
+
+    mfdd = kin.mfdd_window_s
+    mfdd_sel = (window(t, *mfdd) if all(math.isfinite(x) for x in mfdd) else slice(0, 0))
+    _steady_loads(metrics, flags, fzs, steady, vehicle, slope_pct)
+    _load_bands(metrics, fzs, t, fs, mfdd_sel, steady, cal, vehicle, static)
+    _rim_checks(metrics, inp, rim, fzs[0], speeds[0], mfdd_sel, vehicle)
+    _balance(metrics, flags, fbs, cal, mfdd_sel, vehicle, slope_pct, conditions,
+             o.force_balance_tolerance_fraction)
+    _friction_curves(metrics, derived, inp, cal, kin, abs_, fbs, fzs, abs_sel, mfdd_sel,
+                     vehicle, fb_rim, rim)
+    return WheelForces(metrics=metrics, flags=tuple(flags), derived=derived, fz_n=tuple(fzs),
+                       fb_n=tuple(fbs))
+
+
+def _steady_loads(metrics: Metrics, flags: list[str], fzs: list[np.ndarray | None],
+                  steady: np.ndarray, vehicle: VehicleConfig, slope_pct: float) -> None:
+    means = []
+    for w, fz in zip(WHEELS, fzs, strict=True):
+        m = float(np.mean(fz[steady])) if fz is not None and steady.any() else NAN
+        metrics[f"fz_{w}_mean_steady_n"] = m
+        means.append(m)
+    weight = vehicle.mass_kg * GRAVITY_MPS2 * math.cos(math.atan(slope_pct / 100.0))
+    metrics["fz_sum_steady_rel"] = (sum(means) / weight - 1.0 if all(map(math.isfinite, means))
+                                    else NAN)
+
+
+def _load_bands(metrics: Metrics, fzs: list[np.ndarray | None], t: np.ndarray, fs: float,
+                mfdd_sel: slice, steady: np.ndarray, cal: Calibration,
+                vehicle: VehicleConfig, static: np.ndarray) -> None:
+    decel = cal.deceleration_mps2 if cal.deceleration_mps2.size == t.size else None
+    for k, (w, fz) in enumerate(zip(WHEELS, fzs, strict=True)):
+        if fz is None:
+            continue
+        if decel is not None and mfdd_sel.stop and mfdd_sel.stop > mfdd_sel.start:
+            transfer = load_transfer_n(decel[mfdd_sel], mass_kg=vehicle.mass_kg,
+                                       cg_height_m=vehicle.cg_height_m,
+                                       wheelbase_m=vehicle.wheelbase_m, front=k < 2)
+            dyn = load_dynamics(fz[mfdd_sel], fs, float(static[k]), transfer)
+            metrics[f"fz_{w}_dlc"] = finite_or_nan(dyn.dlc)
+            for band, value in dyn.band_std_n.items():
+                metrics[f"fz_{w}_std_{band}_n"] = finite_or_nan(value)
+        if steady.any():
+            metrics[f"fz_{w}_dlc_steady"] = finite_or_nan(
+                load_dynamics(fz[steady], fs, float(static[k])).dlc)
+
+
+def _rim_checks(metrics: Metrics, inp: RunInputs, rim: Rim, fz_fl: np.ndarray | None,
+                speed_fl: np.ndarray | None, mfdd_sel: slice, vehicle: VehicleConfig) -> None:
+    """FL against the measuring rim: wheel load per band, braking force from Fx and from My."""
+    o, t = inp.options, inp.t
+    fz_rim = rim.derived.get("fz_contact_fl_n")
+    if fz_fl is not None and fz_rim is not None and mfdd_sel.stop:
+        for band, (coh, rms) in band_agreement(fz_fl[mfdd_sel], fz_rim[mfdd_sel],
+                                               inp.fs).items():
+            metrics[f"fz_fl_rim_coherence_{band}"] = finite_or_nan(coh)
+            metrics[f"fz_fl_rim_rms_diff_{band}_n"] = finite_or_nan(rms)
+    my = inp.signals.get("my_rim_fl_nm")
+    if my is not None and speed_fl is not None and mfdd_sel.stop:
+        fb_my = braking_force_from_rim_torque(t, my, speed_fl, r_eff_m=vehicle.r_eff_m,
+                                              outboard_inertia_kgm2=o.outboard_inertia_kgm2,
+                                              cutoff_hz=o.wheel_force_lowpass_hz)
+        metrics["fb_fl_rim_my_mean_n"] = finite_or_nan(float(np.nanmean(fb_my[mfdd_sel])))
+    fx_c = rim.derived.get("fx_contact_fl_n")
+    if fx_c is not None and mfdd_sel.stop and np.isfinite(fx_c[mfdd_sel]).any():
+        metrics["fb_fl_rim_fx_mean_n"] = float(np.nanmean(-fx_c[mfdd_sel]))
+
+
+def _balance(metrics: Metrics, flags: list[str], fbs: list[np.ndarray | None],
+             cal: Calibration, mfdd_sel: slice, vehicle: VehicleConfig, slope_pct: float,
+             conditions: Mapping[str, Any], inp_tolerance: float) -> None:
+    """QC: the four braking forces against m a + drag (+ grade) in the MFDD window."""
+    if any(fb is None for fb in fbs) or not mfdd_sel.stop or not cal.finite_speed:
+        return
+    total = np.sum([fb[mfdd_sel] for fb in fbs if fb is not None], axis=0)
+    target = force_balance(
+        total, cal.deceleration_mps2[mfdd_sel], cal.smoothed_mps[mfdd_sel],
+        mass_kg=vehicle.mass_kg, drag_area_m2=vehicle.drag_coeff * vehicle.frontal_area_m2,
+        air_density_kgpm3=_number(conditions.get("air_density_kgpm3"), 1.204),
+        headwind_mps=_number(conditions.get("wind_along_track_mps"), 0.0),
+        slope_pct=slope_pct)
+    rel = float(np.mean(total) / np.mean(target) - 1.0) if np.mean(target) > 0 else NAN
+    metrics["braking_force_sum_mean_n"] = float(np.mean(total))
+    metrics["braking_force_balance_rel"] = finite_or_nan(rel)
+    tol = inp_tolerance
+    if math.isfinite(rel) and abs(rel) > tol:
+        flags.append(qc.flag("braking_force_balance",
+                             f"sum of the braking forces {rel:+.1%} off m a + drag in the MFDD "
+                             f"window (tolerance {tol:.0%})"))
+
+
+def _friction_curves(metrics: Metrics, derived: dict[str, np.ndarray], inp: RunInputs,
+                     cal: Calibration, kin: Kinematics, abs_: Abs,
+                     fbs: list[np.ndarray | None], fzs: list[np.ndarray | None],
+                     abs_sel: np.ndarray, mfdd_sel: slice, vehicle: VehicleConfig,
+                     fb_rim: np.ndarray | None, rim: Rim) -> None:
+    """μ-slip fit per wheel on the tire's transient slip and effective load; the FL lag.
+
+    The tire's force follows its transient slip (the slip through the relaxation length over
+    the speed) and its effective load (a rising load through the same lag, a falling one at
+    once, seed 2.3.2): μ = F_B / F_z,eff against the transient slip is the steady curve.
+    """
+    o, t, dt = inp.options, inp.t, inp.dt
+    if not abs_sel.any() or not cal.finite_speed:
+        return
+    idx = np.flatnonzero(abs_sel)
+    lo, hi = int(idx[0]), int(idx[-1]) + 1
+    vx = cal.smoothed_mps
+    sigma = vehicle.tire_relaxation_length_m
+    mfdd = np.zeros(inp.n, dtype=bool)
+    mfdd[mfdd_sel] = True
+    fit_fl = None
+    for k, w in enumerate(WHEELS):
+        fb, fz = fbs[k], fzs[k]
+        slip = derived[f"slip_corrected_{w}"]
+        if fb is None or fz is None or not np.isfinite(slip[lo:hi]).all():
+            continue
+        ks = transient_slip(slip[lo:hi], vx[lo:hi], dt, sigma)
+        fz_eff = effective_load(fz[lo:hi], vx[lo:hi], dt, np.array([sigma]),
+                                np.array([0.0]))[:, 0]
+        mu_eff = friction_coefficient(fb[lo:hi], fz_eff, o.friction_min_wheel_load_n)
+        sel = abs_sel[lo:hi]
+        fit = fit_mu_slip(ks[sel], mu_eff[sel], max_points=o.mu_fit_max_points)
+        if k == 0:
+            fit_fl = fit
+        first_release = abs_.metrics.get(f"abs_time_to_first_release_{w}_s")
+        t_first = (kin.trigger_s + float(first_release)
+                   if isinstance(first_release, float) and math.isfinite(first_release)
+                   else kin.braking_from_s + 0.3)
+        first = (t >= kin.braking_from_s) & (t <= t_first + o.first_cycle_margin_s)
+        use = slip_use(slip, derived[f"mu_{w}"], fit, mfdd, first)
+        mu_w = derived[f"mu_{w}"][mfdd]
+        metrics[f"mu_max_{w}"] = finite_or_nan(fit.mu_max)
+        metrics[f"slip_opt_{w}"] = finite_or_nan(fit.slip_opt)
+        metrics[f"mu_slip_fit_rms_{w}"] = finite_or_nan(fit.rms_residual)
+        metrics[f"mu_slip_c1_{w}"] = finite_or_nan(fit.c1)
+        metrics[f"mu_slip_c2_{w}"] = finite_or_nan(fit.c2)
+        metrics[f"mu_slip_c3_{w}"] = finite_or_nan(fit.c3)
+        metrics[f"mu_mean_{w}"] = (float(np.nanmean(mu_w)) if np.isfinite(mu_w).any()
+                                   else NAN)
+        metrics[f"mu_utilisation_{w}"] = finite_or_nan(use.utilisation)
+        metrics[f"slip_beyond_peak_share_{w}"] = finite_or_nan(use.beyond_peak_share)
+        metrics[f"slip_scatter_{w}"] = finite_or_nan(use.slip_scatter)
+        metrics[f"slip_first_overshoot_{w}"] = finite_or_nan(use.first_overshoot)
+    if fit_fl is not None and fit_fl.ok and fb_rim is not None:
+        _lag(metrics, inp, cal, kin, fit_fl, fb_rim, rim, derived, sigma)
+
+
+def _lag(metrics: Metrics, inp: RunInputs, cal: Calibration, kin: Kinematics, fit: MuSlipFit,
+         fb_rim: np.ndarray, rim: Rim, derived: dict[str, np.ndarray], sigma_m: float) -> None:
+    """The FL braking force (rim) behind the FL contact-patch wheel load (rim), per direction."""
+    o, t = inp.options, inp.t
+    fz_rim = rim.derived.get("fz_contact_fl_n")
+    if fz_rim is None:
+        return
+    v0 = kin.kinematics.initial_speed_mps
+    speed = cal.smoothed_mps
+    sel = ((t > kin.braking_from_s + o.abs_settle_s) & (speed <= o.lag_speed_high_fraction * v0)
+           & (speed >= o.lag_speed_low_fraction * v0))
+    slip = derived["slip_corrected_fl"]
+    if np.count_nonzero(sel) < 200 or not (np.isfinite(fb_rim[sel]).all()
+                                           and np.isfinite(fz_rim[sel]).all()
+                                           and np.isfinite(slip[sel]).all()):
+        return
+    idx = np.flatnonzero(sel)
+    lo, hi = int(idx[0]), int(idx[-1]) + 1
+    step = max(1, int(round(inp.fs / 500.0)))
+    ks = transient_slip(slip[lo:hi], speed[lo:hi], inp.dt, sigma_m)
+    shape = burckhardt(ks, fit.c1, fit.c2, fit.c3)
+    fb = lowpass(fb_rim[lo:hi], inp.fs, o.wheel_force_lowpass_hz)
+    fz = lowpass(fz_rim[lo:hi], inp.fs, o.wheel_force_lowpass_hz)
+    lag = fz_fb_lag(fb[::step], fz[::step], shape[::step], speed[lo:hi:step], step * inp.dt,
+                    bandwidth_hz=o.wheel_force_lowpass_hz, rise_step_m=0.02,
+                    fall_step_m=0.05)
+    metrics["fz_to_fb_lag_rise_s"] = finite_or_nan(lag.rise_s)
+    metrics["fz_to_fb_lag_fall_s"] = finite_or_nan(lag.fall_s)
+    metrics["fz_to_fb_lag_rise_u_s"] = finite_or_nan(lag.rise_u_s)
+    metrics["fz_to_fb_lag_fall_u_s"] = finite_or_nan(lag.fall_u_s)
+    metrics["fz_to_fb_lag_speed_mps"] = finite_or_nan(lag.speed_mps)
+    metrics["tire_relaxation_rise_m"] = finite_or_nan(lag.sigma_rise_m)
+
+
+# ---------------------------------------------------------------- the two levers (seed 2.4)
+
+
+def levers_step(kin: Kinematics) -> Part:
+    """t_c, φ = t_c / T: whether braking force moved early (φ < 0.5) or late (seed 2.4).
+
+    From the trigger to standstill ∫a dt = v0, so s = ∫v dt = v0 t_c exactly with t_c the time
+    centroid of the deceleration (integration by parts); with ā = v0 / T, s = φ v0² / ā.
+    """
+    k = kin.kinematics
+    s, v0, T = k.braking_distance_m, k.initial_speed_mps, k.stopping_time_s
+    if not (math.isfinite(s) and math.isfinite(v0) and math.isfinite(T)) or v0 <= 0 or T <= 0:
+        return Part()
+    t_c = s / v0
+    return Part(metrics={"deceleration_centroid_s": t_c, "deceleration_centroid_ratio": t_c / T})

@@ -1,0 +1,135 @@
+"""Wheel-load dynamics per band, measured inside a window (seed 2.3.2, 3.2.2).
+
+The relevant wheel-load content lies below 20-30 Hz (noise at 100 Hz and more, seed 3.2.2).
+Three bands split it: the body modes (0.5-3 Hz), the ABS cycles (3-8 Hz) and the wheel hop
+(8-20 Hz). Inside a window (the MFDD window, or steady driving before the trigger) the wheel load
+first loses the quasi-static load transfer of the deceleration ``m h a / (2 l)`` (front +,
+rear −), then its linear trend, and each band is cut out of the segment's spectrum (an ideal
+band-pass on the segment: no filter transients from outside the window). The dynamic load
+coefficient is the standard deviation over the static load.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: the bands of the wheel-load dynamics: name -> (low, high) [Hz]
+LOAD_BANDS: dict[str, tuple[float, float]] = {
+    "body": (0.5, 3.0),
+    "abs": (3.0, 8.0),
+    "hop": (8.0, 20.0),
+}
+#: the whole dynamic band [Hz]
+DYNAMIC_BAND_HZ = (0.5, 20.0)
+
+
+def load_transfer_n(deceleration_mps2: np.ndarray, *, mass_kg: float, cg_height_m: float,
+                    wheelbase_m: float, front: bool) -> np.ndarray:
+    """Quasi-static load transfer of one wheel [N]: ``± m h a / (2 l)`` (front +, rear −)."""
+    a = np.asarray(deceleration_mps2, dtype=np.float64)
+    sign = 1.0 if front else -1.0
+    return sign * mass_kg * cg_height_m * a / (2.0 * wheelbase_m)
+
+
+def band_limited(x: np.ndarray, sample_rate_hz: float, low_hz: float, high_hz: float
+                 ) -> np.ndarray:
+    """The part of a segment [unit] between ``low_hz`` and ``high_hz`` [Hz].
+
+    The segment loses its linear trend, is mirrored to twice its length (no jump at the wrap)
+    and an ideal band-pass is applied to its spectrum. NaN if the segment holds a NaN.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = x.size
+    if n < 8 or not np.isfinite(x).all():
+        return np.full(n, np.nan)
+    i = np.arange(n, dtype=np.float64)
+    slope, icpt = np.polyfit(i, x, 1)
+    r = x - (slope * i + icpt)
+    ext = np.concatenate((r, r[::-1]))
+    spec = np.fft.rfft(ext)
+    f = np.fft.rfftfreq(ext.size, 1.0 / sample_rate_hz)
+    spec[(f < low_hz) | (f > high_hz)] = 0.0
+    return np.fft.irfft(spec, n=ext.size)[:n]
+
+
+def band_std(x: np.ndarray, sample_rate_hz: float, low_hz: float, high_hz: float) -> float:
+    """Standard deviation [unit] of a segment's content between ``low_hz`` and ``high_hz``."""
+    y = band_limited(x, sample_rate_hz, low_hz, high_hz)
+    return float(np.sqrt(np.mean(y * y))) if y.size and np.isfinite(y).all() else math.nan
+
+
+def band_stds(x: np.ndarray, sample_rate_hz: float, bands: list[tuple[float, float]]
+              ) -> list[float]:
+    """:func:`band_std` for several bands [Hz] at once (one spectrum, Parseval)."""
+    x = np.asarray(x, dtype=np.float64)
+    n = x.size
+    if n < 8 or not np.isfinite(x).all():
+        return [math.nan] * len(bands)
+    i = np.arange(n, dtype=np.float64)
+    slope, icpt = np.polyfit(i, x, 1)
+    r = x - (slope * i + icpt)
+    ext = np.concatenate((r, r[::-1]))
+    m = ext.size
+    p = np.abs(np.fft.rfft(ext)) ** 2
+    p[1:(m + 1) // 2] *= 2.0                      # one-sided: both halves of the spectrum
+    f = np.fft.rfftfreq(m, 1.0 / sample_rate_hz)
+    out = []
+    for lo, hi in bands:
+        sel = (f >= lo) & (f <= hi)
+        out.append(float(np.sqrt(p[sel].sum()) / m))
+    return out
+
+
+@dataclass(frozen=True)
+class LoadDynamics:
+    """Standard deviation per band [N], total dynamic std [N] and the coefficient [1]."""
+
+    band_std_n: dict[str, float]
+    dynamic_std_n: float
+    dlc: float
+
+
+def load_dynamics(fz_n: np.ndarray, sample_rate_hz: float, static_load_n: float,
+                  transfer_n: np.ndarray | None = None) -> LoadDynamics:
+    """Wheel-load dynamics of a segment [N] (see the module docstring).
+
+    ``transfer_n`` [N], the quasi-static load transfer over the segment, is removed first.
+    """
+    x = np.asarray(fz_n, dtype=np.float64)
+    if transfer_n is not None:
+        x = x - np.asarray(transfer_n, dtype=np.float64)
+    if x.size < 8 or not np.isfinite(x).all():
+        return LoadDynamics({k: math.nan for k in LOAD_BANDS}, math.nan, math.nan)
+    stds = band_stds(x, sample_rate_hz, [*LOAD_BANDS.values(), DYNAMIC_BAND_HZ])
+    bands = dict(zip(LOAD_BANDS, stds[:-1], strict=True))
+    total = stds[-1]
+    return LoadDynamics(bands, total, total / static_load_n if static_load_n else math.nan)
+
+
+def band_agreement(estimate: np.ndarray, reference: np.ndarray, sample_rate_hz: float
+                   ) -> dict[str, tuple[float, float]]:
+    """Per band of :data:`LOAD_BANDS`: (coherence [1], RMS difference [unit]) of two segments.
+
+    The coherence is Welch's magnitude-squared coherence averaged over the band (segments of
+    1 s, or the whole segment when shorter); the RMS difference is that of the band-limited
+    difference.
+    """
+    from scipy import signal
+
+    a = np.asarray(estimate, dtype=np.float64)
+    b = np.asarray(reference, dtype=np.float64)
+    out: dict[str, tuple[float, float]] = {}
+    if a.size < 64 or not (np.isfinite(a).all() and np.isfinite(b).all()):
+        return {k: (math.nan, math.nan) for k in LOAD_BANDS}
+    nper = int(min(a.size, round(sample_rate_hz)))
+    f, coh = signal.coherence(a, b, fs=sample_rate_hz, nperseg=nper, noverlap=nper // 2,
+                              detrend="linear")
+    diff = a - b
+    for k, (lo, hi) in LOAD_BANDS.items():
+        sel = (f >= lo) & (f <= hi)
+        c = float(np.mean(coh[sel])) if sel.any() else math.nan
+        out[k] = (c, band_std(diff, sample_rate_hz, lo, hi))
+    return out
