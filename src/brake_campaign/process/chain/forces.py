@@ -19,6 +19,7 @@ from brake_campaign.process.chain.braking import Calibration, Kinematics
 from brake_campaign.process.chain.wheels import Abs, Rim
 from brake_campaign.process.columns import WHEELS
 from brake_campaign.process.fz_fb_lag import effective_load, fz_fb_lag, transient_slip
+from brake_campaign.process.levers import deceleration_levers
 from brake_campaign.process.load_dynamics import (
     band_agreement,
     load_dynamics,
@@ -356,14 +357,10 @@ def _lag(metrics: Metrics, inp: RunInputs, cal: Calibration, kin: Kinematics, fi
 
 
 def levers_step(kin: Kinematics) -> Part:
-    """t_c, φ = t_c / T: whether braking force moved early (φ < 0.5) or late (seed 2.4).
-
-    From the trigger to standstill ∫a dt = v0, so s = ∫v dt = v0 t_c exactly with t_c the time
-    centroid of the deceleration (integration by parts); with ā = v0 / T, s = φ v0² / ā.
-    """
+    """t_c and φ of the run (:mod:`brake_campaign.process.levers`); ā is the kinematics'."""
     k = kin.kinematics
-    s, v0, T = k.braking_distance_m, k.initial_speed_mps, k.stopping_time_s
-    if not (math.isfinite(s) and math.isfinite(v0) and math.isfinite(T)) or v0 <= 0 or T <= 0:
+    lev = deceleration_levers(k.braking_distance_m, k.initial_speed_mps, k.stopping_time_s)
+    if not math.isfinite(lev.centroid_s):
         return Part()
-    t_c = s / v0
-    return Part(metrics={"deceleration_centroid_s": t_c, "deceleration_centroid_ratio": t_c / T})
+    return Part(metrics={"deceleration_centroid_s": lev.centroid_s,
+                         "deceleration_centroid_ratio": lev.centroid_ratio})

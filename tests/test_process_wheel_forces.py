@@ -1,0 +1,171 @@
+"""Wheel load, braking force, friction, load dynamics and the two levers on analytic cases."""
+
+import math
+
+import numpy as np
+import pytest
+
+from brake_campaign.campaign.vehicle import (
+    VehicleConfig,
+    default_vehicle,
+    load_vehicle_config,
+    parse_vehicle_config,
+    vehicle_registry,
+)
+from brake_campaign.errors import ConfigError
+from brake_campaign.process import process_run
+from brake_campaign.process.fz_fb_lag import effective_load
+from brake_campaign.process.levers import deceleration_levers
+from brake_campaign.process.load_dynamics import band_std, load_dynamics, load_transfer_n
+from brake_campaign.process.mu_slip import burckhardt, burckhardt_peak, fit_mu_slip
+from brake_campaign.process.wheel_forces import (
+    braking_force_from_wheel,
+    dynamic_wheel_load,
+    friction_coefficient,
+)
+from brake_campaign.synthetic.analytic_run import AnalyticRunSpec, analytic_run
+
+FS = 2000.0
+
+
+def test_every_vehicle_key_is_documented_with_unit_and_default():
+    reg = vehicle_registry()
+    fields = set(VehicleConfig.model_fields)
+    assert set(reg) == fields
+    v = default_vehicle().model_dump()
+    for key, spec in reg.items():
+        assert spec["unit"] and spec["source"] and spec["description"]
+        assert v[key] == spec["default"], key
+
+
+def test_vehicle_toml_unknown_key_is_an_error_with_a_hint(tmp_path):
+    path = tmp_path / "vehicle.toml"
+    path.write_text("mass_kg = 1650\nspring_rate_frnt_npm = 1.0\n")
+    with pytest.raises(ConfigError, match=r"vehicle.toml.*spring_rate_frnt_npm: unknown key; "
+                                          r"did you mean 'spring_rate_front_npm'"):
+        load_vehicle_config(path)
+    with pytest.raises(ConfigError, match="mass_kg"):
+        parse_vehicle_config({"mass_kg": -3.0}, file="vehicle.toml")
+    assert parse_vehicle_config({"mass_kg": 1650}, file="v").mass_kg == 1650.0
+
+
+def test_damper_lines_reproduce_the_simulator_and_interpolate_in_the_current():
+    from brake_campaign.synthetic.physical.damper import DamperParams, damper_force_n
+
+    d = DamperParams()
+    lines = default_vehicle().damper_front
+    v = np.linspace(-2.0, 2.0, 41)
+    for current in (0.0, 0.4, 1.6):
+        sim = [damper_force_n(x, current, d.c_compression_hard_front_nspm,
+                              d.rebound_compression_ratio, d.hard_soft_spread,
+                              d.knee_velocity_mps, d.degressive_ratio, d.current_soft_a)
+               for x in v]
+        ours = lines.force_n(v, current / 1.6)
+        np.testing.assert_allclose(ours, sim, atol=1e-3)
+
+
+def test_wheel_load_is_newton_on_the_unsprung_mass():
+    veh = default_vehicle()
+    t = np.arange(0, 2, 1 / FS)
+    s = 0.01 * np.sin(2 * np.pi * 1.5 * t)
+    sd = 0.01 * 2 * np.pi * 1.5 * np.cos(2 * np.pi * 1.5 * t)
+    a = np.full(t.size, 2.0)
+    fb = np.full(t.size, 1000.0)
+    fz = dynamic_wheel_load(travel_m=s, travel_rate_mps=sd, a_z_wheel_mps2=a, soft_share=0.0,
+                            braking_force_n=fb, static_load_n=3600.0, wheel_rate_npm=20000.0,
+                            damper_ratio=0.68, damper=veh.damper_rear, unsprung_mass_kg=38.0,
+                            support_factor=-0.5)
+    expected = (3600 + 20000 * s + 0.68 * veh.damper_rear.force_n(0.68 * sd, 0.0) + 38 * 2.0
+                - 500.0)
+    np.testing.assert_allclose(fz, expected, rtol=0, atol=1e-9)
+
+
+def test_braking_force_and_mu_exact_for_constant_deceleration():
+    t = np.arange(0, 3, 1 / FS)
+    r, j, k = 0.3, 1.3, 24.0
+    vw = 25.0 - 9.0 * t
+    p = np.full(t.size, 100.0)
+    fb = braking_force_from_wheel(t, p, vw, r_eff_m=r, inertia_kgm2=j, brake_factor_nmpbar=k,
+                                  cutoff_hz=25.0)
+    expected = (k * 100.0 + j * (-9.0 / r)) / r
+    np.testing.assert_allclose(fb[200:-200], expected, rtol=1e-9)
+    fz = np.full(t.size, 5000.0)
+    np.testing.assert_allclose(friction_coefficient(fb, fz), fb / 5000.0, rtol=1e-12)
+    assert np.isnan(friction_coefficient(fb, np.full(t.size, 100.0))).all()
+
+
+def test_load_transfer_removal_is_exact_on_a_ramp():
+    t = np.arange(0, 2, 1 / FS)
+    decel = np.clip(t / 0.5, 0, 1) * 9.0
+    transfer = load_transfer_n(decel, mass_kg=1700, cg_height_m=0.52, wheelbase_m=2.61,
+                               front=True)
+    assert transfer[-1] == pytest.approx(1700 * 0.52 * 9.0 / (2 * 2.61), rel=1e-12)
+    fz = 4700.0 + transfer
+    dyn = load_dynamics(fz, FS, 4700.0, transfer)
+    assert dyn.dynamic_std_n == pytest.approx(0.0, abs=1e-9)
+    assert all(x == pytest.approx(0.0, abs=1e-9) for x in dyn.band_std_n.values())
+    # a 5 Hz load swing of 300 N amplitude lands in the ABS band; the segment's linear
+    # detrend takes ~2 % of a sine's power over ten periods, the mirror a little leakage
+    fz2 = fz + 300.0 * np.sin(2 * np.pi * 5.0 * t)
+    dyn2 = load_dynamics(fz2, FS, 4700.0, transfer)
+    assert dyn2.band_std_n["abs"] == pytest.approx(300 / math.sqrt(2), rel=0.03)
+    assert dyn2.band_std_n["body"] < 0.2 * dyn2.band_std_n["abs"]   # the ends leak a little
+    assert dyn2.band_std_n["hop"] < 0.1 * dyn2.band_std_n["abs"]
+    assert dyn2.dlc == pytest.approx(dyn2.dynamic_std_n / 4700, rel=1e-12)
+    assert band_std(fz2 - transfer, FS, 0.5, 20) == pytest.approx(dyn2.dynamic_std_n, rel=1e-9)
+
+
+def test_burckhardt_fit_recovers_its_curve():
+    c = (1.2801, 23.99, 0.52)
+    lam, mu_max = burckhardt_peak(*c)
+    assert lam == pytest.approx(math.log(c[0] * c[1] / c[2]) / c[1], rel=1e-12)
+    s = np.linspace(0.02, 0.4, 500)
+    mu = burckhardt(s, 1.1, 30.0, 0.4)
+    fit = fit_mu_slip(s, mu)
+    ref_lam, ref_mu = burckhardt_peak(1.1, 30.0, 0.4)
+    assert fit.mu_max == pytest.approx(ref_mu, rel=1e-6)
+    assert fit.slip_opt == pytest.approx(ref_lam, abs=1e-6)
+    assert mu_max > 1.1
+
+
+def test_effective_load_rises_late_and_falls_at_once():
+    fz = np.concatenate((np.full(100, 4000.0), np.full(400, 5000.0), np.full(400, 4000.0)))
+    v = np.full(fz.size, 20.0)
+    eff = effective_load(fz, v, 1e-3, np.array([0.2]), np.array([0.0]))[:, 0]
+    tau = 0.2 / 20.0
+    assert eff[100 + 10] == pytest.approx(4000 + 1000 * (1 - (1 - 1e-3 / tau) ** 11), rel=1e-9)
+    assert eff[500] == 4000.0
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 0.05, 0.2])
+def test_levers_exact_for_constant_deceleration_after_a_delay(delay_s):
+    v0, a = 27.0, 9.5
+    total = delay_s + v0 / a
+    s = v0 * delay_s + v0 * v0 / (2 * a)
+    lev = deceleration_levers(s, v0, total)
+    t_c = delay_s + (total - delay_s) / 2
+    assert lev.centroid_s == pytest.approx(t_c, abs=1e-9)
+    assert lev.centroid_ratio == pytest.approx(t_c / total, abs=1e-9)
+    assert lev.mean_deceleration_mps2 == pytest.approx(v0 / total, abs=1e-9)
+    # the centroid is the time centroid of the deceleration itself
+    t = np.linspace(0.0, total, 2_000_001)
+    acc = np.where(t >= delay_s, a, 0.0)
+    assert np.trapezoid(t * acc, t) / np.trapezoid(acc, t) == pytest.approx(t_c, abs=1e-5)
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 0.2])
+def test_analytic_run_gives_the_levers_and_balanced_forces(delay_s):
+    spec = AnalyticRunSpec(delay_s=delay_s)
+    df, truth = analytic_run(spec)
+    r = process_run(df, reflector_gap_m=spec.reflector_gap_m,
+                    nominal_speed_mps=spec.initial_speed_mps, runsheet_row={"run_id": "a"},
+                    weather=None, held_constant={}, track_heading_deg=0.0)
+    m = r.metrics
+    t_c = delay_s + (truth.stopping_time_s - delay_s) / 2
+    # the pipeline's distance and stopping time are exact to ~1e-7 relative here
+    assert m["deceleration_centroid_s"] == pytest.approx(t_c, rel=1e-6)
+    assert m["deceleration_centroid_ratio"] == pytest.approx(t_c / truth.stopping_time_s,
+                                                             rel=1e-6)
+    assert abs(m["braking_force_balance_rel"]) < 0.05
+    for w in ("fl", "fr", "rl", "rr"):
+        assert np.isfinite(r.derived[f"fz_{w}_n"]).all()
