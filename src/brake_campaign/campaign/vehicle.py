@@ -88,8 +88,6 @@ def _interp_extended(x: np.ndarray, xp: list[float], fp: list[float]) -> np.ndar
     return y
 
 
-_POS = {"gt": 0.0}
-_RATIO = {"gt": 0.0, "le": 3.0}
 
 
 class VehicleConfig(BaseModel):
@@ -97,41 +95,43 @@ class VehicleConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, strict=True, extra="forbid", allow_inf_nan=False)
 
-    mass_kg: float = Field(_default("mass_kg"), **_POS)
-    static_load_front_kg: float = Field(_default("static_load_front_kg"), **_POS)
-    static_load_rear_kg: float = Field(_default("static_load_rear_kg"), **_POS)
-    l_front_m: float = Field(_default("l_front_m"), **_POS)
-    l_rear_m: float = Field(_default("l_rear_m"), **_POS)
-    cg_height_m: float = Field(_default("cg_height_m"), **_POS)
-    r_eff_m: float = Field(_default("r_eff_m"), gt=0.1, lt=1.0)
+    mass_kg: float = Field(default=_default("mass_kg"), gt=0.0)
+    static_load_front_kg: float = Field(default=_default("static_load_front_kg"), gt=0.0)
+    static_load_rear_kg: float = Field(default=_default("static_load_rear_kg"), gt=0.0)
+    l_front_m: float = Field(default=_default("l_front_m"), gt=0.0)
+    l_rear_m: float = Field(default=_default("l_rear_m"), gt=0.0)
+    cg_height_m: float = Field(default=_default("cg_height_m"), gt=0.0)
+    r_eff_m: float = Field(default=_default("r_eff_m"), gt=0.1, lt=1.0)
     wheel_inertia_front_kgm2: dict[str, float] = Field(
         default_factory=lambda: dict(_default("wheel_inertia_front_kgm2")), min_length=1)
-    wheel_inertia_rear_kgm2: float = Field(_default("wheel_inertia_rear_kgm2"), **_POS)
-    brake_torque_front_nmpbar: float = Field(_default("brake_torque_front_nmpbar"), **_POS)
-    brake_torque_rear_nmpbar: float = Field(_default("brake_torque_rear_nmpbar"), **_POS)
-    spring_ratio_front: float = Field(_default("spring_ratio_front"), **_RATIO)
-    spring_ratio_rear: float = Field(_default("spring_ratio_rear"), **_RATIO)
-    damper_ratio_front: float = Field(_default("damper_ratio_front"), **_RATIO)
-    damper_ratio_rear: float = Field(_default("damper_ratio_rear"), **_RATIO)
-    support_angle_front_deg: float = Field(_default("support_angle_front_deg"), gt=-60, lt=60)
-    support_angle_rear_deg: float = Field(_default("support_angle_rear_deg"), gt=-60, lt=60)
-    spring_rate_front_npm: float = Field(_default("spring_rate_front_npm"), **_POS)
-    spring_rate_rear_npm: float = Field(_default("spring_rate_rear_npm"), **_POS)
-    unsprung_mass_front_kg: float = Field(_default("unsprung_mass_front_kg"), **_POS)
-    unsprung_mass_rear_kg: float = Field(_default("unsprung_mass_rear_kg"), **_POS)
-    damper_current_hard_a: float = Field(_default("damper_current_hard_a"), ge=0.0)
-    damper_current_soft_a: float = Field(_default("damper_current_soft_a"), ge=0.0)
-    damper_valve_time_constant_s: float = Field(_default("damper_valve_time_constant_s"),
+    wheel_inertia_rear_kgm2: float = Field(default=_default("wheel_inertia_rear_kgm2"), gt=0.0)
+    brake_torque_front_nmpbar: float = Field(default=_default("brake_torque_front_nmpbar"), gt=0.0)
+    brake_torque_rear_nmpbar: float = Field(default=_default("brake_torque_rear_nmpbar"), gt=0.0)
+    spring_ratio_front: float = Field(default=_default("spring_ratio_front"), gt=0.0, le=3.0)
+    spring_ratio_rear: float = Field(default=_default("spring_ratio_rear"), gt=0.0, le=3.0)
+    damper_ratio_front: float = Field(default=_default("damper_ratio_front"), gt=0.0, le=3.0)
+    damper_ratio_rear: float = Field(default=_default("damper_ratio_rear"), gt=0.0, le=3.0)
+    support_angle_front_deg: float = Field(default=_default("support_angle_front_deg"),
+                                           gt=-60, lt=60)
+    support_angle_rear_deg: float = Field(default=_default("support_angle_rear_deg"),
+                                          gt=-60, lt=60)
+    spring_rate_front_npm: float = Field(default=_default("spring_rate_front_npm"), gt=0.0)
+    spring_rate_rear_npm: float = Field(default=_default("spring_rate_rear_npm"), gt=0.0)
+    unsprung_mass_front_kg: float = Field(default=_default("unsprung_mass_front_kg"), gt=0.0)
+    unsprung_mass_rear_kg: float = Field(default=_default("unsprung_mass_rear_kg"), gt=0.0)
+    damper_current_hard_a: float = Field(default=_default("damper_current_hard_a"), ge=0.0)
+    damper_current_soft_a: float = Field(default=_default("damper_current_soft_a"), ge=0.0)
+    damper_valve_time_constant_s: float = Field(default=_default("damper_valve_time_constant_s"),
                                                 ge=0.0, le=1.0)
     damper_front: DamperLines = Field(
         default_factory=lambda: DamperLines.model_validate(_default("damper_front")))
     damper_rear: DamperLines = Field(
         default_factory=lambda: DamperLines.model_validate(_default("damper_rear")))
-    rolling_resistance_coeff: float = Field(_default("rolling_resistance_coeff"), ge=0.0,
+    rolling_resistance_coeff: float = Field(default=_default("rolling_resistance_coeff"), ge=0.0,
                                             lt=0.2)
-    drag_coeff: float = Field(_default("drag_coeff"), ge=0.0, lt=2.0)
-    frontal_area_m2: float = Field(_default("frontal_area_m2"), ge=0.0, lt=20.0)
-    tire_relaxation_length_m: float = Field(_default("tire_relaxation_length_m"), ge=0.0,
+    drag_coeff: float = Field(default=_default("drag_coeff"), ge=0.0, lt=2.0)
+    frontal_area_m2: float = Field(default=_default("frontal_area_m2"), ge=0.0, lt=20.0)
+    tire_relaxation_length_m: float = Field(default=_default("tire_relaxation_length_m"), ge=0.0,
                                             lt=2.0)
 
     @model_validator(mode="after")

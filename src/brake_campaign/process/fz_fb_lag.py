@@ -120,7 +120,7 @@ def fz_fb_lag(fb_n: np.ndarray, fz_n: np.ndarray, mu_shape: np.ndarray, speed_mp
     ym = fb - fb.mean()
     c = (xm * ym[:, None]).sum(axis=0) / (xm * xm).sum(axis=0)
     ssr = ((ym[:, None] - c * xm) ** 2).sum(axis=0).reshape(rr.shape)
-    i, j = np.unravel_index(int(np.argmin(ssr)), ssr.shape)
+    i, j = (int(x) for x in np.unravel_index(int(np.argmin(ssr)), ssr.shape))
     s_rise, h_rise = _refine(rise, ssr[:, j], i)
     s_fall, h_fall = _refine(fall, ssr[i, :], j)
     n_eff = max(2.0 * bandwidth_hz * fb.size * dt_s, 3.0)

@@ -145,7 +145,8 @@ def wheel_forces_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: A
         fz = None
         if s_susp is not None:
             rate = derivative(lowpass(s_susp, fs, o.damper_lowpass_hz, o.damper_lowpass_order), t)
-            current = currents[k] if currents[k] is not None else np.full(inp.n, default_current)
+            cur_k = currents[k]
+            current = cur_k if cur_k is not None else np.full(inp.n, default_current)
             share = vehicle.soft_share(valve_current(t, current,
                                                      vehicle.damper_valve_time_constant_s))
             fz = dynamic_wheel_load(
