@@ -133,7 +133,12 @@ def test_effective_load_rises_late_and_falls_at_once():
     v = np.full(fz.size, 20.0)
     eff = effective_load(fz, v, 1e-3, np.array([0.2]), np.array([0.0]))[:, 0]
     tau = 0.2 / 20.0
-    assert eff[100 + 10] == pytest.approx(4000 + 1000 * (1 - (1 - 1e-3 / tau) ** 11), rel=1e-9)
+    assert eff[100 + 10] == pytest.approx(4000 + 1000 * (1 - math.exp(-11e-3 / tau)), rel=1e-9)
+    # at a quarter of the sample rate the same exponential: the discretisation is exact
+    eff4 = effective_load(fz[::4], v[::4], 4e-3, np.array([0.2]), np.array([0.0]))[:, 0]
+    steps = np.arange(1, 6)
+    np.testing.assert_allclose(eff4[25:30], 4000 + 1000 * (1 - np.exp(-steps * 4e-3 / tau)),
+                               rtol=1e-12)
     assert eff[500] == 4000.0
 
 

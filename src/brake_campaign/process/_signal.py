@@ -27,20 +27,25 @@ def _butter_sos(order: int, cutoff_hz: float, fs_hz: float) -> np.ndarray:
 
 
 def lowpass(x: np.ndarray, fs_hz: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
-    """Zero-phase Butterworth low-pass (forward-backward) of a finite signal."""
-    if x.size < 16 or cutoff_hz >= 0.5 * fs_hz:
+    """Zero-phase Butterworth low-pass (forward-backward) of a finite signal.
+
+    A 2-D array is filtered row by row (along its last axis) in one call.
+    """
+    n = x.shape[-1]
+    if n < 16 or cutoff_hz >= 0.5 * fs_hz:
         return x.copy()
     sos = _butter_sos(int(order), float(cutoff_hz), float(round(fs_hz, 6)))
-    return signal.sosfiltfilt(sos, x, padlen=min(x.size - 1, int(3 * fs_hz / cutoff_hz)))
+    return signal.sosfiltfilt(sos, x, axis=-1, padlen=min(n - 1, int(3 * fs_hz / cutoff_hz)))
 
 
 def derivative(x: np.ndarray, time_s: np.ndarray) -> np.ndarray:
-    """Central-difference derivative; a scalar spacing on a uniform grid (much faster)."""
+    """Central-difference derivative along the last axis; a scalar spacing on a uniform grid
+    (much faster)."""
     d = np.diff(time_s)
     dt = float(d.mean())
     if np.max(np.abs(d - dt)) <= 1e-9 * max(abs(dt), 1e-300) + 1e-12:
-        return np.gradient(x, dt)
-    return np.gradient(x, time_s)
+        return np.gradient(x, dt, axis=-1)
+    return np.gradient(x, time_s, axis=-1)
 
 
 class PiecewiseLinear:

@@ -9,6 +9,9 @@ Pacejka 2006, 7.2), one length for a rising and one for a falling load::
     dF_z,eff/dt = (F_z − F_z,eff) v / σ_rise    while F_z > F_z,eff
     dF_z,eff/dt = (F_z − F_z,eff) v / σ_fall    while F_z < F_z,eff
 
+discretised exactly for an input held over each sample (``a = 1 − exp(−v Δt / σ)``), so that
+the lag does not depend on the sample rate it is computed at.
+
 Method: a grid search of (σ_rise, σ_fall) minimising the squared residual of
 ``F_B ≈ c μ̂(κ') F_z,eff`` (``c`` by least squares), refined by a parabola per direction. The lags
 reported are ``σ / v̄`` over the window's mean speed; their uncertainty is the curvature
@@ -49,20 +52,23 @@ def effective_load(fz_n: np.ndarray, speed_mps: np.ndarray, dt_s: float,
                                  float(sf[0]))[:, None]
     out = np.empty((fz.size, sr.size))
     x = np.full(sr.size, fz[0])
+    a_rise = -np.expm1(-np.outer(v * dt_s, 1.0 / sr))     # 1 - exp(-v dt / sigma)
+    a_fall = -np.expm1(-np.outer(v * dt_s, 1.0 / sf))
     for i in range(fz.size):
-        rate = np.where(fz[i] > x, v[i] / sr, v[i] / sf)
-        x = x + np.minimum(rate * dt_s, 1.0) * (fz[i] - x)
+        x = x + np.where(fz[i] > x, a_rise[i], a_fall[i]) * (fz[i] - x)
         out[i] = x
     return out
 
 
 def _effective_load_1(fz: list[float], v: list[float], dt: float, sr: float, sf: float
                       ) -> np.ndarray:
+    vv = np.asarray(v) * dt
+    a_rise = (-np.expm1(-vv / sr)).tolist()
+    a_fall = (-np.expm1(-vv / sf)).tolist()
     out = [0.0] * len(fz)
     x = fz[0]
-    for i, (f, vi) in enumerate(zip(fz, v, strict=True)):
-        a = min(vi * dt / (sr if f > x else sf), 1.0)
-        x += a * (f - x)
+    for i, f in enumerate(fz):
+        x += (a_rise[i] if f > x else a_fall[i]) * (f - x)
         out[i] = x
     return np.array(out)
 
@@ -74,7 +80,7 @@ def transient_slip(slip: np.ndarray, speed_mps: np.ndarray, dt_s: float, sigma_m
     if sigma_m <= 0:
         return s.copy()
     v = np.maximum(np.asarray(speed_mps, dtype=np.float64), 0.5)
-    a = np.minimum(v * dt_s / sigma_m, 1.0)
+    a = -np.expm1(-v * dt_s / sigma_m)
     from scipy import signal
 
     if np.ptp(a) < 1e-12:

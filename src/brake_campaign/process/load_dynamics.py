@@ -64,22 +64,33 @@ def band_std(x: np.ndarray, sample_rate_hz: float, low_hz: float, high_hz: float
 def band_stds(x: np.ndarray, sample_rate_hz: float, bands: list[tuple[float, float]]
               ) -> list[float]:
     """:func:`band_std` for several bands [Hz] at once (one spectrum, Parseval)."""
+    return [float(v) for v in band_stds_rows(np.atleast_2d(x), sample_rate_hz, bands)[0]]
+
+
+def band_stds_rows(x: np.ndarray, sample_rate_hz: float, bands: list[tuple[float, float]]
+                   ) -> np.ndarray:
+    """:func:`band_std` of every row of a 2-D array [unit] and band [Hz]: (rows, bands).
+
+    One detrend and one FFT for all rows; a row holding a NaN gives NaN.
+    """
     x = np.asarray(x, dtype=np.float64)
-    n = x.size
-    if n < 8 or not np.isfinite(x).all():
-        return [math.nan] * len(bands)
+    rows, n = x.shape
+    out = np.full((rows, len(bands)), np.nan)
+    ok = np.isfinite(x).all(axis=1)
+    if n < 8 or not ok.any():
+        return out
     i = np.arange(n, dtype=np.float64)
-    slope, icpt = np.polyfit(i, x, 1)
-    r = x - (slope * i + icpt)
-    ext = np.concatenate((r, r[::-1]))
-    m = ext.size
-    p = np.abs(np.fft.rfft(ext)) ** 2
-    p[1:(m + 1) // 2] *= 2.0                      # one-sided: both halves of the spectrum
+    design = np.column_stack((i, np.ones(n)))
+    coef, *_ = np.linalg.lstsq(design, x[ok].T, rcond=None)
+    r = x[ok] - (design @ coef).T
+    ext = np.concatenate((r, r[:, ::-1]), axis=1)
+    m = ext.shape[1]
+    p = np.abs(np.fft.rfft(ext, axis=1)) ** 2
+    p[:, 1:(m + 1) // 2] *= 2.0                   # one-sided: both halves of the spectrum
     f = np.fft.rfftfreq(m, 1.0 / sample_rate_hz)
-    out = []
-    for lo, hi in bands:
+    for j, (lo, hi) in enumerate(bands):
         sel = (f >= lo) & (f <= hi)
-        out.append(float(np.sqrt(p[sel].sum()) / m))
+        out[ok, j] = np.sqrt(p[:, sel].sum(axis=1)) / m
     return out
 
 
@@ -101,35 +112,65 @@ def load_dynamics(fz_n: np.ndarray, sample_rate_hz: float, static_load_n: float,
     x = np.asarray(fz_n, dtype=np.float64)
     if transfer_n is not None:
         x = x - np.asarray(transfer_n, dtype=np.float64)
-    if x.size < 8 or not np.isfinite(x).all():
-        return LoadDynamics({k: math.nan for k in LOAD_BANDS}, math.nan, math.nan)
-    stds = band_stds(x, sample_rate_hz, [*LOAD_BANDS.values(), DYNAMIC_BAND_HZ])
-    bands = dict(zip(LOAD_BANDS, stds[:-1], strict=True))
-    total = stds[-1]
-    return LoadDynamics(bands, total, total / static_load_n if static_load_n else math.nan)
+    return load_dynamics_rows(x[None, :], sample_rate_hz, np.array([static_load_n]))[0]
+
+
+def load_dynamics_rows(fz_n: np.ndarray, sample_rate_hz: float, static_load_n: np.ndarray
+                       ) -> list[LoadDynamics]:
+    """:func:`load_dynamics` of every row of ``fz_n`` [N] (load transfer already removed),
+    with one static load [N] per row; one spectrum for all rows."""
+    x = np.asarray(fz_n, dtype=np.float64)
+    stds = band_stds_rows(x, sample_rate_hz, [*LOAD_BANDS.values(), DYNAMIC_BAND_HZ])
+    out = []
+    for row, static in zip(stds, np.asarray(static_load_n, dtype=np.float64), strict=True):
+        bands = {k: float(v) for k, v in zip(LOAD_BANDS, row[:-1], strict=True)}
+        total = float(row[-1])
+        out.append(LoadDynamics(bands, total, total / static if static else math.nan))
+    return out
 
 
 def band_agreement(estimate: np.ndarray, reference: np.ndarray, sample_rate_hz: float
                    ) -> dict[str, tuple[float, float]]:
     """Per band of :data:`LOAD_BANDS`: (coherence [1], RMS difference [unit]) of two segments.
 
-    The coherence is Welch's magnitude-squared coherence averaged over the band (segments of
-    1 s, or the whole segment when shorter); the RMS difference is that of the band-limited
-    difference.
+    The coherence is Welch's magnitude-squared coherence (Hann segments of 1 s, or the whole
+    segment when shorter, half overlapping, each detrended linearly) averaged over the band;
+    the RMS difference is that of the band-limited difference (:func:`band_std`).
     """
-    from scipy import signal
-
     a = np.asarray(estimate, dtype=np.float64)
     b = np.asarray(reference, dtype=np.float64)
-    out: dict[str, tuple[float, float]] = {}
     if a.size < 64 or not (np.isfinite(a).all() and np.isfinite(b).all()):
         return {k: (math.nan, math.nan) for k in LOAD_BANDS}
-    nper = int(min(a.size, round(sample_rate_hz)))
-    f, coh = signal.coherence(a, b, fs=sample_rate_hz, nperseg=nper, noverlap=nper // 2,
-                              detrend="linear")
-    diff = a - b
-    for k, (lo, hi) in LOAD_BANDS.items():
+    f, coh = welch_coherence(a, b, sample_rate_hz, int(min(a.size, round(sample_rate_hz))))
+    rms = band_stds(a - b, sample_rate_hz, list(LOAD_BANDS.values()))
+    out: dict[str, tuple[float, float]] = {}
+    for (k, (lo, hi)), r in zip(LOAD_BANDS.items(), rms, strict=True):
         sel = (f >= lo) & (f <= hi)
-        c = float(np.mean(coh[sel])) if sel.any() else math.nan
-        out[k] = (c, band_std(diff, sample_rate_hz, lo, hi))
+        out[k] = (float(np.mean(coh[sel])) if sel.any() else math.nan, r)
     return out
+
+
+def welch_coherence(a: np.ndarray, b: np.ndarray, sample_rate_hz: float, nperseg: int
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Magnitude-squared coherence of two finite signals (Welch: Hann, 50 % overlap, linear
+    detrend per segment), both spectra from one FFT per segment: (frequencies [Hz], [1]).
+
+    The same estimate as :func:`scipy.signal.coherence` with these settings.
+    """
+    n = int(nperseg)
+    hop = n - n // 2
+    starts = np.arange(0, a.size - n + 1, hop)
+    idx = starts[:, None] + np.arange(n)[None, :]
+    seg = np.stack((a[idx], b[idx]))                  # (2, segments, n)
+    i = np.arange(n, dtype=np.float64)
+    design = np.column_stack((i, np.ones(n)))
+    flat = seg.reshape(-1, n)
+    coef, *_ = np.linalg.lstsq(design, flat.T, rcond=None)
+    flat = (flat - (design @ coef).T) * np.hanning(n + 1)[:-1]     # periodic Hann, as scipy
+    spec = np.fft.rfft(flat, axis=1).reshape(2, starts.size, -1)
+    pxx = np.mean(np.abs(spec[0]) ** 2, axis=0)
+    pyy = np.mean(np.abs(spec[1]) ** 2, axis=0)
+    pxy = np.mean(spec[0] * np.conj(spec[1]), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        coh = np.abs(pxy) ** 2 / (pxx * pyy)
+    return np.fft.rfftfreq(n, 1.0 / sample_rate_hz), np.asarray(coh)

@@ -78,10 +78,17 @@ def fit_mu_slip(slip: np.ndarray, mu: np.ndarray, *, max_points: int = 3000,
         idx = np.linspace(0, s.size - 1, max_points).astype(np.int64)
         s, m = s[idx], m[idx]
 
-    def resid(p: np.ndarray) -> np.ndarray:
-        return burckhardt(s, p[0], p[1], p[2]) - m
+    s = np.clip(s, 0.0, 1.0)
 
-    res = least_squares(resid, np.array(START_DRY), bounds=([0.05, 1.0, 0.0], [3.0, 300.0, 3.0]),
+    def resid(p: np.ndarray) -> np.ndarray:
+        return np.asarray(p[0] * (1.0 - np.exp(-p[1] * s)) - p[2] * s - m)
+
+    def jac(p: np.ndarray) -> np.ndarray:
+        e = np.exp(-p[1] * s)
+        return np.column_stack((1.0 - e, p[0] * s * e, -s))
+
+    res = least_squares(resid, np.array(START_DRY), jac=jac,
+                        bounds=([0.05, 1.0, 0.0], [3.0, 300.0, 3.0]),
                         x_scale=np.array([1.0, 20.0, 0.5]))
     c1, c2, c3 = (float(x) for x in res.x)
     lam, mu_max = burckhardt_peak(c1, c2, c3)
@@ -111,24 +118,34 @@ class Latency:
     method: str = ""
 
 
-def can_latency(time_s: np.ndarray, pressures_bar: Sequence[np.ndarray | None],
-                wheel_speeds_mps: Sequence[np.ndarray | None], sel: np.ndarray, *,
-                brake_factors_nmpbar: np.ndarray, inertias_kgm2: np.ndarray, r_eff_m: float,
-                cutoff_hz: float = 25.0, search_s: tuple[float, float] = (-0.005, 0.025),
-                step_s: float = 0.0005, band_hz: tuple[float, float] = (2.0, 20.0),
+def can_latency(time_s: np.ndarray, brake_torques_nm: Sequence[np.ndarray | None],
+                omega_dots_rps2: Sequence[np.ndarray | None], sel: np.ndarray, *,
+                inertias_kgm2: np.ndarray, r_eff_m: float, bandwidth_hz: float = 25.0,
+                search_s: tuple[float, float] = (-0.005, 0.025), step_s: float = 0.0005,
+                band_hz: tuple[float, float] = (2.0, 20.0),
                 reference_fb_fl_n: np.ndarray | None = None) -> Latency:
     """Estimate the CAN wheel speeds' latency against the Autobox (module docstring).
 
-    ``sel`` selects the ABS phase. A positive latency means the CAN values come late: the
-    wheel speed at Autobox time ``t`` is the CAN value at ``t + latency``. With
-    ``reference_fb_fl_n``, the braking force at FL from the measuring rim [N] (on the Autobox
-    clock through the sync pulses), the latency is the shift that brings FL's momentum-balance
-    braking force closest to it (method ``"rim"``); without it the pressure balance of the four
-    wheels (``"pressure"``), which the tire's own response biases by a few milliseconds (the
-    braking force is not independent of the wheel's acceleration).
-    """
-    from brake_campaign.process._signal import derivative, lowpass
+    Parameters
+    ----------
+    time_s : ndarray
+        The Autobox time base [s].
+    brake_torques_nm, omega_dots_rps2 : sequence of ndarray or None
+        Per wheel (fl, fr, rl, rr): the brake torque ``i_p p_wbc`` [N m] and the CAN wheel's
+        ``dω/dt`` [rad/s²], both low-passed alike at ``bandwidth_hz`` [Hz]; None where absent.
+    sel : ndarray of bool
+        The ABS phase.
+    reference_fb_fl_n : ndarray, optional
+        The braking force at FL from the measuring rim [N] (on the Autobox clock through the
+        sync pulses), low-passed alike: the latency is then the shift that brings FL's
+        momentum-balance braking force closest to it (method ``"rim"``). Without it, the
+        pressure balance of the four wheels (``"pressure"``), which the tire's own response
+        biases by a few milliseconds (the braking force is not independent of the wheel's
+        acceleration).
 
+    A positive latency means the CAN values come late: the wheel speed at Autobox time ``t``
+    is the CAN value at ``t + latency``.
+    """
     t = np.asarray(time_s, dtype=np.float64)
     idx = np.flatnonzero(sel)
     if idx.size < 200:
@@ -138,30 +155,21 @@ def can_latency(time_s: np.ndarray, pressures_bar: Sequence[np.ndarray | None],
     shifts = np.arange(search_s[0], search_s[1] + 0.5 * step_s, step_s)
     lo, hi = idx[0], idx[-1] + 1
     tt = t[lo:hi:step]
+    at = (tt[None, :] + shifts[:, None]).ravel()
     costs = []
     per_wheel = []
-    for k, (p, vw) in enumerate(zip(pressures_bar, wheel_speeds_mps, strict=True)):
-        if p is None or vw is None or not (np.isfinite(p[lo:hi]).all()
-                                           and np.isfinite(vw[lo:hi]).all()):
+    for k, (torque, om_dot) in enumerate(zip(brake_torques_nm, omega_dots_rps2, strict=True)):
+        if torque is None or om_dot is None or (reference_fb_fl_n is not None and k != 0):
             continue
-        pad = int(0.2 * fs)
-        a, b = max(0, lo - pad), min(t.size, hi + pad)
-        om_dot = derivative(lowpass(vw[a:b], fs, cutoff_hz), t[a:b]) / r_eff_m
-        torque = brake_factors_nmpbar[k] * lowpass(p[a:b], fs, cutoff_hz)
-        torque_t = np.interp(tt, t[a:b], torque)
-        ref = None
-        if reference_fb_fl_n is not None:
-            if k != 0:
-                continue
-            ref = np.interp(tt, t[a:b], lowpass(reference_fb_fl_n[a:b], fs, cutoff_hz))
-        c = np.empty(shifts.size)
-        for j, d in enumerate(shifts):
-            fb = (torque_t + inertias_kgm2[k] * np.interp(tt + d, t[a:b], om_dot)) / r_eff_m
-            if ref is None:
-                c[j] = _band_power(fb, fs / step, band_hz)
-            else:
-                e = fb - ref
-                c[j] = float(np.mean((e - e.mean()) ** 2))
+        if not (np.isfinite(torque[lo:hi]).all() and np.isfinite(om_dot[lo:hi]).all()):
+            continue
+        shifted = np.interp(at, t, om_dot).reshape(shifts.size, tt.size)
+        fb = (torque[lo:hi:step][None, :] + inertias_kgm2[k] * shifted) / r_eff_m
+        if reference_fb_fl_n is None:
+            c = _band_powers(fb, fs / step, band_hz)
+        else:
+            e = fb - reference_fb_fl_n[lo:hi:step][None, :]
+            c = np.var(e, axis=1)
         costs.append(c)
         per_wheel.append(_parabola_min(shifts, c))
     if not costs:
@@ -170,7 +178,7 @@ def can_latency(time_s: np.ndarray, pressures_bar: Sequence[np.ndarray | None],
     best = _parabola_min(shifts, total)
     method = "rim" if reference_fb_fl_n is not None else "pressure"
     if method == "rim":
-        u = _curvature_u(shifts, total, n_eff=2.0 * cutoff_hz * tt.size * step / fs)
+        u = _curvature_u(shifts, total, n_eff=2.0 * bandwidth_hz * tt.size * step / fs)
     else:
         pw = np.array([x for x in per_wheel if math.isfinite(x)])
         u = float(np.std(pw, ddof=1) / math.sqrt(pw.size)) if pw.size >= 2 else math.nan
@@ -189,11 +197,16 @@ def _curvature_u(x: np.ndarray, y: np.ndarray, n_eff: float) -> float:
     return math.sqrt(2.0 * float(y[i]) / (n_eff * curv))
 
 
-def _band_power(x: np.ndarray, fs: float, band_hz: tuple[float, float]) -> float:
-    r = x - np.polyval(np.polyfit(np.arange(x.size), x, 1), np.arange(x.size))
-    spec = np.abs(np.fft.rfft(r * np.hanning(r.size))) ** 2
-    f = np.fft.rfftfreq(r.size, 1.0 / fs)
-    return float(spec[(f >= band_hz[0]) & (f <= band_hz[1])].sum())
+def _band_powers(x: np.ndarray, fs: float, band_hz: tuple[float, float]) -> np.ndarray:
+    """Power in a band [unit²] of each row of ``x`` after its linear trend (Hann window)."""
+    n = x.shape[1]
+    i = np.arange(n, dtype=np.float64)
+    design = np.column_stack((i, np.ones(n)))
+    coef, *_ = np.linalg.lstsq(design, x.T, rcond=None)
+    r = x - (design @ coef).T
+    spec = np.abs(np.fft.rfft(r * np.hanning(n), axis=1)) ** 2
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    return np.asarray(spec[:, (f >= band_hz[0]) & (f <= band_hz[1])].sum(axis=1))
 
 
 def _parabola_min(x: np.ndarray, y: np.ndarray) -> float:

@@ -119,8 +119,8 @@ def process_run(
                              held_constant=held_constant, track_heading_deg=track_heading_deg)
     parts.append(nuisance)
     metrics.update(nuisance.metrics)
-    forces = wheel_forces_step(inp, cal, kin, abs_, rim, vehicle=veh, runsheet_row=runsheet_row,
-                               conditions=metrics)
+    forces = wheel_forces_step(inp, cal, kin, abs_, rim, dampers, vehicle=veh,
+                               runsheet_row=runsheet_row, conditions=metrics)
     levers = levers_step(kin)
     parts += [forces, levers]
     metrics.update(forces.metrics)

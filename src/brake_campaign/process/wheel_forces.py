@@ -94,11 +94,30 @@ def dynamic_wheel_load(*, travel_m: np.ndarray, travel_rate_mps: np.ndarray,
 
 def wheel_angular_acceleration(time_s: np.ndarray, wheel_speed_mps: np.ndarray, r_eff_m: float,
                                cutoff_hz: float) -> np.ndarray:
-    """dω/dt [rad/s²] of a wheel from its circumferential speed [m/s], low-passed (zero phase)."""
+    """dω/dt [rad/s²] of a wheel from its circumferential speed [m/s], low-passed (zero phase).
+
+    A 2-D ``wheel_speed_mps`` (one wheel per row, finite) gives one row per wheel.
+    """
     t = np.asarray(time_s, dtype=np.float64)
-    v = _filled(np.asarray(wheel_speed_mps, dtype=np.float64), t)
+    v = np.asarray(wheel_speed_mps, dtype=np.float64)
+    if v.ndim == 1:
+        v = _filled(v, t)
     fs = 1.0 / float(np.median(np.diff(t)))
-    return derivative(lowpass(v, fs, cutoff_hz), t) / r_eff_m
+    return np.asarray(derivative(lowpass(v, fs, cutoff_hz), t) / r_eff_m)
+
+
+def braking_force_from_torque(brake_torque_nm: np.ndarray, omega_dot_rps2: np.ndarray, *,
+                              r_eff_m: float, inertia_kgm2: float | np.ndarray,
+                              rolling_force_n: np.ndarray | float = 0.0) -> np.ndarray:
+    """Eq. 2.30 solved for the braking force [N]: ``(M_B + J_W dω/dt) / r_eff + F_roll``.
+
+    ``brake_torque_nm`` [N m] and ``omega_dot_rps2`` [rad/s²] at the same bandwidth (one row
+    per wheel if 2-D; ``inertia_kgm2`` [kg m²] then one per row, as a column).
+    """
+    m = np.asarray(brake_torque_nm, dtype=np.float64)
+    w = np.asarray(omega_dot_rps2, dtype=np.float64)
+    return np.asarray((m + np.asarray(inertia_kgm2) * w) / r_eff_m
+                      + np.asarray(rolling_force_n, dtype=np.float64))
 
 
 def braking_force_from_wheel(time_s: np.ndarray, p_wbc_bar: np.ndarray,
@@ -116,24 +135,21 @@ def braking_force_from_wheel(time_s: np.ndarray, p_wbc_bar: np.ndarray,
     fs = 1.0 / float(np.median(np.diff(t)))
     p = lowpass(_filled(np.asarray(p_wbc_bar, dtype=np.float64), t), fs, cutoff_hz)
     omega_dot = wheel_angular_acceleration(t, wheel_speed_mps, r_eff_m, cutoff_hz)
-    fb = (brake_factor_nmpbar * p + inertia_kgm2 * omega_dot) / r_eff_m
-    return np.asarray(fb + rolling_coeff * np.asarray(wheel_load_n, dtype=np.float64))
+    return braking_force_from_torque(
+        brake_factor_nmpbar * p, omega_dot, r_eff_m=r_eff_m, inertia_kgm2=inertia_kgm2,
+        rolling_force_n=rolling_coeff * np.asarray(wheel_load_n, dtype=np.float64))
 
 
-def braking_force_from_rim_torque(time_s: np.ndarray, my_rim_nm: np.ndarray,
-                                  wheel_speed_mps: np.ndarray, *, r_eff_m: float,
-                                  outboard_inertia_kgm2: float, cutoff_hz: float
-                                  ) -> np.ndarray:
-    """Braking force [N] from the rim's torque about the wheel axis (negative while braking).
+def braking_force_from_rim_torque(my_rim_nm: np.ndarray, omega_dot_rps2: np.ndarray, *,
+                                  r_eff_m: float, outboard_inertia_kgm2: float) -> np.ndarray:
+    """Braking force [N] from the rim's torque about the wheel axis [N m] (negative while
+    braking) and the wheel's dω/dt [rad/s²], both at the same bandwidth.
 
     The parts outboard of the sensor (rim well, tire: ``outboard_inertia_kgm2`` [kg m²]) turn
     with the wheel: ``M_y = −F_B r_eff + J_o dω/dt``.
     """
-    t = np.asarray(time_s, dtype=np.float64)
-    fs = 1.0 / float(np.median(np.diff(t)))
-    my = lowpass(_filled(np.asarray(my_rim_nm, dtype=np.float64), t), fs, cutoff_hz)
-    omega_dot = wheel_angular_acceleration(t, wheel_speed_mps, r_eff_m, cutoff_hz)
-    return np.asarray((outboard_inertia_kgm2 * omega_dot - my) / r_eff_m)
+    my = np.asarray(my_rim_nm, dtype=np.float64)
+    return np.asarray((outboard_inertia_kgm2 * np.asarray(omega_dot_rps2) - my) / r_eff_m)
 
 
 def friction_coefficient(braking_force_n: np.ndarray, wheel_load_n: np.ndarray,

@@ -22,7 +22,7 @@ from brake_campaign.process.fz_fb_lag import effective_load, fz_fb_lag, transien
 from brake_campaign.process.levers import deceleration_levers
 from brake_campaign.process.load_dynamics import (
     band_agreement,
-    load_dynamics,
+    load_dynamics_rows,
     load_transfer_n,
 )
 from brake_campaign.process.mu_slip import (
@@ -37,12 +37,14 @@ from brake_campaign.process.mu_slip import (
 from brake_campaign.process.slip import braking_slip
 from brake_campaign.process.wheel_forces import (
     braking_force_from_rim_torque,
-    braking_force_from_wheel,
     dynamic_wheel_load,
     force_balance,
     friction_coefficient,
     valve_current,
 )
+
+#: the rate the μ-slip curve and the lag are fitted at [Hz] (ten times the force's band)
+FIT_RATE_HZ = 500.0
 
 
 @dataclass(frozen=True)
@@ -70,11 +72,26 @@ def _number(value: Any, default: float) -> float:
     return x if math.isfinite(x) else default
 
 
+def _rows(arrays: list[np.ndarray | None], n: int) -> tuple[np.ndarray, list[int]]:
+    """The arrays present stacked as rows, and their positions in ``arrays``."""
+    present = [k for k, x in enumerate(arrays) if x is not None]
+    if not present:
+        return np.empty((0, n)), present
+    return np.vstack([x for x in arrays if x is not None]), present
+
+
 def wheel_forces_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: Abs, rim: Rim,
-                      *, vehicle: VehicleConfig, runsheet_row: Mapping[str, Any],
-                      conditions: Mapping[str, Any]) -> WheelForces:
-    """Wheel load, braking force and μ at every wheel, their QC, the μ-slip curves, the lag."""
+                      dampers: Part, *, vehicle: VehicleConfig,
+                      runsheet_row: Mapping[str, Any], conditions: Mapping[str, Any]
+                      ) -> WheelForces:
+    """Wheel load, braking force and μ at every wheel, their QC, the μ-slip curves, the lag.
+
+    Every signal low-passed at ``wheel_force_lowpass_hz`` (pressures, wheel speeds, the rim's
+    forces and torque) is filtered once, all of them in one call; the damper velocities are
+    those of the damper step.
+    """
     o, t, fs = inp.options, inp.t, inp.fs
+    n = inp.n
     metrics: Metrics = {}
     flags: list[str] = []
     derived: dict[str, np.ndarray] = {}
@@ -84,78 +101,80 @@ def wheel_forces_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: A
         flags.append(qc.flag("wheel_inertia_gear", note))
     slope_pct = _number(runsheet_row.get("slope_pct"), 0.0)
     static = vehicle.static_loads_n(slope_pct)
+    brake_factors = vehicle.brake_factors_nmpbar()
+    r_eff = vehicle.r_eff_m
     t_trig, t_end = kin.trigger_s, kin.end_s
     v0 = kin.kinematics.initial_speed_mps
     usable = cal.calibrated and cal.finite_speed and math.isfinite(t_trig)
     v = cal.smoothed_mps if usable else inp.nan()
-    steady = (t >= t_trig - o.steady_window_s) & (t < t_trig) if usable else np.zeros(inp.n,
-                                                                                      bool)
-    moving = t < t_end if math.isfinite(t_end) else np.ones(inp.n, bool)
-
-    # wheel speeds: scale to zero slip in free rolling, then the CAN latency removed
-    raw = [_filled(inp.signals.get(f"speed_wheel_{w}_mps"), t) for w in WHEELS]
-    scales = [wheel_speed_scale(v, x, steady) if x is not None and usable else NAN for x in raw]
-    pressures = [_filled(inp.signals.get(f"p_wbc_{w}_bar"), t) for w in WHEELS]
+    steady = (t >= t_trig - o.steady_window_s) & (t < t_trig) if usable else np.zeros(n, bool)
+    moving = t < t_end if math.isfinite(t_end) else np.ones(n, bool)
     abs_sel = (usable & (t > kin.braking_from_s + o.abs_settle_s)
                & (v <= o.mu_fit_speed_high_fraction * v0) & (v >= o.mu_fit_speed_low_fraction
                                                                  * v0)) if usable else steady
-    fb_rim = None
+
+    raw = [_filled(inp.signals.get(f"speed_wheel_{w}_mps"), t) for w in WHEELS]
+    pressures = [_filled(inp.signals.get(f"p_wbc_{w}_bar"), t) for w in WHEELS]
     fx_c = rim.derived.get("fx_contact_fl_n")
-    if fx_c is not None and np.isfinite(fx_c[abs_sel]).all() and abs_sel.any():
-        fb_rim = -np.asarray(fx_c)
-    lat = Latency()
-    if usable:
-        lat = can_latency(t, pressures, raw, abs_sel,
-                          brake_factors_nmpbar=vehicle.brake_factors_nmpbar(),
-                          inertias_kgm2=inertia, r_eff_m=vehicle.r_eff_m,
-                          cutoff_hz=o.wheel_force_lowpass_hz, reference_fb_fl_n=fb_rim,
-                          search_s=(-o.can_latency_max_s / 5.0, o.can_latency_max_s))
+    fb_rim = None
+    if fx_c is not None and abs_sel.any() and np.isfinite(fx_c[abs_sel]).all():
+        fb_rim = -np.interp(t, t[np.isfinite(fx_c)], fx_c[np.isfinite(fx_c)])
+
+    # wheel speeds: scale to zero slip in free rolling, then the CAN latency removed
+    scales = [wheel_speed_scale(v, x, steady) if x is not None and usable else NAN for x in raw]
+    lat = _latency(inp, pressures, raw, fb_rim, abs_sel, inertia, brake_factors, r_eff) \
+        if usable else Latency()
     latency = lat.latency_s if math.isfinite(lat.latency_s) else 0.0
     metrics["can_latency_s"] = finite_or_nan(lat.latency_s)
     metrics["can_latency_u_s"] = finite_or_nan(lat.uncertainty_s)
     metrics["can_latency_method"] = lat.method
     speeds: list[np.ndarray | None] = []
-    for w, x, k in zip(WHEELS, raw, scales, strict=True):
-        metrics[f"wheel_speed_scale_{w}"] = finite_or_nan(k)
-        if x is None:
-            speeds.append(None)
-            continue
-        x = np.interp(t + latency, t, x)
-        speeds.append(x * (k if math.isfinite(k) else 1.0))
+    for w, x, scale in zip(WHEELS, raw, scales, strict=True):
+        metrics[f"wheel_speed_scale_{w}"] = finite_or_nan(scale)
+        speeds.append(None if x is None else np.interp(t + latency, t, x)
+                      * (scale if math.isfinite(scale) else 1.0))
+
+    # eq. 2.30 before the low-pass (both are linear): one filter call for the four wheels
+    om_dot = [None if x is None else derivative(x, t) / r_eff for x in speeds]
+    sums = [brake_factors[k] * p + inertia[k] * om_dot[k]
+            if p is not None and om_dot[k] is not None else None
+            for k, p in enumerate(pressures)]
+    rows, at = _rows(sums, n)
+    low_sums: list[np.ndarray | None] = [None] * 4
+    if rows.size:
+        for row, k in zip(lowpass(rows, fs, o.wheel_force_lowpass_hz), at, strict=True):
+            low_sums[k] = row
 
     # braking force per wheel (eq. 2.30) and wheel load per wheel (Newton on the unsprung mass)
     fbs: list[np.ndarray | None] = []
     fzs: list[np.ndarray | None] = []
     missing: list[str] = []
-    currents = [_filled(inp.signals.get(f"i_damper_{w}_a"), t) for w in WHEELS]
     strategy = str(runsheet_row.get("strategy") or "").strip().lower()
     default_current = (vehicle.damper_current_soft_a if strategy == "soft"
                        else vehicle.damper_current_hard_a)
+    ratios = vehicle.damper_ratios()
     for k, w in enumerate(WHEELS):
-        p, x = pressures[k], speeds[k]
+        x, low = speeds[k], low_sums[k]
         fb = None
-        if p is not None and x is not None:
-            fb = braking_force_from_wheel(
-                t, p, x, r_eff_m=vehicle.r_eff_m, inertia_kgm2=float(inertia[k]),
-                brake_factor_nmpbar=float(vehicle.brake_factors_nmpbar()[k]),
-                cutoff_hz=o.wheel_force_lowpass_hz, wheel_load_n=float(static[k]),
-                rolling_coeff=vehicle.rolling_resistance_coeff)
+        if low is not None:
+            # (M_B + J dω/dt) / r_eff plus the rolling resistance
+            fb = low / r_eff + vehicle.rolling_resistance_coeff * float(static[k])
             fb = np.where(moving, fb, 0.0)      # at rest the brake holds: no braking force
         s_susp = _filled(inp.signals.get(f"s_susp_{w}_m"), t)
+        v_damper = dampers.derived.get(f"v_damper_{w}_mps")
         fz = None
-        if s_susp is not None:
-            rate = derivative(lowpass(s_susp, fs, o.damper_lowpass_hz, o.damper_lowpass_order), t)
-            cur_k = currents[k]
-            current = cur_k if cur_k is not None else np.full(inp.n, default_current)
+        if s_susp is not None and v_damper is not None and np.isfinite(v_damper).all():
+            current = _filled(inp.signals.get(f"i_damper_{w}_a"), t)
+            if current is None:
+                current = np.full(n, default_current)
             share = vehicle.soft_share(valve_current(t, current,
                                                      vehicle.damper_valve_time_constant_s))
             fz = dynamic_wheel_load(
-                travel_m=s_susp, travel_rate_mps=rate,
+                travel_m=s_susp, travel_rate_mps=v_damper / float(ratios[k]),
                 a_z_wheel_mps2=_filled(inp.signals.get(f"a_z_wheel_{w}_mps2"), t),
                 soft_share=share, braking_force_n=fb, static_load_n=float(static[k]),
                 wheel_rate_npm=float(vehicle.wheel_rates_npm()[k]),
-                damper_ratio=float(vehicle.damper_ratios()[k]),
-                damper=vehicle.damper_lines()[k],
+                damper_ratio=float(ratios[k]), damper=vehicle.damper_lines()[k],
                 unsprung_mass_kg=float(vehicle.unsprung_masses_kg()[k]),
                 support_factor=float(vehicle.support_factors()[k]))
         else:
@@ -177,14 +196,41 @@ def wheel_forces_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: A
     mfdd = kin.mfdd_window_s
     mfdd_sel = (window(t, *mfdd) if all(math.isfinite(x) for x in mfdd) else slice(0, 0))
     _steady_loads(metrics, flags, fzs, steady, vehicle, slope_pct)
-    _load_bands(metrics, fzs, t, fs, mfdd_sel, steady, cal, vehicle, static)
-    _rim_checks(metrics, inp, rim, fzs[0], speeds[0], mfdd_sel, vehicle)
+    _load_bands(metrics, fzs, fs, mfdd_sel, steady, cal, vehicle, static)
+    fz_rim = _filled(rim.derived.get("fz_contact_fl_n"), t)
+    _rim_checks(metrics, inp, fz_rim, fzs[0], om_dot[0], mfdd_sel, vehicle, fb_rim)
     _balance(metrics, flags, fbs, cal, mfdd_sel, vehicle, slope_pct, conditions,
              o.force_balance_tolerance_fraction)
     _friction_curves(metrics, derived, inp, cal, kin, abs_, fbs, fzs, abs_sel, mfdd_sel,
-                     vehicle, fb_rim, rim)
+                     vehicle, fb_rim, fz_rim)
     return WheelForces(metrics=metrics, flags=tuple(flags), derived=derived, fz_n=tuple(fzs),
                        fb_n=tuple(fbs))
+
+
+def _latency(inp: RunInputs, pressures: list[np.ndarray | None],
+             speeds: list[np.ndarray | None], fb_rim: np.ndarray | None, abs_sel: np.ndarray,
+             inertia: np.ndarray, brake_factors: np.ndarray, r_eff: float) -> Latency:
+    """The CAN latency (:func:`can_latency`) from the ABS phase only (with 0.25 s either side
+    against the filter's edges), its signals low-passed alike in one call."""
+    o, t, fs = inp.options, inp.t, inp.fs
+    idx = np.flatnonzero(abs_sel)
+    if idx.size < 200:
+        return Latency()
+    pad = int(0.25 * fs)
+    a, b = max(0, int(idx[0]) - pad), min(inp.n, int(idx[-1]) + 1 + pad)
+    cut = [None if x is None else x[a:b] for x in (*pressures, *speeds, fb_rim)]
+    rows, at = _rows(cut, b - a)
+    if not rows.size:
+        return Latency()
+    low: list[np.ndarray | None] = [None] * len(cut)
+    for row, k in zip(lowpass(rows, fs, o.wheel_force_lowpass_hz), at, strict=True):
+        low[k] = row
+    torques = [None if p is None else brake_factors[k] * p for k, p in enumerate(low[:4])]
+    om_dot = [None if x is None else derivative(x, t[a:b]) / r_eff for x in low[4:8]]
+    return can_latency(t[a:b], torques, om_dot, abs_sel[a:b], inertias_kgm2=inertia,
+                       r_eff_m=r_eff, bandwidth_hz=o.wheel_force_lowpass_hz,
+                       reference_fb_fl_n=low[8],
+                       search_s=(-o.can_latency_max_s / 5.0, o.can_latency_max_s))
 
 
 def _steady_loads(metrics: Metrics, flags: list[str], fzs: list[np.ndarray | None],
@@ -199,45 +245,52 @@ def _steady_loads(metrics: Metrics, flags: list[str], fzs: list[np.ndarray | Non
                                     else NAN)
 
 
-def _load_bands(metrics: Metrics, fzs: list[np.ndarray | None], t: np.ndarray, fs: float,
-                mfdd_sel: slice, steady: np.ndarray, cal: Calibration,
-                vehicle: VehicleConfig, static: np.ndarray) -> None:
-    decel = cal.deceleration_mps2 if cal.deceleration_mps2.size == t.size else None
-    for k, (w, fz) in enumerate(zip(WHEELS, fzs, strict=True)):
-        if fz is None:
-            continue
-        if decel is not None and mfdd_sel.stop and mfdd_sel.stop > mfdd_sel.start:
-            transfer = load_transfer_n(decel[mfdd_sel], mass_kg=vehicle.mass_kg,
-                                       cg_height_m=vehicle.cg_height_m,
-                                       wheelbase_m=vehicle.wheelbase_m, front=k < 2)
-            dyn = load_dynamics(fz[mfdd_sel], fs, float(static[k]), transfer)
-            metrics[f"fz_{w}_dlc"] = finite_or_nan(dyn.dlc)
-            for band, value in dyn.band_std_n.items():
+def _load_bands(metrics: Metrics, fzs: list[np.ndarray | None], fs: float, mfdd_sel: slice,
+                steady: np.ndarray, cal: Calibration, vehicle: VehicleConfig,
+                static: np.ndarray) -> None:
+    """Per wheel: DLC and std per band in the MFDD window (load transfer removed) and the DLC
+    in steady driving; every wheel's segment in one spectrum."""
+    present = [k for k, fz in enumerate(fzs) if fz is not None]
+    if not present:
+        return
+    decel = cal.deceleration_mps2 if cal.deceleration_mps2.size == steady.size else None
+    if decel is not None and mfdd_sel.stop and mfdd_sel.stop > mfdd_sel.start:
+        seg = np.vstack([np.asarray(fzs[k])[mfdd_sel] - load_transfer_n(
+            decel[mfdd_sel], mass_kg=vehicle.mass_kg, cg_height_m=vehicle.cg_height_m,
+            wheelbase_m=vehicle.wheelbase_m, front=k < 2) for k in present])
+        dyn = load_dynamics_rows(seg, fs, static[present])
+        for k, d in zip(present, dyn, strict=True):
+            w = WHEELS[k]
+            metrics[f"fz_{w}_dlc"] = finite_or_nan(d.dlc)
+            for band, value in d.band_std_n.items():
                 metrics[f"fz_{w}_std_{band}_n"] = finite_or_nan(value)
-        if steady.any():
-            metrics[f"fz_{w}_dlc_steady"] = finite_or_nan(
-                load_dynamics(fz[steady], fs, float(static[k])).dlc)
+    if steady.any():
+        seg = np.vstack([np.asarray(fzs[k])[steady] for k in present])
+        for k, d in zip(present, load_dynamics_rows(seg, fs, static[present]), strict=True):
+            metrics[f"fz_{WHEELS[k]}_dlc_steady"] = finite_or_nan(d.dlc)
 
 
-def _rim_checks(metrics: Metrics, inp: RunInputs, rim: Rim, fz_fl: np.ndarray | None,
-                speed_fl: np.ndarray | None, mfdd_sel: slice, vehicle: VehicleConfig) -> None:
-    """FL against the measuring rim: wheel load per band, braking force from Fx and from My."""
-    o, t = inp.options, inp.t
-    fz_rim = rim.derived.get("fz_contact_fl_n")
-    if fz_fl is not None and fz_rim is not None and mfdd_sel.stop:
+def _rim_checks(metrics: Metrics, inp: RunInputs, fz_rim: np.ndarray | None,
+                fz_fl: np.ndarray | None, omega_dot_fl: np.ndarray | None, mfdd_sel: slice,
+                vehicle: VehicleConfig, fb_rim: np.ndarray | None) -> None:
+    """FL against the measuring rim: wheel load per band, braking force from Fx and from My
+    (window means: no low-pass needed)."""
+    o = inp.options
+    if not mfdd_sel.stop:
+        return
+    if fz_fl is not None and fz_rim is not None:
         for band, (coh, rms) in band_agreement(fz_fl[mfdd_sel], fz_rim[mfdd_sel],
                                                inp.fs).items():
             metrics[f"fz_fl_rim_coherence_{band}"] = finite_or_nan(coh)
             metrics[f"fz_fl_rim_rms_diff_{band}_n"] = finite_or_nan(rms)
     my = inp.signals.get("my_rim_fl_nm")
-    if my is not None and speed_fl is not None and mfdd_sel.stop:
-        fb_my = braking_force_from_rim_torque(t, my, speed_fl, r_eff_m=vehicle.r_eff_m,
-                                              outboard_inertia_kgm2=o.outboard_inertia_kgm2,
-                                              cutoff_hz=o.wheel_force_lowpass_hz)
-        metrics["fb_fl_rim_my_mean_n"] = finite_or_nan(float(np.nanmean(fb_my[mfdd_sel])))
-    fx_c = rim.derived.get("fx_contact_fl_n")
-    if fx_c is not None and mfdd_sel.stop and np.isfinite(fx_c[mfdd_sel]).any():
-        metrics["fb_fl_rim_fx_mean_n"] = float(np.nanmean(-fx_c[mfdd_sel]))
+    if my is not None and omega_dot_fl is not None:
+        fb_my = braking_force_from_rim_torque(my[mfdd_sel], omega_dot_fl[mfdd_sel],
+                                              r_eff_m=vehicle.r_eff_m,
+                                              outboard_inertia_kgm2=o.outboard_inertia_kgm2)
+        metrics["fb_fl_rim_my_mean_n"] = finite_or_nan(float(np.nanmean(fb_my)))
+    if fb_rim is not None and np.isfinite(fb_rim[mfdd_sel]).any():
+        metrics["fb_fl_rim_fx_mean_n"] = float(np.nanmean(fb_rim[mfdd_sel]))
 
 
 def _balance(metrics: Metrics, flags: list[str], fbs: list[np.ndarray | None],
@@ -267,33 +320,42 @@ def _friction_curves(metrics: Metrics, derived: dict[str, np.ndarray], inp: RunI
                      cal: Calibration, kin: Kinematics, abs_: Abs,
                      fbs: list[np.ndarray | None], fzs: list[np.ndarray | None],
                      abs_sel: np.ndarray, mfdd_sel: slice, vehicle: VehicleConfig,
-                     fb_rim: np.ndarray | None, rim: Rim) -> None:
+                     fb_rim: np.ndarray | None, fz_rim: np.ndarray | None) -> None:
     """μ-slip fit per wheel on the tire's transient slip and effective load; the FL lag.
 
     The tire's force follows its transient slip (the slip through the relaxation length over
     the speed) and its effective load (a rising load through the same lag, a falling one at
-    once, seed 2.3.2): μ = F_B / F_z,eff against the transient slip is the steady curve.
+    once, seed 2.3.2): μ = F_B / F_z,eff against the transient slip is the steady curve. The
+    wheel load and the slip are low-passed like the braking force (one call for all wheels)
+    and the fit runs at 500 Hz, ten times the band.
     """
-    o, t, dt = inp.options, inp.t, inp.dt
+    o, t, fs = inp.options, inp.t, inp.fs
     if not abs_sel.any() or not cal.finite_speed:
         return
     idx = np.flatnonzero(abs_sel)
     lo, hi = int(idx[0]), int(idx[-1]) + 1
-    vx = cal.smoothed_mps
+    step = max(1, int(round(fs / FIT_RATE_HZ)))
+    dt = step * inp.dt
+    vx = cal.smoothed_mps[lo:hi:step]
     sigma = vehicle.tire_relaxation_length_m
     mfdd = np.zeros(inp.n, dtype=bool)
     mfdd[mfdd_sel] = True
+    usable = [k for k in range(len(WHEELS))
+              if fbs[k] is not None and fzs[k] is not None
+              and np.isfinite(derived[f"slip_corrected_{WHEELS[k]}"][lo:hi]).all()]
+    if not usable or hi - lo < 32:
+        return
+    rows = np.vstack([np.asarray(fzs[k])[lo:hi] for k in usable]
+                     + [derived[f"slip_corrected_{WHEELS[k]}"][lo:hi] for k in usable])
+    low = lowpass(rows, fs, o.wheel_force_lowpass_hz)[:, ::step]
+    sel = abs_sel[lo:hi:step]
     fit_fl = None
-    for k, w in enumerate(WHEELS):
-        fb, fz = fbs[k], fzs[k]
-        slip = derived[f"slip_corrected_{w}"]
-        if fb is None or fz is None or not np.isfinite(slip[lo:hi]).all():
-            continue
-        ks = transient_slip(slip[lo:hi], vx[lo:hi], dt, sigma)
-        fz_eff = effective_load(fz[lo:hi], vx[lo:hi], dt, np.array([sigma]),
-                                np.array([0.0]))[:, 0]
-        mu_eff = friction_coefficient(fb[lo:hi], fz_eff, o.friction_min_wheel_load_n)
-        sel = abs_sel[lo:hi]
+    for j, k in enumerate(usable):
+        w = WHEELS[k]
+        fb = np.asarray(fbs[k])[lo:hi:step]
+        ks = transient_slip(low[len(usable) + j], vx, dt, sigma)
+        fz_eff = effective_load(low[j], vx, dt, np.array([sigma]), np.array([0.0]))[:, 0]
+        mu_eff = friction_coefficient(fb, fz_eff, o.friction_min_wheel_load_n)
         fit = fit_mu_slip(ks[sel], mu_eff[sel], max_points=o.mu_fit_max_points)
         if k == 0:
             fit_fl = fit
@@ -302,6 +364,7 @@ def _friction_curves(metrics: Metrics, derived: dict[str, np.ndarray], inp: RunI
                    if isinstance(first_release, float) and math.isfinite(first_release)
                    else kin.braking_from_s + 0.3)
         first = (t >= kin.braking_from_s) & (t <= t_first + o.first_cycle_margin_s)
+        slip = derived[f"slip_corrected_{w}"]
         use = slip_use(slip, derived[f"mu_{w}"], fit, mfdd, first)
         mu_w = derived[f"mu_{w}"][mfdd]
         metrics[f"mu_max_{w}"] = finite_or_nan(fit.mu_max)
@@ -316,17 +379,15 @@ def _friction_curves(metrics: Metrics, derived: dict[str, np.ndarray], inp: RunI
         metrics[f"slip_beyond_peak_share_{w}"] = finite_or_nan(use.beyond_peak_share)
         metrics[f"slip_scatter_{w}"] = finite_or_nan(use.slip_scatter)
         metrics[f"slip_first_overshoot_{w}"] = finite_or_nan(use.first_overshoot)
-    if fit_fl is not None and fit_fl.ok and fb_rim is not None:
-        _lag(metrics, inp, cal, kin, fit_fl, fb_rim, rim, derived, sigma)
+    if fit_fl is not None and fit_fl.ok and fb_rim is not None and fz_rim is not None:
+        _lag(metrics, inp, cal, kin, fit_fl, fb_rim, fz_rim, derived, sigma)
 
 
 def _lag(metrics: Metrics, inp: RunInputs, cal: Calibration, kin: Kinematics, fit: MuSlipFit,
-         fb_rim: np.ndarray, rim: Rim, derived: dict[str, np.ndarray], sigma_m: float) -> None:
+         fb_rim: np.ndarray, fz_rim: np.ndarray, derived: dict[str, np.ndarray],
+         sigma_m: float) -> None:
     """The FL braking force (rim) behind the FL contact-patch wheel load (rim), per direction."""
     o, t = inp.options, inp.t
-    fz_rim = rim.derived.get("fz_contact_fl_n")
-    if fz_rim is None:
-        return
     v0 = kin.kinematics.initial_speed_mps
     speed = cal.smoothed_mps
     sel = ((t > kin.braking_from_s + o.abs_settle_s) & (speed <= o.lag_speed_high_fraction * v0)
@@ -338,12 +399,13 @@ def _lag(metrics: Metrics, inp: RunInputs, cal: Calibration, kin: Kinematics, fi
         return
     idx = np.flatnonzero(sel)
     lo, hi = int(idx[0]), int(idx[-1]) + 1
-    step = max(1, int(round(inp.fs / 500.0)))
-    ks = transient_slip(slip[lo:hi], speed[lo:hi], inp.dt, sigma_m)
+    step = max(1, int(round(inp.fs / FIT_RATE_HZ)))
+    dt = step * inp.dt
+    fb, fz, slip_low = lowpass(np.vstack((fb_rim[lo:hi], fz_rim[lo:hi], slip[lo:hi])), inp.fs,
+                               o.wheel_force_lowpass_hz)[:, ::step]
+    ks = transient_slip(slip_low, speed[lo:hi:step], dt, sigma_m)
     shape = burckhardt(ks, fit.c1, fit.c2, fit.c3)
-    fb = lowpass(fb_rim[lo:hi], inp.fs, o.wheel_force_lowpass_hz)
-    fz = lowpass(fz_rim[lo:hi], inp.fs, o.wheel_force_lowpass_hz)
-    lag = fz_fb_lag(fb[::step], fz[::step], shape[::step], speed[lo:hi:step], step * inp.dt,
+    lag = fz_fb_lag(fb, fz, shape, speed[lo:hi:step], dt,
                     bandwidth_hz=o.wheel_force_lowpass_hz, rise_step_m=0.02,
                     fall_step_m=0.05)
     metrics["fz_to_fb_lag_rise_s"] = finite_or_nan(lag.rise_s)
