@@ -4,8 +4,13 @@ Writes, with :class:`WarehouseWriter`, a campaign whose runs table has the run-s
 weather, alignment, metric and QC columns the pipeline produces, per-run signals on a 2 kHz
 grid (Correvit, light barrier, wheel speeds, ABS valve bits, rim Fz, damper currents) with a
 full braking and ABS cycling, derived channels (calibrated speed, deceleration, slip and
-p_ABS per wheel, contact-patch Fz), an events table with both reflector edges and an ingest
-log with a failed file. Run 2 carries a hostile remark; the last run failed to ingest.
+p_ABS per wheel, contact-patch Fz, wheel load, braking force, friction and corrected slip per
+wheel), an events table with both reflector edges and an ingest log with a failed file. Run 2
+carries a hostile remark; the last run failed to ingest.
+
+The levers (seed 2.4) have known effects: ``wlc`` moves braking force earlier (phi lower by
+:data:`EFFECT_PHI`), its mean deceleration follows from ``s = phi v0^2 / a``; the wheel-load
+band columns and the friction metrics carry per-strategy offsets.
 """
 
 from __future__ import annotations
@@ -23,6 +28,13 @@ STRATEGIES = ("hard", "soft", "wlc")
 EFFECT_M = {"hard": 0.0, "soft": 0.4, "wlc": -0.9}
 FS_HZ = 2000.0
 WHEELS = ("fl", "fr", "rl", "rr")
+#: relative change of phi = t_c / T per strategy
+EFFECT_PHI = {"hard": 0.0, "soft": 0.0, "wlc": -0.024}
+#: the Burckhardt curve of the fake tire, and the wheel-load std per band [N] per strategy
+CURVE = (1.2801, 23.99, 0.52)
+BAND_STD_N = {"hard": (120.0, 90.0, 200.0), "soft": (300.0, 70.0, 450.0),
+              "wlc": (180.0, 110.0, 240.0)}
+BANDS = ("body", "abs", "hop")
 
 
 @dataclass(frozen=True)
@@ -72,6 +84,18 @@ def _signals(rng: np.random.Generator, v0: float, strategy: str, k_true: float,
             current = np.full(t.size, 0.0 if strategy == "hard" else 1.6)
         sig[f"i_damper_{w}_a"] = np.clip(current + rng.normal(0, 0.01, t.size), 0,
                                          4.0).astype(np.float32)
+    moving = v > 0.3
+    for k, w in enumerate(WHEELS):
+        front = k < 2
+        fz_w = ((4700.0 if front else 3630.0) + (1 if front else -1) * 850 * decel / 9.6
+                + 300 * np.sin(2 * np.pi * (6 + k) * t + k))
+        slip = der[f"slip_{w}"].astype(np.float64)
+        mu_w = np.where(braking, CURVE[0] * (1 - np.exp(-CURVE[1] * np.nan_to_num(slip)))
+                        - CURVE[2] * np.nan_to_num(slip), 0.0)
+        der[f"fz_{w}_n"] = fz_w.astype(np.float32)
+        der[f"fb_{w}_n"] = np.where(moving, mu_w * fz_w, 0.0).astype(np.float32)
+        der[f"mu_{w}"] = np.where(moving, mu_w, np.nan).astype(np.float32)
+        der[f"slip_corrected_{w}"] = der[f"slip_{w}"]
     fz_cp = 4300 + 900 * (decel / 9.6) + 350 * np.sin(2 * np.pi * 24 * t) * braking
     sig["fz_rim_fl_n"] = (fz_cp + 120 * np.sin(2 * np.pi * 60 * t)
                           + rng.normal(0, 40, t.size)).astype(np.float32)
@@ -99,6 +123,12 @@ def write_fake_campaign(root: Path, campaign_id: str = "2026-06-03_fake", *, n_r
         disc = 70 + 1.5 * order + rng.normal(0, 4)
         dist = (38.0 + EFFECT_M[strategy] + 0.015 * (disc - 90) + rng.normal(0, 0.35))
         start = pd.Timestamp(f"{day}T08:00:00Z") + pd.Timedelta(minutes=6 * order)
+        phi = 0.5 * (1 + EFFECT_PHI[strategy]) + rng.normal(0, 0.001)
+        distance = dist * (v0 * 3.6 / 100) ** 2
+        a_mean = phi * v0**2 / distance                       # s = phi v0^2 / a (seed 2.4)
+        util = 0.93 + (0.02 if strategy == "wlc" else 0.0) + rng.normal(0, 0.004)
+        slip_opt = float(np.log(CURVE[0] * CURVE[1] / CURVE[2]) / CURVE[1])
+        mu_max = CURVE[0] * (1 - np.exp(-CURVE[1] * slip_opt)) - CURVE[2] * slip_opt
         row = {
             "run_id": run_id, "start_utc": start, "strategy": strategy,
             "driver": "A. Driver", "gear": "N", "tire_pressure_bar": 2.3,
@@ -120,13 +150,26 @@ def write_fake_campaign(root: Path, campaign_id: str = "2026-06-03_fake", *, n_r
             "initial_speed_kmh": v0 * 3.6, "braking_distance_m": dist * (v0 * 3.6 / 100) ** 2,
             "braking_distance_corrected_m": dist, "mfdd_mps2": (100 / 3.6) ** 2 / (2 * dist),
             "velocity_integral_m2ps": 2 * dist * (100 / 3.6) / 3,
-            "mean_deceleration_mps2": v0**2 / (2 * dist), "stopping_time_s": 2 * dist / v0,
+            "mean_deceleration_mps2": a_mean, "stopping_time_s": v0 / a_mean,
+            "deceleration_centroid_ratio": phi, "deceleration_centroid_s": phi * v0 / a_mean,
+            "mu_utilisation": util,
+            **{f"mu_utilisation_{w}": util + rng.normal(0, 0.01) for w in WHEELS},
+            **{f"mu_max_{w}": mu_max + rng.normal(0, 0.01) for w in WHEELS},
+            **{f"slip_opt_{w}": slip_opt for w in WHEELS},
+            **{f"slip_beyond_peak_share_{w}": float(rng.uniform(0.2, 0.5)) for w in WHEELS},
+            **{f"mu_slip_c{j + 1}_{w}": c for w in WHEELS for j, c in enumerate(CURVE)},
+            **{f"fz_{w}_std_{b}_n": BAND_STD_N[strategy][j] * (1 + rng.normal(0, 0.08))
+               for w in WHEELS for j, b in enumerate(BANDS)},
             "delay_to_pressure_s": 0.05 + rng.normal(0, 0.005),
             "braking_distance_uncertainty_m": 0.03, "abort_reason": "",
             "disc_temp_start_degc": disc, "pressure_gradient_start_barps": rng.normal(1200, 120),
             **{f"abs_cycles_{w}": int(rng.integers(18, 26)) for w in WHEELS},
             "qc_flags": "", "qc_status": "ok",
         }
+        for axle, pair in (("front", ("fl", "fr")), ("rear", ("rl", "rr"))):
+            for b in BANDS:
+                row[f"fz_{axle}_std_{b}_n"] = float(np.sqrt(np.mean(
+                    [row[f"fz_{w}_std_{b}_n"] ** 2 for w in pair])))
         if i == 1:
             row["remarks"] = HOSTILE_REMARK
             row["qc_flags"] = ("held_constant_violation: disc_temp_start_degc 121.0 degC "

@@ -6,11 +6,13 @@ import pytest
 
 from brake_campaign.errors import ConfigError
 from brake_campaign.pipeline.config import (
+    DEFAULT_RESPONSES,
     STEP_NAMES,
     campaign_pipeline,
     load_pipeline,
     shipped_pipeline,
 )
+from brake_campaign.stats import DEFAULT_RESPONSES as STATS_DEFAULT_RESPONSES
 
 
 def _write(path, text):
@@ -21,9 +23,12 @@ def _write(path, text):
 def test_the_shipped_pipeline_names_every_step_with_its_options():
     config = load_pipeline()
     assert config.steps == STEP_NAMES
-    assert config.step_config("stats") == {
-        "responses": ["braking_distance_corrected_m", "velocity_integral_m2ps", "mfdd_mps2"],
-        "covariates": "auto"}
+    assert config.step_config("stats") == {"responses": list(DEFAULT_RESPONSES),
+                                           "covariates": "auto"}
+    # the shipped file, the pipeline's default and the statistics' default agree
+    assert DEFAULT_RESPONSES == list(STATS_DEFAULT_RESPONSES)
+    assert DEFAULT_RESPONSES[:3] == ["braking_distance_corrected_m", "velocity_integral_m2ps",
+                                     "mfdd_mps2"]
     assert config.step_config("process") == {}  # every process option at its default
     assert config.sources == (str(shipped_pipeline()),)
 
@@ -34,7 +39,7 @@ def test_a_campaign_overrides_only_what_it_names(tmp_path):
     config = campaign_pipeline(load_pipeline(), tmp_path)
     assert config.step_config("process") == {"k_bound_fraction": 0.05}
     assert config.step_config("stats")["covariates"] == ["initial_speed_kmh"]
-    assert len(config.step_config("stats")["responses"]) == 3  # kept from the shipped file
+    assert config.step_config("stats")["responses"] == DEFAULT_RESPONSES  # kept from the file
     assert config.sources[-1] == str(tmp_path / "pipeline.toml")
     assert campaign_pipeline(load_pipeline(), tmp_path / "none") == load_pipeline()
 

@@ -54,8 +54,15 @@ class _IngestOptions(BaseModel):
     model_config = _STRICT
 
 
-#: Responses compared when a pipeline names none (the table's contract, issue 4).
-DEFAULT_RESPONSES = ["braking_distance_corrected_m", "velocity_integral_m2ps", "mfdd_mps2"]
+#: Responses compared when a pipeline names none (the table's contract, issue 4): the
+#: outcomes, then the levers of seed 2.4 (``brake_campaign.stats.DEFAULT_RESPONSES``, not
+#: imported here so that the configuration loads without statsmodels)
+DEFAULT_RESPONSES = [
+    "braking_distance_corrected_m", "velocity_integral_m2ps", "mfdd_mps2",
+    "deceleration_centroid_ratio", "mean_deceleration_mps2", "mu_utilisation",
+    "fz_front_std_body_n", "fz_front_std_abs_n", "fz_front_std_hop_n",
+    "fz_rear_std_body_n", "fz_rear_std_abs_n", "fz_rear_std_hop_n",
+]
 
 
 class _StatsOptions(BaseModel):

@@ -129,6 +129,13 @@ def load_dynamics_rows(fz_n: np.ndarray, sample_rate_hz: float, static_load_n: n
     return out
 
 
+def axle_std(stds_n: list[float]) -> float:
+    """The band standard deviation of an axle [N]: the RMS of its wheels' [N] (their mean
+    band power, square-rooted)."""
+    x = np.asarray(stds_n, dtype=np.float64)
+    return float(np.sqrt(np.mean(x * x))) if x.size else math.nan
+
+
 def band_agreement(estimate: np.ndarray, reference: np.ndarray, sample_rate_hz: float
                    ) -> dict[str, tuple[float, float]]:
     """Per band of :data:`LOAD_BANDS`: (coherence [1], RMS difference [unit]) of two segments.

@@ -250,3 +250,17 @@ def slip_use(slip: np.ndarray, mu: np.ndarray, fit: MuSlipFit, window: np.ndarra
     first = first[np.isfinite(first)]
     over = float(np.max(first) - fit.slip_opt) if first.size else math.nan
     return SlipUse(util, beyond, scatter, over)
+
+
+def vehicle_utilisation(braking_forces_n: Sequence[np.ndarray], wheel_loads_n: Sequence[np.ndarray],
+                        mu_max: Sequence[float]) -> float:
+    """The friction the four wheels used together [1] in a window: the mean total braking
+    force over what the peaks of their curves would give at the same loads,
+    ``Σ mean F_B / Σ μ_max mean F_z`` (each wheel weighted by its load, unlike the mean of
+    the per-wheel utilisations)."""
+    if not (len(braking_forces_n) == len(wheel_loads_n) == len(mu_max)) or not mu_max:
+        return math.nan
+    used = sum(float(np.nanmean(fb)) for fb in braking_forces_n)
+    available = sum(m * float(np.nanmean(fz)) for m, fz in zip(mu_max, wheel_loads_n,
+                                                               strict=True))
+    return used / available if available > 0 and math.isfinite(used) else math.nan

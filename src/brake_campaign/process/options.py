@@ -87,7 +87,9 @@ class ProcessOptions:
     # the CAN latency use the ABS phase from abs_settle_s after the deceleration onset between
     # the speed fractions of v0; the Fz -> F_B lag the band lag_speed_*; the first ABS cycle
     # ends first_cycle_margin_s after its release; outboard_inertia_kgm2 turns with the wheel
-    # outboard of the rim's sensor (My)
+    # outboard of the rim's sensor (My); a wheel turning slower than (1 - wheel_lock_slip)
+    # times the vehicle speed is locked: its brake torque then exceeds what the tire carries,
+    # eq. 2.30 no longer gives the braking force, which is left NaN
     wheel_force_lowpass_hz: float = 25.0
     steady_window_s: float = 2.0
     abs_settle_s: float = 0.15
@@ -100,6 +102,7 @@ class ProcessOptions:
     first_cycle_margin_s: float = 0.05
     force_balance_tolerance_fraction: float = 0.05
     outboard_inertia_kgm2: float = 1.0
+    wheel_lock_slip: float = 0.9
 
     # nuisance parameters
     disc_temp_window_s: float = 0.5

@@ -10,6 +10,7 @@ the page that lists every report of the night with its headline.
 from __future__ import annotations
 
 import logging
+import math
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -24,6 +25,7 @@ from brake_campaign import __version__
 from brake_campaign.errors import WarehouseError, describe, did_you_mean
 from brake_campaign.report.analysis import analyse, config_value
 from brake_campaign.report.downsample import RUN_TRACE_POINTS
+from brake_campaign.report.levers import add_levers
 from brake_campaign.report.report import Report, render_template, static_text, write_text_atomic
 from brake_campaign.report.run_figures import (
     DERIVED_PATTERNS,
@@ -98,8 +100,25 @@ def _campaign_frame(frame: pd.DataFrame, campaign_id: str) -> pd.DataFrame:
     return frame[frame["campaign_id"] == campaign_id].reset_index(drop=True)
 
 
+def fitted_curves(row: Mapping[str, Any]) -> dict[str, tuple[float, float, float]]:
+    """The run's μ-slip curves per wheel: Burckhardt (c1, c2, c3) from its runs-table row."""
+    def number(value: Any) -> float:
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            return math.nan
+
+    out = {}
+    for w in WHEELS:
+        c = [number(row.get(f"mu_slip_c{i}_{w}")) for i in (1, 2, 3)]
+        if all(math.isfinite(x) for x in c):
+            out[w] = (c[0], c[1], c[2])
+    return out
+
+
 def _read_run(wh: Warehouse, campaign_id: str, run_id: str, events: pd.DataFrame,
-              n_points: int) -> tuple[RunFigure | None, list[str]]:
+              n_points: int, curves: dict[str, tuple[float, float, float]]
+              ) -> tuple[RunFigure | None, list[str]]:
     """The run's figure from its signals and derived channels; what is missing and why."""
     missing: list[str] = []
     frames: dict[str, pd.DataFrame | None] = {"signals": None, "derived": None}
@@ -119,7 +138,7 @@ def _read_run(wh: Warehouse, campaign_id: str, run_id: str, events: pd.DataFrame
         frames[table] = reader(run_id, wanted, campaign_id=campaign_id)
     run_events = events[events["run_id"].astype(str) == run_id] if "run_id" in events else None
     figure = run_figure_spec(frames["signals"], frames["derived"], run_events,
-                             n_points=n_points)
+                             n_points=n_points, curves=curves)
     return figure, missing
 
 
@@ -195,12 +214,14 @@ def build_campaign_report(
     counts = count_runs(runs, analysis)
     add_overview(report, runs, analysis, config, counts)
     add_comparison(report, runs, analysis, colors)
+    add_levers(report, runs, analysis, colors)
     add_nuisance(report, runs, analysis, colors)
     add_qc(report, runs, analysis, colors, ingest_log=log, failures=failures)
     add_diagnostics(report, analysis, colors)
     for _, row in driving_order(runs).iterrows():
         run_id = str(row.get("run_id", ""))
-        figure, missing = _read_run(wh, campaign_id, run_id, events, run_points)
+        figure, missing = _read_run(wh, campaign_id, run_id, events, run_points,
+                                    fitted_curves(row))
         add_run_detail(report, row, figure, missing=missing)
     say("per-run figures done")
     path = report.save(out_path)

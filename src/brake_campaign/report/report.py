@@ -41,6 +41,7 @@ from brake_campaign.report.tables import TableData, table_from_frame, table_from
 SECTIONS: dict[str, str] = {
     "overview": "Overview",
     "comparison": "Comparison of strategies",
+    "levers": "Why: the levers of the distance",
     "nuisance": "Nuisance parameters",
     "qc": "Quality control",
     "diagnostics": "Model diagnostics",

@@ -20,7 +20,7 @@ from brake_campaign.report import figures as F
 from brake_campaign.report.analysis import Analysis, config_value
 from brake_campaign.report.report import Report
 from brake_campaign.report.status import classify_runs, driving_order, is_empty
-from brake_campaign.stats import column_label, column_unit
+from brake_campaign.stats import LEVER_RESPONSES, column_label, column_unit
 from brake_campaign.stats.compare import Comparison
 
 # axis labels where the registry's label is too long for an axis
@@ -67,9 +67,12 @@ def _pm(lo: float, hi: float, digits: int, unit: str) -> str:
 
 
 def headline_rows(analysis: Analysis) -> list[dict[str, Any]]:
-    """One row per response and strategy: adjusted difference to the baseline, in unit and %."""
+    """One row per outcome response and strategy: adjusted difference to the baseline, in unit
+    and %."""
     rows = []
     for response, comp in analysis.comparisons.items():
+        if response in LEVER_RESPONSES:     # the levers section shows them
+            continue
         for r in comp.contrasts.itertuples():
             significant = bool(r.significant)
             shorter = "smaller" if r.estimate < 0 else "larger"
@@ -180,8 +183,11 @@ def _comparison_block(report: Report, runs: pd.DataFrame, comp: Comparison,
 
 def add_comparison(report: Report, runs: pd.DataFrame, analysis: Analysis,
                    colors: Mapping[str, str]) -> None:
-    """Per response: distributions, forest plot, the statistics tables and the model used."""
+    """Per response: distributions, forest plot, the statistics tables and the model used
+    (the levers of seed 2.4 have their own section, :mod:`brake_campaign.report.levers`)."""
     for response in analysis.responses:
+        if response in LEVER_RESPONSES:
+            continue
         comp = analysis.comparisons.get(response)
         if comp is None:
             report.add_unavailable(section="comparison", title=column_label(response),

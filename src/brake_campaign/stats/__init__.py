@@ -1,7 +1,9 @@
 """Statistics of a braking campaign: pure functions of the runs table, tidy tables out.
 
 Does a damper strategy change the braking distance (and VI, and MFDD), by how much, with what
-certainty, once the Table 2.1 nuisance parameters are accounted for?
+certainty, once the Table 2.1 nuisance parameters are accounted for? And through which lever
+of seed 2.4 (:data:`LEVER_RESPONSES`: the deceleration's time centroid, its mean, the friction
+used, the wheel-load dynamics per band)?
 
 - :func:`describe_strategies`: n, mean, sd and 95 % interval per strategy (compared runs only;
   discarded, aborted and failed runs counted and listed);
@@ -27,7 +29,13 @@ Example::
 """
 
 from brake_campaign.errors import StatisticsError
-from brake_campaign.stats._runs import DEFAULT_RESPONSES, column_label, column_unit
+from brake_campaign.stats._runs import (
+    DEFAULT_RESPONSES,
+    LEVER_RESPONSES,
+    OUTCOME_RESPONSES,
+    column_label,
+    column_unit,
+)
 from brake_campaign.stats.compare import Comparison, compare_strategies
 from brake_campaign.stats.covariates import CovariateSelection, select_covariates
 from brake_campaign.stats.descriptive import describe_strategies, excluded_runs
@@ -48,6 +56,8 @@ from brake_campaign.stats.variance import scatter_advice, variance_decomposition
 
 __all__ = [
     "DEFAULT_RESPONSES",
+    "LEVER_RESPONSES",
+    "OUTCOME_RESPONSES",
     "Comparison",
     "CovariateSelection",
     "DesignCheck",

@@ -18,11 +18,23 @@ import pandas as pd
 from brake_campaign.core import schema
 from brake_campaign.errors import BrakeCampaignError, StatisticsError, describe, did_you_mean
 
-DEFAULT_RESPONSES: tuple[str, ...] = (
+#: what a braking achieved: the distance corrected to the nominal speed, VI and MFDD
+OUTCOME_RESPONSES: tuple[str, ...] = (
     "braking_distance_corrected_m",
     "velocity_integral_m2ps",
     "mfdd_mps2",
 )
+#: why it moved (seed 2.4): s = phi v0^2 / a_mean, so a strategy shortens the distance by
+#: raising the time-average of the braking force (a_mean up, helped by a higher friction
+#: utilisation) or by moving braking force earlier (phi down); it acts through the wheel
+#: loads, whose dynamics per band are compared per axle
+LEVER_RESPONSES: tuple[str, ...] = (
+    "deceleration_centroid_ratio",
+    "mean_deceleration_mps2",
+    "mu_utilisation",
+    *(f"fz_{axle}_std_{band}_n" for axle in ("front", "rear") for band in ("body", "abs", "hop")),
+)
+DEFAULT_RESPONSES: tuple[str, ...] = OUTCOME_RESPONSES + LEVER_RESPONSES
 
 # what a response column means, where the runs registry does not say it
 _RESPONSE_LABELS: dict[str, str] = {
@@ -30,6 +42,14 @@ _RESPONSE_LABELS: dict[str, str] = {
     "braking_distance_m": "Braking distance as measured",
     "velocity_integral_m2ps": "Velocity integral VI (integral of the squared speed)",
     "mfdd_mps2": "Mean fully developed deceleration MFDD",
+    "deceleration_centroid_ratio": "Deceleration centroid ratio phi = t_c / T (below 0.5: "
+                                   "braking force early)",
+    "mean_deceleration_mps2": "Mean deceleration v0 / T (time-average of the braking force "
+                              "over the mass)",
+    "mu_utilisation": "Friction utilisation of the four wheels in the MFDD window",
+    **{f"fz_{axle}_std_{band}_n": f"Wheel-load std {hz}, {axle} axle"
+       for axle in ("front", "rear")
+       for band, hz in (("body", "0.5-3 Hz"), ("abs", "3-8 Hz"), ("hop", "8-20 Hz"))},
 }
 
 # unit of a column from the suffix its name carries (longest suffixes first)

@@ -21,6 +21,7 @@ from brake_campaign.process.columns import WHEELS
 from brake_campaign.process.fz_fb_lag import effective_load, fz_fb_lag, transient_slip
 from brake_campaign.process.levers import deceleration_levers
 from brake_campaign.process.load_dynamics import (
+    axle_std,
     band_agreement,
     load_dynamics_rows,
     load_transfer_n,
@@ -32,6 +33,7 @@ from brake_campaign.process.mu_slip import (
     can_latency,
     fit_mu_slip,
     slip_use,
+    vehicle_utilisation,
     wheel_speed_scale,
 )
 from brake_campaign.process.slip import braking_slip
@@ -160,6 +162,9 @@ def wheel_forces_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: A
             # (M_B + J dω/dt) / r_eff plus the rolling resistance
             fb = low / r_eff + vehicle.rolling_resistance_coeff * float(static[k])
             fb = np.where(moving, fb, 0.0)      # at rest the brake holds: no braking force
+            if x is not None and usable:        # a locked wheel: eq. 2.30 does not hold
+                locked = moving & (x < (1.0 - o.wheel_lock_slip) * cal.speed_mps)
+                fb[locked] = np.nan
         s_susp = _filled(inp.signals.get(f"s_susp_{w}_m"), t)
         v_damper = dampers.derived.get(f"v_damper_{w}_mps")
         fz = None
@@ -264,6 +269,12 @@ def _load_bands(metrics: Metrics, fzs: list[np.ndarray | None], fs: float, mfdd_
             metrics[f"fz_{w}_dlc"] = finite_or_nan(d.dlc)
             for band, value in d.band_std_n.items():
                 metrics[f"fz_{w}_std_{band}_n"] = finite_or_nan(value)
+        by_wheel = dict(zip(present, dyn, strict=True))
+        for axle, pair in (("front", (0, 1)), ("rear", (2, 3))):
+            if all(k in by_wheel for k in pair):
+                for band in by_wheel[pair[0]].band_std_n:
+                    metrics[f"fz_{axle}_std_{band}_n"] = finite_or_nan(axle_std(
+                        [by_wheel[k].band_std_n[band] for k in pair]))
     if steady.any():
         seg = np.vstack([np.asarray(fzs[k])[steady] for k in present])
         for k, d in zip(present, load_dynamics_rows(seg, fs, static[present]), strict=True):
@@ -350,6 +361,7 @@ def _friction_curves(metrics: Metrics, derived: dict[str, np.ndarray], inp: RunI
     low = lowpass(rows, fs, o.wheel_force_lowpass_hz)[:, ::step]
     sel = abs_sel[lo:hi:step]
     fit_fl = None
+    peaks: dict[str, float] = {}
     for j, k in enumerate(usable):
         w = WHEELS[k]
         fb = np.asarray(fbs[k])[lo:hi:step]
@@ -367,7 +379,7 @@ def _friction_curves(metrics: Metrics, derived: dict[str, np.ndarray], inp: RunI
         slip = derived[f"slip_corrected_{w}"]
         use = slip_use(slip, derived[f"mu_{w}"], fit, mfdd, first)
         mu_w = derived[f"mu_{w}"][mfdd]
-        metrics[f"mu_max_{w}"] = finite_or_nan(fit.mu_max)
+        peaks[w] = metrics[f"mu_max_{w}"] = finite_or_nan(fit.mu_max)
         metrics[f"slip_opt_{w}"] = finite_or_nan(fit.slip_opt)
         metrics[f"mu_slip_fit_rms_{w}"] = finite_or_nan(fit.rms_residual)
         metrics[f"mu_slip_c1_{w}"] = finite_or_nan(fit.c1)
@@ -379,6 +391,11 @@ def _friction_curves(metrics: Metrics, derived: dict[str, np.ndarray], inp: RunI
         metrics[f"slip_beyond_peak_share_{w}"] = finite_or_nan(use.beyond_peak_share)
         metrics[f"slip_scatter_{w}"] = finite_or_nan(use.slip_scatter)
         metrics[f"slip_first_overshoot_{w}"] = finite_or_nan(use.first_overshoot)
+    if mfdd.any() and len(peaks) == len(WHEELS) and all(map(math.isfinite, peaks.values())):
+        metrics["mu_utilisation"] = finite_or_nan(vehicle_utilisation(
+            [np.asarray(fb)[mfdd] for fb in fbs if fb is not None],
+            [np.asarray(fz)[mfdd] for fz in fzs if fz is not None],
+            [peaks[w] for w in WHEELS]))
     if fit_fl is not None and fit_fl.ok and fb_rim is not None and fz_rim is not None:
         _lag(metrics, inp, cal, kin, fit_fl, fb_rim, fz_rim, derived, sigma)
 
