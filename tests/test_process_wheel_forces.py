@@ -14,7 +14,7 @@ from brake_campaign.campaign.vehicle import (
 )
 from brake_campaign.errors import ConfigError
 from brake_campaign.process import process_run
-from brake_campaign.process.fz_fb_lag import effective_load
+from brake_campaign.process.fz_fb_lag import effective_load, fz_fb_lag
 from brake_campaign.process.levers import deceleration_levers
 from brake_campaign.process.load_dynamics import band_std, load_dynamics, load_transfer_n
 from brake_campaign.process.mu_slip import burckhardt, burckhardt_peak, fit_mu_slip
@@ -174,3 +174,55 @@ def test_analytic_run_gives_the_levers_and_balanced_forces(delay_s):
     assert abs(m["braking_force_balance_rel"]) < 0.05
     for w in ("fl", "fr", "rl", "rr"):
         assert np.isfinite(r.derived[f"fz_{w}_n"]).all()
+
+
+def _lagged_force(sigma_rise_m, sigma_fall_m, *, noise_n, seed=0):
+    """A braking force behind a known asymmetric lag of the wheel load, with ABS-like slip
+    swings and a carcass-damping term, at 500 Hz over 1.5 s."""
+    rng = np.random.default_rng(seed)
+    dt = 2e-3
+    t = np.arange(0, 1.5, dt)
+    v = 22.0 - 8.0 * t
+    fz = (5200 + 400 * np.sin(2 * np.pi * 12 * t) + 300 * np.sin(2 * np.pi * 2.3 * t + 1)
+          + 150 * np.sin(2 * np.pi * 17 * t + 2))
+    slip = 0.14 + 0.07 * np.sin(2 * np.pi * 7 * t)
+    shape = burckhardt(slip, 1.2801, 23.99, 0.52)
+    rate = np.gradient(slip, dt)
+    eff = effective_load(fz, v, dt, np.array([sigma_rise_m]), np.array([sigma_fall_m]))[:, 0]
+    fb = eff * (0.98 * shape + 0.03 * rate) + 40.0 + rng.normal(0, noise_n, t.size)
+    return fb, fz, shape, v, dt, rate
+
+
+@pytest.mark.parametrize(("sigma_rise", "sigma_fall"), [(0.15, 0.0), (0.20, 0.06)])
+def test_fz_fb_lag_recovers_a_known_asymmetric_lag(sigma_rise, sigma_fall):
+    fb, fz, shape, v, dt, rate = _lagged_force(sigma_rise, sigma_fall, noise_n=0.0)
+    lag = fz_fb_lag(fb, fz, shape, v, dt, slip_rate_ps=rate)
+    assert lag.sigma_rise_m == pytest.approx(sigma_rise, abs=2e-3)
+    assert lag.sigma_fall_m == pytest.approx(sigma_fall, abs=4e-3)
+    assert lag.rise_s == pytest.approx(lag.sigma_rise_m / v.mean(), rel=1e-12)
+    # without the carcass-damping term part of the slip swings pass for a lag of the load
+    blind = fz_fb_lag(fb, fz, shape, v, dt)
+    assert abs(blind.sigma_rise_m - sigma_rise) > 2e-3 > abs(lag.sigma_rise_m - sigma_rise)
+    # with noise: the estimate within three of its stated (jackknife) uncertainties
+    fb, fz, shape, v, dt, rate = _lagged_force(sigma_rise, sigma_fall, noise_n=60.0, seed=0)
+    noisy = fz_fb_lag(fb, fz, shape, v, dt, slip_rate_ps=rate)
+    assert 0 < noisy.rise_u_s < 1e-3
+    assert abs(noisy.rise_s - sigma_rise / v.mean()) <= 3 * noisy.rise_u_s
+
+
+def test_the_block_sums_give_the_least_squares_residual():
+    from brake_campaign.process.fz_fb_lag import _block_sums, _ssr
+
+    rng = np.random.default_rng(1)
+    x = [rng.normal(size=(240, 5)), rng.normal(size=(240, 5))]
+    y = rng.normal(size=240)
+    total = _block_sums(x, y, 240, 1)[:, :, 0]
+    blocks = _block_sums(x, y, 40, 6)
+    np.testing.assert_allclose(blocks.sum(axis=2), total, rtol=1e-12)
+    for j in range(5):
+        design = np.column_stack((x[0][:, j], x[1][:, j], np.ones(240)))
+        res = y - design @ np.linalg.lstsq(design, y, rcond=None)[0]
+        assert _ssr(total)[j] == pytest.approx(res @ res, rel=1e-9)
+        keep = np.r_[0:80, 120:240]           # the third block left out
+        res = y[keep] - design[keep] @ np.linalg.lstsq(design[keep], y[keep], rcond=None)[0]
+        assert _ssr(total - blocks[:, :, 2])[j] == pytest.approx(res @ res, rel=1e-9)

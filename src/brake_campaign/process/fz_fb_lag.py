@@ -12,11 +12,15 @@ Pacejka 2006, 7.2), one length for a rising and one for a falling load::
 discretised exactly for an input held over each sample (``a = 1 − exp(−v Δt / σ)``), so that
 the lag does not depend on the sample rate it is computed at.
 
-Method: a grid search of (σ_rise, σ_fall) minimising the squared residual of
-``F_B ≈ c μ̂(κ') F_z,eff`` (``c`` by least squares), refined by a parabola per direction. The lags
-reported are ``σ / v̄`` over the window's mean speed; their uncertainty is the curvature
-estimate of the residual (``u² = 2 s² / H``, ``s²`` the residual variance with an effective
-count of independent samples of 2 x bandwidth x duration).
+Method: a grid search of (σ_rise, σ_fall) (coarse over the whole range, then fine around the
+coarse minimum) minimising the squared residual of
+``F_B ≈ F_z,eff (c μ̂(κ') + d dκ'/dt) + e`` (``c``, ``d``, ``e`` by least squares for each pair:
+the friction curve at the transient slip, the carcass damping proportional to the slip's rate),
+refined by a parabola per direction. The lags reported are ``σ / v̄`` over the window's mean
+speed. Their uncertainty is the jackknife's: the window cut into blocks of a quarter second,
+the fit repeated leaving out one block at a time (from the blocks' sums, no new effective
+loads), ``u² = (k − 1)/k Σ (σ_i − σ̄)² / v̄²``: it reflects the residual's real, coloured
+structure, which a white-noise curvature estimate understates.
 """
 
 from __future__ import annotations
@@ -95,9 +99,11 @@ def transient_slip(slip: np.ndarray, speed_mps: np.ndarray, dt_s: float, sigma_m
 
 
 def fz_fb_lag(fb_n: np.ndarray, fz_n: np.ndarray, mu_shape: np.ndarray, speed_mps: np.ndarray,
-              dt_s: float, *, bandwidth_hz: float = 25.0, sigma_max_m: float = 0.5,
-              rise_step_m: float = 0.01, fall_step_m: float = 0.02) -> FzFbLag:
-    """Fit the rise and fall relaxation lengths of ``F_B ≈ c μ̂ F_z,eff`` (module docstring).
+              dt_s: float, *, slip_rate_ps: np.ndarray | None = None,
+              sigma_max_m: float = 0.5, rise_step_m: float = 0.01, fall_step_m: float = 0.02,
+              block_s: float = 0.1, min_blocks: int = 5) -> FzFbLag:
+    """Fit the rise and fall relaxation lengths of ``F_B ≈ F_z,eff (c μ̂ + d dκ'/dt) + e``
+    (module docstring), with their jackknife uncertainty.
 
     Parameters
     ----------
@@ -109,36 +115,119 @@ def fz_fb_lag(fb_n: np.ndarray, fz_n: np.ndarray, mu_shape: np.ndarray, speed_mp
         Vehicle speed [m/s].
     dt_s : float
         Sample interval [s].
+    slip_rate_ps : ndarray, optional
+        The transient slip's rate dκ'/dt [1/s]: the carcass damping's force, proportional to
+        it and to the load, is fitted alongside (without it the slip swings of the ABS, a
+        quarter period ahead of the slip, pass for a lag of the load).
+    block_s : float
+        Length of the jackknife's blocks [s]; fewer than ``min_blocks`` leave the
+        uncertainty NaN.
     """
     fb = np.asarray(fb_n, dtype=np.float64)
     fz = np.asarray(fz_n, dtype=np.float64)
     mu = np.asarray(mu_shape, dtype=np.float64)
     v = np.asarray(speed_mps, dtype=np.float64)
+    rate = (np.zeros(fb.size) if slip_rate_ps is None
+            else np.asarray(slip_rate_ps, dtype=np.float64))
     if fb.size < 100 or not (np.isfinite(fb).all() and np.isfinite(fz).all()
-                             and np.isfinite(mu).all() and np.isfinite(v).all()):
+                             and np.isfinite(mu).all() and np.isfinite(v).all()
+                             and np.isfinite(rate).all()):
         return FzFbLag()
-    rise = np.arange(0.0, sigma_max_m + 1e-12, rise_step_m)
-    fall = np.arange(0.0, sigma_max_m + 1e-12, fall_step_m)
-    rr, ff = np.meshgrid(rise, fall, indexing="ij")
-    eff = effective_load(fz, v, dt_s, rr.ravel(), ff.ravel())
-    x = eff * mu[:, None]
-    xm = x - x.mean(axis=0)
-    ym = fb - fb.mean()
-    c = (xm * ym[:, None]).sum(axis=0) / (xm * xm).sum(axis=0)
-    ssr = ((ym[:, None] - c * xm) ** 2).sum(axis=0).reshape(rr.shape)
+    def grid(rise: np.ndarray, fall: np.ndarray, n_block: int, k: int
+             ) -> tuple[np.ndarray, np.ndarray | None]:
+        rr, ff = np.meshgrid(rise, fall, indexing="ij")
+        eff = effective_load(fz, v, dt_s, rr.ravel(), ff.ravel())
+        regressors = [eff * mu[:, None]]
+        if slip_rate_ps is not None:
+            regressors.append(eff * rate[:, None])
+        total = _block_sums(regressors, fb, fb.size, 1)[:, :, 0]
+        blocks = _block_sums(regressors, fb, n_block, k) if k >= min_blocks else None
+        return total, blocks
+
+    # coarse (four steps) over the whole range, then fine around the coarse minimum
+    coarse_r = np.arange(0.0, sigma_max_m + 1e-12, COARSE * rise_step_m)
+    coarse_f = np.arange(0.0, sigma_max_m + 1e-12, COARSE * fall_step_m)
+    total, _ = grid(coarse_r, coarse_f, fb.size, 0)
+    ssr = _ssr(total).reshape(coarse_r.size, coarse_f.size)
     i, j = (int(x) for x in np.unravel_index(int(np.argmin(ssr)), ssr.shape))
-    s_rise, h_rise = _refine(rise, ssr[:, j], i)
-    s_fall, h_fall = _refine(fall, ssr[i, :], j)
-    n_eff = max(2.0 * bandwidth_hz * fb.size * dt_s, 3.0)
-    s2 = float(ssr[i, j]) / (n_eff - 3.0) if n_eff > 3.0 else math.nan
+    rise = _around(coarse_r[i], rise_step_m, sigma_max_m)
+    fall = _around(coarse_f[j], fall_step_m, sigma_max_m)
+    n_block = max(int(round(block_s / dt_s)), 1)
+    k = fb.size // n_block
+    total, blocks = grid(rise, fall, n_block, k)
+    ssr = _ssr(total).reshape(rise.size, fall.size)
+    i, j = (int(x) for x in np.unravel_index(int(np.argmin(ssr)), ssr.shape))
+    s_rise, _ = _refine(rise, ssr[:, j], i)
+    s_fall, _ = _refine(fall, ssr[i, :], j)
     v_mean = float(v.mean())
-
-    def u(h: float) -> float:
-        return math.sqrt(2.0 * s2 / h) / v_mean if h > 0 and math.isfinite(s2) else math.nan
-
-    return FzFbLag(rise_s=s_rise / v_mean, fall_s=s_fall / v_mean, rise_u_s=u(h_rise),
-                   fall_u_s=u(h_fall), sigma_rise_m=s_rise, sigma_fall_m=s_fall,
+    u_rise = u_fall = math.nan
+    if blocks is not None:          # leave one block out: the spread of the estimates
+        est = []
+        for b in range(k):
+            ssr_b = _ssr(total - blocks[:, :, b]).reshape(ssr.shape)
+            ib, jb = (int(x) for x in np.unravel_index(int(np.argmin(ssr_b)), ssr_b.shape))
+            est.append((_refine(rise, ssr_b[:, jb], ib)[0], _refine(fall, ssr_b[ib, :], jb)[0]))
+        e = np.asarray(est)
+        spread = np.sqrt((k - 1) / k * ((e - e.mean(axis=0)) ** 2).sum(axis=0))
+        u_rise, u_fall = (float(x) / v_mean for x in spread)
+    return FzFbLag(rise_s=s_rise / v_mean, fall_s=s_fall / v_mean, rise_u_s=u_rise,
+                   fall_u_s=u_fall, sigma_rise_m=s_rise, sigma_fall_m=s_fall,
                    speed_mps=v_mean)
+
+
+#: the coarse grid's step in fine steps
+COARSE = 4
+
+
+#: how far the fine grid reaches either side of the coarse minimum [m]: room for the
+#: jackknife's estimates, which must not be held at its edge
+FINE_REACH_M = 0.12
+
+
+def _around(x: float, step: float, top: float) -> np.ndarray:
+    """The fine grid within :data:`FINE_REACH_M` either side of ``x``, inside ``[0, top]``."""
+    reach = max(FINE_REACH_M, COARSE * step)
+    lo = max(0.0, x - reach)
+    hi = min(top, x + reach)
+    return np.arange(lo, hi + 1e-12, step)
+
+
+def _block_sums(regressors: list[np.ndarray], y: np.ndarray, n_block: int, k: int
+                ) -> np.ndarray:
+    """The sums a least-squares fit needs, per grid column and block of ``n_block`` samples:
+    shape (quantities, columns, blocks); the quantities are those :func:`_ssr` reads."""
+    m = n_block * k
+    xs = [x[:m].reshape(k, n_block, -1) for x in regressors]
+    yb = y[:m].reshape(k, n_block)
+    g = xs[0].shape[2]
+    out = [np.broadcast_to(np.full(k, float(n_block)), (g, k)),
+           np.broadcast_to(yb.sum(axis=1), (g, k)), np.broadcast_to((yb * yb).sum(axis=1),
+                                                                     (g, k))]
+    for a, xa in enumerate(xs):
+        out.append(xa.sum(axis=1).T)
+        out.append(np.einsum("knj,kn->jk", xa, yb))
+        for xb in xs[a:]:
+            out.append(np.einsum("knj,knj->jk", xa, xb))
+    return np.stack(out)
+
+
+def _ssr(sums: np.ndarray) -> np.ndarray:
+    """Residual sum of squares of ``y ≈ X c + e`` per column from :func:`_block_sums`' sums."""
+    n, sy, syy = sums[0], sums[1], sums[2]
+    rest = sums[3:]
+    p = 1 if rest.shape[0] == 3 else 2
+    if p == 1:
+        sx, sxy, sxx = rest
+        cxx = sxx - sx * sx / n
+        cxy = sxy - sx * sy / n
+        return np.asarray(syy - sy * sy / n - cxy * cxy / cxx)
+    s1, s1y, s11, s12, s2, s2y, s22 = rest
+    c11, c22, c12 = s11 - s1 * s1 / n, s22 - s2 * s2 / n, s12 - s1 * s2 / n
+    c1y, c2y = s1y - s1 * sy / n, s2y - s2 * sy / n
+    det = c11 * c22 - c12 * c12
+    b1 = (c22 * c1y - c12 * c2y) / det
+    b2 = (c11 * c2y - c12 * c1y) / det
+    return np.asarray(syy - sy * sy / n - b1 * c1y - b2 * c2y)
 
 
 def _refine(x: np.ndarray, y: np.ndarray, i: int) -> tuple[float, float]:

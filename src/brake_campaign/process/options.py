@@ -89,7 +89,10 @@ class ProcessOptions:
     # ends first_cycle_margin_s after its release; outboard_inertia_kgm2 turns with the wheel
     # outboard of the rim's sensor (My); a wheel turning slower than (1 - wheel_lock_slip)
     # times the vehicle speed is locked: its brake torque then exceeds what the tire carries,
-    # eq. 2.30 no longer gives the braking force, which is left NaN
+    # eq. 2.30 no longer gives the braking force, which is left NaN; the lag is fitted to the
+    # rim's forces and the slip low-passed at lag_lowpass_hz (the lag, ~5-10 ms, shows in the
+    # wheel-hop band and above: on simulated campaigns 60 Hz halved the median error of 25 Hz
+    # and stays below the rim's noise at 100 Hz and more, seed 3.2.2)
     wheel_force_lowpass_hz: float = 25.0
     steady_window_s: float = 2.0
     abs_settle_s: float = 0.15
@@ -99,6 +102,7 @@ class ProcessOptions:
     can_latency_max_s: float = 0.025
     lag_speed_high_fraction: float = 0.8
     lag_speed_low_fraction: float = 0.4
+    lag_lowpass_hz: float = 60.0
     first_cycle_margin_s: float = 0.05
     force_balance_tolerance_fraction: float = 0.05
     outboard_inertia_kgm2: float = 1.0

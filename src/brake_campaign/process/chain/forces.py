@@ -419,12 +419,11 @@ def _lag(metrics: Metrics, inp: RunInputs, cal: Calibration, kin: Kinematics, fi
     step = max(1, int(round(inp.fs / FIT_RATE_HZ)))
     dt = step * inp.dt
     fb, fz, slip_low = lowpass(np.vstack((fb_rim[lo:hi], fz_rim[lo:hi], slip[lo:hi])), inp.fs,
-                               o.wheel_force_lowpass_hz)[:, ::step]
+                               o.lag_lowpass_hz)[:, ::step]
     ks = transient_slip(slip_low, speed[lo:hi:step], dt, sigma_m)
     shape = burckhardt(ks, fit.c1, fit.c2, fit.c3)
-    lag = fz_fb_lag(fb, fz, shape, speed[lo:hi:step], dt,
-                    bandwidth_hz=o.wheel_force_lowpass_hz, rise_step_m=0.02,
-                    fall_step_m=0.05)
+    lag = fz_fb_lag(fb, fz, shape, speed[lo:hi:step], dt, slip_rate_ps=np.gradient(ks, dt),
+                    rise_step_m=0.01, fall_step_m=0.02)
     metrics["fz_to_fb_lag_rise_s"] = finite_or_nan(lag.rise_s)
     metrics["fz_to_fb_lag_fall_s"] = finite_or_nan(lag.fall_s)
     metrics["fz_to_fb_lag_rise_u_s"] = finite_or_nan(lag.rise_u_s)

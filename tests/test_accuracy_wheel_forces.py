@@ -1,0 +1,62 @@
+"""The wheel-force analysis against the physical simulator's truth (issue 15's goals).
+
+Six simulated runs (seed 11) processed again with 5 ms of CAN latency added to the wheel speeds.
+Where a goal of issue 15 is met, the test holds the analysis to it; where it is not, the test
+asserts what does hold and says the figure:
+
+* slip_opt within 0.02 at every wheel is not met (worst 0.036): a Burckhardt fit to the
+  simulator's own true signals (true slip, transient slip and effective load) reaches only
+  0.033, because the track's local friction (3 % CV over 1 m) moves the wheels along their
+  curves' flat top; the median stays within the goal;
+* the Fz -> F_B lag within 1 ms is not met (rise: median 1.6 ms, worst 4.1 ms; fall: median
+  2.0 ms, worst 3.2 ms): the lag is recovered with its asymmetry and an uncertainty of the
+  right size.
+"""
+
+import numpy as np
+import pytest
+
+from brake_campaign.pipeline.campaign import run_campaign
+from brake_campaign.synthetic.physical.campaign import simulate_campaign
+from brake_campaign.synthetic.wheel_force_accuracy import GOALS, summary, wheel_force_errors
+
+pytestmark = pytest.mark.slow  # a simulated campaign, ingested and processed twice
+
+
+@pytest.fixture(scope="module")
+def pooled(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sim_forces")
+    sim = simulate_campaign(out / "campaigns", n_runs=6, seed=11, bad_run_share=0.0,
+                            violation_share=0.0, write_frf=True)
+    run_campaign(sim.campaign_dir, out / "wh")
+    return wheel_force_errors(out / "campaigns", out / "wh", sim.campaign_id, latency_s=0.005)
+
+
+def _abs(pooled, key):
+    a = np.abs(np.asarray(pooled[key], dtype=float))
+    assert np.isfinite(a).all(), key
+    return a
+
+
+@pytest.mark.parametrize("figure", ["fz_dyn_rel", "steady_sum_rel", "mu_max_rel",
+                                    "force_balance_rel", "can_latency_err_s"])
+def test_the_goals_met_at_every_run_and_wheel(pooled, figure):
+    assert _abs(pooled, figure).max() <= GOALS[figure]
+
+
+def test_the_summary_says_which_goals_are_met(pooled):
+    table = summary(pooled).set_index("figure")
+    assert table.loc["mu_max_rel", "met"] and table.loc["fz_dyn_rel", "met"]
+    assert not table.loc["slip_opt_abs", "met"]        # see the module docstring
+    assert table.loc["slip_opt_abs", "median_abs"] <= GOALS["slip_opt_abs"]
+
+
+def test_the_lag_keeps_its_asymmetry_and_states_an_uncertainty_of_the_right_size(pooled):
+    rise_err, fall_err = (np.asarray(pooled[f"lag_{d}_err_s"]) for d in ("rise", "fall"))
+    # truth: sigma / v (about 9 ms) for a rising load, 0 for a falling one
+    assert np.median(np.abs(rise_err)) <= 2e-3 and np.median(np.abs(fall_err)) <= 2.5e-3
+    assert (np.asarray(pooled["lag_rise_s"]) > np.asarray(pooled["lag_fall_s"])).all()
+    for d, err in (("rise", rise_err), ("fall", fall_err)):
+        u = np.asarray(pooled[f"lag_{d}_u_s"])
+        assert np.isfinite(u).all() and (u < 5e-3).all()
+        assert np.mean(np.abs(err) <= 2 * u) >= 2 / 3, d
