@@ -134,10 +134,16 @@ def test_the_campaign_inputs_cover_config_dbc_weather_and_transfer_function(tmp_
     root = example_root(tmp_path / "root", n_runs=1, seed=2) / "example_campaign"
     memo = cache.FileMemo()
     inputs = cache.campaign_inputs(discover_campaign(root), memo)
-    assert set(inputs) == {"campaign.toml", "dbc", "transfer", "weather", "channel_map"}
+    assert set(inputs) == {"campaign.toml", "dbc", "transfer", "weather", "vehicle",
+                           "channel_map"}
     assert inputs["channel_map"] == "shipped default" and inputs["transfer"] == ""
     (root / "weather.csv").unlink()
     assert cache.campaign_inputs(discover_campaign(root), memo)["weather"] == ""
+    assert inputs["vehicle"] == ""  # the default vehicle
+    (root / "vehicle.toml").write_text("mass_kg = 1650.0\n")
+    with_vehicle = cache.campaign_inputs(discover_campaign(root), memo)["vehicle"]
+    (root / "vehicle.toml").write_text("mass_kg = 1700.0\n")
+    assert "" != with_vehicle != cache.campaign_inputs(discover_campaign(root), memo)["vehicle"]
 
 
 @pytest.mark.parametrize("spec, expected", [

@@ -94,10 +94,22 @@ OPTION_RANGES: dict[str, OptionRange] = {
     "outboard_mass_kg": _closed(0.0, 100.0),
     "rim_min_gain": FRACTION,
     "rim_pad_s": _closed(0.0, 10.0),
-    "wheel_load_band_low_hz": _open(0.0, 1000.0),
-    "wheel_load_band_high_hz": _open(0.0, 1000.0),
     "disc_temp_window_s": _positive(60.0),
     "clutch_window_before_s": _closed(0.0, 10.0),   # 0: only edges after the pressure rise
+    "wheel_force_lowpass_hz": _open(0.0, 1000.0),
+    "steady_window_s": _positive(30.0),
+    "abs_settle_s": _closed(0.0, 5.0),
+    "mu_fit_speed_low_fraction": FRACTION,
+    "mu_fit_speed_high_fraction": FRACTION,
+    "mu_fit_max_points": _closed(20, 1_000_000),
+    "can_latency_max_s": _positive(1.0),
+    "lag_speed_low_fraction": FRACTION,
+    "lag_speed_high_fraction": FRACTION,
+    "lag_lowpass_hz": _open(0.0, 1000.0),
+    "first_cycle_margin_s": _closed(0.0, 1.0),
+    "force_balance_tolerance_fraction": FRACTION,
+    "outboard_inertia_kgm2": _closed(0.0, 50.0),
+    "wheel_lock_slip": FRACTION,
 }
 #: Options that must be smaller than their partner: (smaller, larger).
 ORDERED_PAIRS: tuple[tuple[str, str], ...] = (
@@ -105,7 +117,8 @@ ORDERED_PAIRS: tuple[tuple[str, str], ...] = (
     ("hysteresis_lower_fraction", "hysteresis_upper_fraction"),
     ("mfdd_end_fraction", "mfdd_start_fraction"),
     ("pressure_gradient_low_fraction", "pressure_gradient_high_fraction"),
-    ("wheel_load_band_low_hz", "wheel_load_band_high_hz"),
+    ("mu_fit_speed_low_fraction", "mu_fit_speed_high_fraction"),
+    ("lag_speed_low_fraction", "lag_speed_high_fraction"),
 )
 
 
@@ -213,9 +226,32 @@ class ProcessOptions:
     rim_pad_s: float = 0.5
     fx_inversion: Literal["inertia_only", "fz_frf"] = "inertia_only"
 
-    # wheel load during braking (seed 3.2.2 names 20-30 Hz)
-    wheel_load_band_low_hz: float = 20.0
-    wheel_load_band_high_hz: float = 30.0
+    # wheel forces at every wheel (process.wheel_forces, process.mu_slip, process.fz_fb_lag):
+    # pressure and wheel speed low-passed alike for the braking force; steady driving is the
+    # steady_window_s before the trigger (wheel-speed scales, steady loads); the μ-slip fit and
+    # the CAN latency use the ABS phase from abs_settle_s after the deceleration onset between
+    # the speed fractions of v0; the Fz -> F_B lag the band lag_speed_*; the first ABS cycle
+    # ends first_cycle_margin_s after its release; outboard_inertia_kgm2 turns with the wheel
+    # outboard of the rim's sensor (My); a wheel turning slower than (1 - wheel_lock_slip)
+    # times the vehicle speed is locked: its brake torque then exceeds what the tire carries,
+    # eq. 2.30 no longer gives the braking force, which is left NaN; the lag is fitted to the
+    # rim's forces and the slip low-passed at lag_lowpass_hz (the lag, ~5-10 ms, shows in the
+    # wheel-hop band and above: on simulated campaigns 60 Hz halved the median error of 25 Hz
+    # and stays below the rim's noise at 100 Hz and more, seed 3.2.2)
+    wheel_force_lowpass_hz: float = 25.0
+    steady_window_s: float = 2.0
+    abs_settle_s: float = 0.15
+    mu_fit_speed_low_fraction: float = 0.3
+    mu_fit_speed_high_fraction: float = 0.8
+    mu_fit_max_points: int = 800
+    can_latency_max_s: float = 0.025
+    lag_speed_high_fraction: float = 0.8
+    lag_speed_low_fraction: float = 0.4
+    lag_lowpass_hz: float = 60.0
+    first_cycle_margin_s: float = 0.05
+    force_balance_tolerance_fraction: float = 0.05
+    outboard_inertia_kgm2: float = 1.0
+    wheel_lock_slip: float = 0.9
 
     # nuisance parameters
     disc_temp_window_s: float = 0.5

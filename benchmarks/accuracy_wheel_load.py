@@ -1,0 +1,58 @@
+"""Accuracy of the wheel-force analysis against the physical simulator's truth (issue 15).
+
+Simulates a campaign, ingests it, and processes every run again from the warehouse signals with
+a known CAN latency added to the wheel speeds (the simulator's CAN has none)
+(:mod:`brake_campaign.synthetic.wheel_force_accuracy`), then prints per goal the median and
+worst figure over runs and wheels, and the lags with the uncertainty the processing states:
+
+* dynamic wheel load at every wheel: RMS error of its 0.5-20 Hz part over the RMS of that part
+  (MFDD window; goal <= 25 %), and the four steady-driving mean loads against m g (goal 2 %);
+* mu_max (goal 5 %) and slip_opt (goal 0.02) against the tire model's;
+* the Fz -> F_B rise lag at FL against sigma / v (goal 1 ms), the fall lag against 0;
+* the sum of the braking forces against m a + drag (goal 5 %);
+* the CAN latency estimate against the one added.
+
+    python benchmarks/accuracy_wheel_load.py [--runs 6] [--seed 11] [--latency-ms 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from brake_campaign.pipeline.campaign import run_campaign
+from brake_campaign.synthetic.physical.campaign import simulate_campaign
+from brake_campaign.synthetic.wheel_force_accuracy import summary, wheel_force_errors
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=6)
+    ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--latency-ms", type=float, default=5.0)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        sim = simulate_campaign(out / "campaigns", n_runs=args.runs, seed=args.seed,
+                                bad_run_share=0.0, violation_share=0.0, write_frf=True)
+        run_campaign(sim.campaign_dir, out / "wh")
+        pooled = wheel_force_errors(out / "campaigns", out / "wh", sim.campaign_id,
+                                    latency_s=args.latency_ms * 1e-3)
+    print(f"{args.runs} simulated runs (seed {args.seed}), CAN latency {args.latency_ms} ms added")
+    print(f"{'figure':<20} {'median |.|':>12} {'worst |.|':>12} {'goal':>10}  met")
+    for r in summary(pooled).itertuples():
+        print(f"{r.figure:<20} {r.median_abs:12.4g} {r.worst_abs:12.4g} {r.goal:10.3g}  "
+              f"{'yes' if r.met else 'NO'}")
+    for d in ("rise", "fall"):
+        err = np.asarray(pooled[f"lag_{d}_err_s"]) * 1e3
+        u = np.asarray(pooled[f"lag_{d}_u_s"]) * 1e3
+        print(f"lag {d} error [ms] {np.round(err, 1).tolist()}, stated u [ms] "
+              f"{np.round(u, 1).tolist()}: |error| <= 2 u in {np.mean(np.abs(err) <= 2 * u):.0%}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
