@@ -13,8 +13,10 @@ distributed = pytest.importorskip("distributed")
 
 @pytest.fixture(scope="module")
 def cluster():
+    # the scheduler's HTTP server binds 8787 even for dashboard_address=None, and warns (an
+    # error here) when another cluster on the machine holds it: ":0" takes a free port
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                  dashboard_address=None, silence_logs=40) as c:
+                                  dashboard_address=":0", silence_logs=40) as c:
         yield c
 
 
