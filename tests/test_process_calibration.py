@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid  # np.trapezoid needs numpy 2
 
 from brake_campaign.process.calibration import (
     acceleration_usable,
@@ -67,8 +68,8 @@ def test_acceleration_bridges_a_long_dropout_across_the_brake_onset():
     valid[int((t_b - dur / 2) * FS):int((t_b + dur / 2) * FS)] = 0
     lin, _, _ = bridge_dropouts(T, v * valid, valid)
     aided, _, _ = bridge_dropouts(T, v * valid, valid, acc)
-    dist_err_lin = np.trapezoid(lin - v, T)
-    dist_err_aided = np.trapezoid(aided - v, T)
+    dist_err_lin = trapezoid(lin - v, T)
+    dist_err_aided = trapezoid(aided - v, T)
     assert dist_err_lin == pytest.approx(-a * dur**2 / 8, rel=0.02)   # why linear falls short
     assert abs(dist_err_aided) < 1e-3
 

@@ -217,7 +217,7 @@ def test_written_runsheet_reads_back_equal(tmp_path):
         "run_id": ["r01", "r02", "r03"],
         "start_utc": pd.to_datetime(["2026-06-03T09:14:02.125Z", "2026-06-03T09:20:00Z",
                                      "2026-06-03T09:31:10.000001Z"], utc=True,
-                                   format="ISO8601"),
+                                   format="ISO8601").as_unit("us"),  # as read; pandas 2: ns
         "strategy": ["hard", "soft", "wlc"],
         "driver": ["Max", "Erika Müller", ""],
         "gear": ["N", "N", "N"],

@@ -24,7 +24,8 @@ def log(tmp_path, *rows, header=HEADER):
 
 
 def utc(*texts):
-    return pd.DatetimeIndex(pd.to_datetime(list(texts), utc=True, format="ISO8601"))
+    # microseconds, as the reader gives (pandas < 3 would parse to nanoseconds)
+    return pd.DatetimeIndex(pd.to_datetime(list(texts), utc=True, format="ISO8601")).as_unit("us")
 
 
 def frame(times, **columns):

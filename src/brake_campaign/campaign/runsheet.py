@@ -129,7 +129,7 @@ def check_header(header: list[str], expected: tuple[str, ...], *, file: Path) ->
 def _records(text: str, path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """Header and ``(first line, cells)`` of every non-blank record."""
     reader = csv.reader(io.StringIO(text, newline=""), strict=True)
-    records = []
+    records: list[tuple[int, list[str]]] = []
     header = None
     start = 1
     try:

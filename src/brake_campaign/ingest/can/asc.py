@@ -169,7 +169,7 @@ def _tokens(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     first_in_line[after[after < starts.size]] = True
     first = np.flatnonzero(first_in_line)
     ntok = np.diff(np.append(first, starts.size))
-    column = np.arange(starts.size) - np.repeat(first, ntok)
+    column: np.ndarray = np.arange(starts.size) - np.repeat(first, ntok)
     keep = column < _MAX_TOKENS
     row = np.repeat(np.arange(first.size), ntok)[keep]
     start = np.zeros((first.size, _MAX_TOKENS), np.int64)
