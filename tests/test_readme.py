@@ -22,6 +22,8 @@ def test_readme_starts_with_the_two_one_line_commands():
     assert "\n" not in main_job and "\n" not in tests
     assert "brake-campaign demo" in main_job
     assert "pytest" in tests and "pip install" in tests
+    for command in (main_job, tests):  # the tested versions (test_constraints.py)
+        assert "pip install -q -c constraints.txt " in command
 
 
 def test_the_readme_duckdb_query_runs_on_a_warehouse(tmp_path):

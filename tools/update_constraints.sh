@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Regenerate constraints.txt: install the project with its test extra into a fresh venv at the
+# newest versions pip resolves, and pin every package installed there (pip freeze style).
+# Then run `bash .ci/run`, which installs with the new pins and tests them, before committing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+python3 -m venv "$tmp/venv"
+"$tmp/venv/bin/pip" install -q -U -e '.[test]'
+python_version=$("$tmp/venv/bin/python" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
+{
+    echo "# Tested versions of every package that \`pip install -e '.[test]'\` installs (the full"
+    echo "# transitive set, Python $python_version on Linux x86_64). The README's commands and CI install with"
+    echo "# \`-c constraints.txt\`; CI also tests the newest versions without it (.ci/run)."
+    echo "# Regenerate with: bash tools/update_constraints.sh (then run bash .ci/run)."
+    "$tmp/venv/bin/pip" freeze --exclude-editable
+} > constraints.txt.tmp
+mv constraints.txt.tmp constraints.txt
+echo "constraints.txt: $(grep -c '==' constraints.txt) packages pinned"
