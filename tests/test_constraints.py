@@ -1,5 +1,5 @@
-"""constraints.txt: exact pins of everything `pip install -e '.[test]'` installs, within the
-bounds `pyproject.toml` declares (the README's commands and CI install with it)."""
+"""constraints.txt: exact pins of everything `pip install -e '.[test,docs]'` installs, within
+the bounds `pyproject.toml` declares (the README's commands and CI install with it)."""
 
 from __future__ import annotations
 
@@ -12,12 +12,14 @@ from packaging.requirements import Requirement
 from packaging.utils import canonicalize_name
 from packaging.version import Version
 
-from conftest import REPO_ROOT
+from helpers import REPO_ROOT
 
 CONSTRAINTS = (REPO_ROOT / "constraints.txt").read_text(encoding="utf-8")
 PROJECT = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+EXTRAS = ("test", "docs")
 REQUIREMENTS = [Requirement(r) for r in (*PROJECT["dependencies"],
-                                         *PROJECT["optional-dependencies"]["test"])]
+                                         *(r for e in EXTRAS
+                                           for r in PROJECT["optional-dependencies"][e]))]
 PIN = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)==(\S+)$")
 
 
@@ -68,13 +70,28 @@ def test_every_requirement_is_pinned_to_a_version_its_bound_admits():
             f"constraints.txt pins {name}=={pins[name]}, outside pyproject's {req}"
 
 
+def _installed(name: str) -> bool:
+    try:
+        metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return False
+    return True
+
+
 def test_the_installed_closure_is_exactly_the_pinned_set():
+    """Every package installed for the extras is pinned as installed; with the docs extra
+    installed too, nothing else is pinned (the README's test command installs only ``test``)."""
     pins = _pins()
-    needed = _closure("brake_campaign", frozenset({"test"}))
+    extras = {e for e in EXTRAS
+              if all(_installed(Requirement(r).name)
+                     for r in PROJECT["optional-dependencies"][e])}
+    assert "test" in extras
+    needed = _closure("brake_campaign", frozenset(extras))
     installed = {n: Version(metadata.version(n)) for n in needed}
     moved = sorted(f"{n}=={v}" for n, v in installed.items() if n in pins and pins[n] != v)
     if moved:  # the newest-versions check of CI, or an environment made by hand
         pytest.skip(f"not installed with -c constraints.txt: {len(moved)} packages differ "
                     f"from their pins, e.g. {moved[0]}")
     assert needed <= pins.keys(), f"installed but not pinned: {sorted(needed - pins.keys())}"
-    assert pins.keys() <= needed, f"pinned but not needed: {sorted(pins.keys() - needed)}"
+    if extras == set(EXTRAS):
+        assert pins.keys() <= needed, f"pinned but not needed: {sorted(pins.keys() - needed)}"

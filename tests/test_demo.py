@@ -4,7 +4,9 @@ import pytest
 
 from brake_campaign import open_warehouse
 from brake_campaign.cli import main
-from conftest import ARTIFACTS, TOP_LEVEL_RENDERED
+from helpers import ARTIFACTS, TOP_LEVEL_RENDERED
+
+pytestmark = pytest.mark.slow  # every test needs the demo run
 
 
 @pytest.fixture(scope="module")

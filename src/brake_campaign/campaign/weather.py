@@ -27,7 +27,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from brake_campaign.campaign.runsheet import check_header, read_text_file
-from brake_campaign.errors import InputFileError, describe
+from brake_campaign.errors import InputFileError, WeatherCoverageWarning, describe
 from brake_campaign.process.air import air_density_kgpm3, wind_along_track_mps
 
 TIME_COLUMN = "time_utc"
@@ -43,10 +43,6 @@ WEATHER_COLUMNS: tuple[str, ...] = (TIME_COLUMN, *VALID_RANGES)
 DEFAULT_TOLERANCE_S = 300.0
 
 
-class WeatherCoverageWarning(UserWarning):
-    """A time at which the weather log has no valid sample within the tolerance."""
-
-
 def _fail(problem: str, path: Path, line: int | None = None, column: str | None = None,
           **kw: str) -> InputFileError:
     where = ", ".join(p for p in (f"line {line}" if line else "",
@@ -56,6 +52,12 @@ def _fail(problem: str, path: Path, line: int | None = None, column: str | None 
 
 def read_weather(path: str | PathLike[str]) -> pd.DataFrame:
     """Read ``weather.csv``.
+
+    Parameters
+    ----------
+    path : path-like
+        The campaign's weather-station log (``time_utc, wind_speed_mps, wind_dir_deg,
+        air_temp_degc, air_pressure_hpa, rel_humidity_pct``).
 
     Returns
     -------

@@ -1,12 +1,15 @@
 """The ``brake-campaign`` command line: a thin dispatcher over one module per subcommand
-(``brake_campaign.cli.<command>``, each with ``add_arguments`` and ``run``)."""
+(``brake_campaign.cli.<command>``, each with ``HELP``, ``EXIT_STATUS``, ``add_arguments`` and
+``run``)."""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from brake_campaign import __version__
 from brake_campaign.errors import BrakeCampaignError
@@ -23,25 +26,117 @@ COMMANDS: dict[str, str] = {
     "demo": "simulate a campaign and run the whole pipeline on it, down to the HTML report",
 }
 
+#: exit statuses every command shares (each module's ``EXIT_STATUS`` adds its own)
+COMMON_EXIT_STATUS: dict[int, str] = {
+    2: "a usage error, or an error that names the file and the problem "
+       "(any brake_campaign.errors.BrakeCampaignError)",
+    130: "interrupted (Ctrl-C)",
+}
+
+
+def exit_statuses(module: object) -> dict[int, str]:
+    """Exit status -> meaning for one command module, its own and the shared ones.
+
+    Parameters
+    ----------
+    module : module
+        A ``brake_campaign.cli.<command>`` module with an ``EXIT_STATUS`` dict.
+
+    Returns
+    -------
+    dict of int to str
+        In increasing order of status; the module's own meaning wins where both give one.
+    """
+    merged = {**COMMON_EXIT_STATUS, **getattr(module, "EXIT_STATUS", {})}
+    return dict(sorted(merged.items()))
+
+
+def _epilog(module: object) -> str:
+    return "Exit status: " + "; ".join(f"{k} {v}" for k, v in exit_statuses(module).items()) + "."
+
+
+def _common_options() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    talk = common.add_argument_group("output")
+    talk.add_argument("-v", "--verbose", action="count", default=0,
+                      help="log what each step does to stderr (-vv: debugging detail)")
+    talk.add_argument("-q", "--quiet", action="store_true",
+                      help="only errors and the result: no progress, no notes")
+    return common
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes to whatever ``sys.stderr`` is when a line is logged (not when it was made)."""
+
+    _brake_campaign_cli = True
+
+    @property
+    def stream(self) -> Any:
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value: Any) -> None:
+        pass
+
+
+def configure_logging(verbose: int, quiet: bool) -> None:
+    """Log lines of brake_campaign on stderr: errors only (``--quiet``), warnings (default),
+    what each step does (``-v``), debugging detail (``-vv``)."""
+    level = (logging.ERROR if quiet else logging.WARNING if verbose == 0
+             else logging.INFO if verbose == 1 else logging.DEBUG)
+    package = logging.getLogger("brake_campaign")
+    package.setLevel(level)
+    handler = next((h for h in package.handlers if getattr(h, "_brake_campaign_cli", False)),
+                   None)
+    if handler is None:
+        handler = _StderrHandler()
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: "
+                                               "%(message)s", datefmt="%H:%M:%S"))
+        package.addHandler(handler)
+    handler.setLevel(level)  # a nightly's log file may lower the logger's level, not this one's
+    package.propagate = False
+
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``brake-campaign`` parser with one subparser per entry of :data:`COMMANDS`.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Each subparser's defaults carry ``_module``, the module whose ``run`` does the work.
+    """
     parser = argparse.ArgumentParser(
         prog="brake-campaign",
         description="Analysis pipeline for ABS full-braking test campaigns.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    common = _common_options()
     for name, help_text in COMMANDS.items():
         module = importlib.import_module(f"brake_campaign.cli.{name.replace('-', '_')}")
-        p = sub.add_parser(name, help=help_text, description=getattr(module, "HELP", help_text))
+        p = sub.add_parser(name, help=help_text, description=getattr(module, "HELP", help_text),
+                           epilog=_epilog(module), parents=[common])
         module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``brake-campaign`` command.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status (see each command's ``EXIT_STATUS`` and :data:`COMMON_EXIT_STATUS`).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
+    configure_logging(args.verbose, args.quiet)
     try:
         return int(args._module.run(args))
     except BrakeCampaignError as err:

@@ -16,10 +16,14 @@ campaign's config, or the code or options of a step changed), rebuild the tables
 changed campaign, redo its statistics and report, and write the index page. A failing run
 is quarantined with its reason and retried only once its inputs change; the others go on.
 The runs run on a local process pool (--jobs) or on a Dask cluster (--scheduler). A progress
-bar on a terminal, plain lines otherwise; a JSON summary in DIR/_nightly/. Exit status: 0
-every run processed, 1 some runs (or a campaign, or a step) failed and the others are done,
-2 nothing could run (the warehouse is locked or unwritable, the pipeline file is invalid,
-no campaign below ROOT)."""
+bar on a terminal, plain lines otherwise; a JSON summary in DIR/_nightly/."""
+
+EXIT_STATUS = {
+    0: "every run processed",
+    1: "some runs (or a campaign, or a step) failed; the others are done",
+    2: "nothing could run: the warehouse is locked by another nightly or unwritable, the "
+       "pipeline file is invalid, or there is no campaign below ROOT",
+}
 
 
 def _positive(text: str) -> int:
@@ -56,11 +60,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 class _Progress:
     """A tqdm bar on a terminal; plain lines otherwise."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, quiet: bool = False) -> None:
         self.bar = None
         self.tty = sys.stderr.isatty()
+        self.quiet = quiet
 
     def start(self, total: int, executor: str) -> None:
+        if self.quiet:
+            return
         print(f"nightly: {total} run(s) to do on {executor}", file=sys.stderr)
         if self.tty:
             from tqdm import tqdm
@@ -69,6 +76,8 @@ class _Progress:
 
     def run(self, record: RunRecord) -> None:
         text = f"{record.campaign_id}/{record.run_id}: {record.status}"
+        if self.quiet:
+            return
         if self.bar is not None:
             self.bar.update(1)
             self.bar.set_postfix_str(text, refresh=False)
@@ -85,7 +94,7 @@ class _Progress:
 def run(args: argparse.Namespace) -> int:
     from brake_campaign.nightly.batch import run_nightly
 
-    progress = _Progress()
+    progress = _Progress(quiet=args.quiet)
     try:
         result = run_nightly(args.root, args.warehouse, jobs=args.jobs,
                              scheduler=args.scheduler, pipeline=args.pipeline,
@@ -94,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
                              on_run=progress.run)
     finally:
         progress.close()
-    for note in result.notes:
+    for note in [] if args.quiet else result.notes:
         print(f"note: {note}")
     for c in result.campaigns:
         if c.status != "ok":
@@ -102,9 +111,9 @@ def run(args: argparse.Namespace) -> int:
             continue
         steps = ", ".join(f"{k} {v.split(':', 1)[0]}" for k, v in c.steps.items())
         print(f"{c.campaign_id}: {c.redone} of {c.runs} run(s) redone; {steps}")
-        for note in c.notes:
+        for note in [] if args.quiet else c.notes:
             print(f"  note: {note}")
-        for step, text in c.steps.items():
+        for step, text in [] if args.quiet else c.steps.items():
             if text.startswith(("skipped", "unchanged (skipped")):
                 print(f"  note: {step}: {text.split(':', 1)[-1].strip()}")
     for r in result.failed_runs:

@@ -12,6 +12,12 @@ and every run's signals (drawn when its details are opened). The file needs no n
 can be mailed or archived as it is. --config adds the campaign.toml's metadata, baseline and
 held-constant windows; --index also writes an index page listing the report."""
 
+EXIT_STATUS = {
+    0: "the report (and the index) written",
+    2: "the campaign is not in the warehouse, its tables cannot be read, or the file cannot "
+       "be written",
+}
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("campaign_id", metavar="CAMPAIGN_ID", help="the campaign to report")
@@ -31,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_campaign_config(args.config) if args.config is not None else None
     info = build_campaign_report(args.warehouse, args.campaign_id, args.output, config=config,
-                                 progress=lambda msg: print(f"  {msg}", file=sys.stderr))
+                                 progress=None if args.quiet else
+                                 lambda msg: print(f"  {msg}", file=sys.stderr))
     print(f"report: {info.path} ({info.size_bytes / 1e6:.1f} MB, {info.figure_count} figures, "
           f"{info.counts['counted']} runs)")
     for row in info.headline:

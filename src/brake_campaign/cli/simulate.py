@@ -13,6 +13,12 @@ rim transfer function and runs/<run_id>/{autobox.mf4, rim.csv, can.asc}), with t
 truth beside it in OUT/_truth/<campaign_id>/ (runs.parquet, signals/<run_id>.parquet), where
 the pipeline does not look. The same seed gives byte-identical files."""
 
+EXIT_STATUS = {
+    0: "the campaign and its truth written",
+    2: "an invalid option (unknown strategy, --runs below 1) or a campaign of the same id "
+       "exists (use --overwrite)",
+}
+
 
 def _strategies(text: str) -> tuple[str, ...]:
     names = tuple(s.strip() for s in text.split(",") if s.strip())
@@ -72,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     roads = tuple(r.strip() for r in args.road.split(","))
     road: str | tuple[str, ...] = roads[0] if len(roads) == 1 else roads
     with tqdm(total=args.runs, unit="run", desc="simulate", file=sys.stderr,
-              disable=not sys.stderr.isatty()) as bar:
+              disable=args.quiet or not sys.stderr.isatty()) as bar:
 
         def progress(done: int, total: int, run_id: str) -> None:
             bar.set_postfix_str(run_id)

@@ -16,6 +16,7 @@ are on disk, and a store that fails fails its run.
 
 from __future__ import annotations
 
+import logging
 import time
 import warnings as _warnings
 from collections.abc import Callable, Iterator
@@ -30,11 +31,13 @@ import numpy as np
 import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
-from brake_campaign.campaign.weather import WeatherCoverageWarning, run_weather
-from brake_campaign.errors import BrakeCampaignError
+from brake_campaign.campaign.weather import run_weather
+from brake_campaign.errors import BrakeCampaignError, RunFailure, WeatherCoverageWarning
 from brake_campaign.pipeline.context import CampaignContext, load_context
-from brake_campaign.pipeline.ingest_run import RunFailure, ingest_run, input_hashes
+from brake_campaign.pipeline.ingest_run import ingest_run, input_hashes
 from brake_campaign.warehouse import WarehouseWriter
+
+logger = logging.getLogger(__name__)
 
 if TYPE_CHECKING:
     from brake_campaign.process.options import ProcessOptions
@@ -54,11 +57,29 @@ class RunOutcome:
 
     @property
     def error(self) -> str:
+        """Why the run failed (ingestion's reason first), ``""`` for a run that is ok."""
         return str(self.fields.get("ingest_error") or self.fields.get("process_error") or "")
 
 
 @dataclass
 class CampaignResult:
+    """What :func:`run_campaign` did to one campaign.
+
+    Attributes
+    ----------
+    campaign_id : str
+        From ``campaign.toml``.
+    runs : pandas.DataFrame
+        The runs table as written to the warehouse, one row per run of the run sheet.
+    outcomes : list of RunOutcome
+        One per run, in run-sheet order: status ``"ok"`` or ``"failed"`` and the reason.
+    notes : list of str
+        Campaign-level notes that stopped nothing (a DBC under another name, no weather
+        log, ...).
+    config : CampaignConfig
+        The campaign's ``campaign.toml``.
+    """
+
     campaign_id: str
     runs: pd.DataFrame
     outcomes: list[RunOutcome]
@@ -67,6 +88,7 @@ class CampaignResult:
 
     @property
     def failed(self) -> list[RunOutcome]:
+        """The outcomes of the runs that failed, each with its :attr:`RunOutcome.error`."""
         return [o for o in self.outcomes if o.status != "ok"]
 
 
@@ -189,7 +211,43 @@ def runsheet_fields(ctx: CampaignContext) -> pd.DataFrame:
 def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLike[str], *,
                  process: bool = True, progress: ProgressCallback | None = None
                  ) -> CampaignResult:
-    """Ingest and process every run of one campaign; write its runs, events and log tables."""
+    """Ingest and process every run of one campaign; write its runs, events and log tables.
+
+    What ``brake-campaign process`` (and, with ``process=False``, ``ingest``) does. Each run's
+    Autobox MDF4, rim CSV and CAN log are read, the rim aligned onto the Autobox clock and the
+    signals stored on the run's 2 kHz grid; then :func:`brake_campaign.process.process_run`
+    measures the run. A run that fails is recorded with the file and the reason, and the
+    others go on.
+
+    Parameters
+    ----------
+    campaign_dir : path-like
+        The campaign folder (holding ``campaign.toml``; see the campaign-folder contract).
+    warehouse_root : path-like
+        The warehouse folder; created if absent. The campaign's partitions are replaced.
+    process : bool
+        False: ingest only (signals, runs table, ingest log), no processing.
+    progress : callable, optional
+        Called as ``progress(run_id, status, done, total)`` after every run.
+
+    Returns
+    -------
+    CampaignResult
+        The runs table written, every run's outcome, the campaign's notes and config.
+
+    Raises
+    ------
+    CampaignLayoutError, ConfigError, InputFileError
+        The folder, its ``campaign.toml`` or its ``runsheet.csv`` cannot be used at all.
+    WarehouseError
+        The warehouse cannot be written.
+
+    Examples
+    --------
+    >>> from brake_campaign.pipeline.campaign import run_campaign
+    >>> result = run_campaign("drops/2026-06-03_griesheim", "warehouse")  # doctest: +SKIP
+    >>> [(o.run_id, o.error) for o in result.failed]                      # doctest: +SKIP
+    """
     ctx = load_context(campaign_dir)
     writer = WarehouseWriter(warehouse_root)
     sheet = runsheet_fields(ctx)
@@ -198,9 +256,15 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
         if key not in ctx.layout.runs:
             run_ids.append(key)
     outcomes: list[RunOutcome] = []
+    logger.info("campaign %s: %d run(s) to %s into %s", ctx.campaign_id, len(run_ids),
+             "ingest and process" if process else "ingest", writer.root)
 
     def done(outcome: RunOutcome) -> None:
         outcomes.append(outcome)
+        if outcome.status == "ok":
+            logger.info("run %s: ok", outcome.run_id)
+        else:
+            logger.warning("run %s: %s: %s", outcome.run_id, outcome.status, outcome.error)
         if progress is not None:
             progress(outcome.run_id, outcome.status, len(outcomes), len(run_ids))
 
@@ -234,6 +298,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
             settle(pending)
     runs = assemble_runs(sheet, outcomes)
     write_campaign_tables(writer, ctx.campaign_id, runs, outcomes)
+    logger.info("campaign %s: runs, events and log tables written", ctx.campaign_id)
     return CampaignResult(ctx.campaign_id, runs, outcomes, ctx.notes, ctx.config)
 
 

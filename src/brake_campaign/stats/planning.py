@@ -22,8 +22,7 @@ import pandas as pd
 from scipy import stats as sps
 from statsmodels.stats.power import TTestIndPower
 
-from brake_campaign.errors import describe
-from brake_campaign.stats._runs import StatisticsError
+from brake_campaign.errors import StatisticsError, describe
 from brake_campaign.stats.compare import Comparison
 
 
@@ -53,13 +52,45 @@ def runs_needed(
             "runs needed undefined", expected="a non-zero difference and a positive scatter",
             found=f"difference {difference!r}, residual sd {residual_sd!r}",
         ))
-    n = TTestIndPower().solve_power(effect_size=abs(difference) / residual_sd, alpha=alpha,
-                                    power=power, ratio=1.0, alternative="two-sided")
-    return max(2, math.ceil(float(np.asarray(n)) - 1e-9))
+    analysis = TTestIndPower()
+    effect = abs(difference) / residual_sd
+    # a difference of many standard deviations: two runs already reach the power, and the
+    # root finder, which searches above that, would give up with NaN. Far beyond (more than
+    # about 10 sd) the noncentral t's tail itself underflows to NaN: the power is then 1.
+    at_two = analysis.power(effect_size=effect, nobs1=2, alpha=alpha, ratio=1.0,
+                            alternative="two-sided")
+    if not math.isfinite(at_two) or at_two >= power:
+        return 2
+    n = float(np.asarray(analysis.solve_power(effect_size=effect, alpha=alpha, power=power,
+                                              ratio=1.0, alternative="two-sided")))
+    if not math.isfinite(n):
+        raise StatisticsError(describe(
+            "runs needed could not be solved for", expected="a finite number of runs",
+            found=f"difference {difference!r}, residual sd {residual_sd!r}, power {power!r}",
+        ))
+    return max(2, math.ceil(n - 1e-9))
 
 
 def power_of_contrast(difference: float, se: float, df: float, *, alpha: float = 0.05) -> float:
-    """Power of a two-sided t test of a contrast with standard error ``se`` on ``df`` df."""
+    """Power of a two-sided t test of a contrast with standard error ``se`` on ``df`` df.
+
+    Parameters
+    ----------
+    difference : float
+        True difference to detect [unit of the response].
+    se : float
+        Standard error of the contrast [same unit].
+    df : float
+        Its degrees of freedom.
+    alpha : float
+        Two-sided significance level [1].
+
+    Returns
+    -------
+    float
+        The chance [1] of rejecting "no difference": noncentral t with noncentrality
+        ``difference / se``.
+    """
     q = sps.t.ppf(1 - alpha / 2, df)
     ncp = abs(difference) / se
     return float(sps.nct.sf(q, df, ncp) + sps.nct.cdf(-q, df, ncp))
