@@ -17,6 +17,8 @@ LOOPBACK = {"host": "127.0.0.1", "dashboard_address": "127.0.0.1:0"}
 
 @pytest.fixture(scope="module")
 def cluster():
+    # the scheduler's HTTP server binds 8787 even for dashboard_address=None, and warns (an
+    # error here) when another cluster on the machine holds it: ":0" takes a free port
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
                                   silence_logs=40, **LOOPBACK) as c:
         yield c

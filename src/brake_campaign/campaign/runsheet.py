@@ -155,7 +155,7 @@ def _field_limit(chars: int) -> Iterator[None]:
 def _records(text: str, path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """Header and ``(first line, cells)`` of every non-blank record."""
     reader = csv.reader(io.StringIO(text, newline=""), strict=True)
-    records = []
+    records: list[tuple[int, list[str]]] = []
     header = None
     start = 1
     try:
