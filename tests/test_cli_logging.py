@@ -59,5 +59,5 @@ def test_a_nightly_keeps_its_own_log_in_the_warehouse(tmp_path, capsys):
     assert ("INFO brake_campaign.nightly.batch: campaign example_campaign: 2 run(s), 2 to redo"
             in text)
     assert "run example_campaign/r001: ok" in text
-    assert "WARNING brake_campaign.nightly.batch: run example_campaign/r002: " in text
+    assert "INFO brake_campaign.nightly.batch: run example_campaign/r002: quarantined" in text
     assert "rim.csv" in text and "1 failed" in text

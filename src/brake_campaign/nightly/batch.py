@@ -321,7 +321,8 @@ class _Night:
             logger.info("run %s/%s: ok (%.2f s, %s)", record.campaign_id, record.run_id,
                      record.duration_s, record.worker or "driver")
         else:
-            logger.warning("run %s/%s: %s in step %s%s: %s", record.campaign_id, record.run_id,
+            # INFO: the night's summary names every failed run; its log file keeps this line
+            logger.info("run %s/%s: %s in step %s%s: %s", record.campaign_id, record.run_id,
                         record.status, record.step, f" ({record.file})" if record.file else "",
                         record.error)
         if self.on_run is not None:

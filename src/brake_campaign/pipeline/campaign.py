@@ -316,7 +316,8 @@ def _run_locked(ctx: CampaignContext, writer: WarehouseWriter, *, process: bool,
         if outcome.status == "ok":
             logger.info("run %s: ok", outcome.run_id)
         else:
-            logger.warning("run %s: %s: %s", outcome.run_id, outcome.status, outcome.error)
+            # INFO, not WARNING: the command names every failed run in its result already
+            logger.info("run %s: %s: %s", outcome.run_id, outcome.status, outcome.error)
         if progress is not None:
             progress(outcome.run_id, outcome.status, len(outcomes), len(run_ids))
 
