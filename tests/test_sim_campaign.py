@@ -11,6 +11,7 @@ from brake_campaign.campaign.validate import validate_campaign
 from brake_campaign.campaign.weather import WEATHER_COLUMNS
 from brake_campaign.core.channel_map import load_channel_map
 from brake_campaign.errors import ConfigError
+from brake_campaign.ingest.can.asc import read_asc_frames
 from brake_campaign.ingest.mdf.reader import read_mdf4
 from brake_campaign.ingest.rim_csv.reader import read_rim_csv
 from brake_campaign.process.rim_transfer import DEFAULT_MODEL, read_frf_csv
@@ -34,6 +35,14 @@ def campaign(tmp_path_factory):
     out = tmp_path_factory.mktemp("sim")
     truth = simulate_campaign(out, n_runs=8, seed=11, bad_run_share=0.75,
                               violation_share=0.125)
+    return out, truth
+
+
+@pytest.fixture(scope="module")
+def ideal_campaign(tmp_path_factory):
+    """Two clean runs with the sensors as the estimators assume them."""
+    out = tmp_path_factory.mktemp("sim_ideal")
+    truth = simulate_campaign(out, n_runs=2, seed=11, violation_share=0.0, ideal_sensors=True)
     return out, truth
 
 
@@ -134,8 +143,9 @@ def test_truth_table_holds_every_field(campaign):
     assert np.diff(sig["time_s"]).min() == pytest.approx(5e-4)
 
 
-def test_sensor_truths_are_recoverable_from_the_written_files(campaign):
-    _, truth = campaign
+def test_sensor_truths_are_recoverable_from_the_written_files(ideal_campaign):
+    _, truth = ideal_campaign
+    assert truth.runs["ideal_sensors"].all()
     clean = truth.runs[~truth.runs["bad"]].iloc[0]
     rid = clean["run_id"]
     rec = read_mdf4(truth.campaign_dir / "runs" / rid / "autobox.mf4", CMAP)
@@ -164,6 +174,51 @@ def test_sensor_truths_are_recoverable_from_the_written_files(campaign):
     start_error = (rim.start_time_utc - rec.start_time_utc).total_seconds()
     assert start_error - clean["rim_clock_offset_s"] == pytest.approx(
         clean["rim_start_error_s"], abs=1e-3)
+
+
+def test_realistic_sensors_lie_as_their_truth_says(campaign):
+    """The default sensors: the light barrier's front end delays the midpoint crossing, the
+    Correvit's scale over the gap is the day's at the body's height, the gap is the day's
+    tape, the rim's Sync is late by its front end, the CAN log by its latency."""
+    _, truth = campaign
+    runs = truth.runs
+    assert not runs["ideal_sensors"].any()
+    for col, lo, hi in [("sensor_lb_tau_s", 0.1e-3, 0.3e-3),
+                        ("sensor_correvit_latency_s", 1e-3, 3e-3),
+                        ("sensor_can_latency_s", 0.0, 0.010),
+                        ("sensor_rim_frontend_delay_s", 0.2e-3, 0.8e-3),
+                        ("sensor_correvit_height_per_m", 0.09, 0.11)]:
+        assert runs[col].nunique() == 1 and lo <= runs[col].iloc[0] <= hi, col
+    assert (runs["reflector_gap_true_m"] - 5.0).abs().max() <= 0.005
+    assert runs.groupby("test_day")["reflector_gap_true_m"].nunique().eq(1).all()
+    assert runs["trigger_delay_s"].std() > 1e-3          # the braking machine scatters
+    # the bumper rises while braking, by centimetres
+    assert runs["correvit_height_change_mean_m"].between(0.03, 0.12).all()
+    clean = runs[~runs["bad"]].iloc[0]
+    rid = clean["run_id"]
+    rec = read_mdf4(truth.campaign_dir / "runs" / rid / "autobox.mf4", CMAP)
+    lb = rec["light_barrier_v"]
+    before = lb.values[(lb.time_s > clean["t_first_reflector_s"] - 0.05)
+                       & (lb.time_s < clean["t_first_reflector_s"] - 0.002)]
+    mid = 0.5 * (float(np.median(before)) + clean["light_barrier_high_v"])
+    late = _rising_crossings(lb.time_s, lb.values, mid) - [clean["t_first_reflector_s"],
+                                                           clean["t_trigger_s"]]
+    assert ((late > 0.2 * clean["sensor_lb_tau_s"]) & (late < 0.5e-3)).all(), late
+    v = rec["speed_correvit_mps"]
+    ok = rec["correvit_valid"].values == 1
+    t0, t1 = clean["t_first_reflector_s"], clean["t_trigger_s"]
+    sel = (v.time_s >= t0) & (v.time_s <= t1) & ok
+    scale = v.values[sel].mean() * (t1 - t0) / clean["reflector_gap_true_m"]
+    assert scale == pytest.approx(clean["correvit_scale_gap"], abs=1e-3)
+    rim = read_rim_csv(truth.campaign_dir / "runs" / rid / "rim.csv", CMAP)
+    rim_edges = _rising_crossings(rim["sync_rim_v"].time_s, rim["sync_rim_v"].values, 2.5)
+    ab_edges = np.round(clean["rim_clock_offset_s"] + rim_edges)
+    slope, intercept = np.polyfit(ab_edges, rim_edges, 1)
+    assert -intercept / slope == pytest.approx(
+        clean["rim_clock_offset_s"] - clean["sensor_rim_frontend_delay_s"], abs=5e-5)
+    frames = read_asc_frames(truth.campaign_dir / "runs" / rid / "can.asc")
+    first = float(frames.timestamps_s.min()) - clean["can_first_frame_s"]
+    assert clean["sensor_can_latency_s"] <= first <= clean["sensor_can_latency_s"] + 1.1e-3
 
 
 def test_same_seed_gives_identical_bytes_whatever_the_wall_clock(tmp_path, monkeypatch):
@@ -246,3 +301,8 @@ def test_cli_simulates_and_says_where(tmp_path, capsys):
     assert not (tmp_path / "cli1" / "transfer").exists()
     assert main(["simulate", str(tmp_path), "--runs", "1", "--campaign-id", "cli1"]) == 2
     assert "already exists" in capsys.readouterr().err
+    assert not read_truth(tmp_path, "cli1")["ideal_sensors"].any()
+    assert main(["simulate", str(tmp_path), "--runs", "1", "--seed", "3", "--campaign-id",
+                 "cli2", "--ideal-sensors", "--no-frf"]) == 0
+    ideal = read_truth(tmp_path, "cli2")
+    assert ideal["ideal_sensors"].all() and "sensor_correvit_latency_s" not in ideal.columns

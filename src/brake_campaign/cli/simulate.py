@@ -11,7 +11,10 @@ HELP = """Simulate a campaign of ABS full brakings and write it below OUT exactl
 track delivers one (OUT/<campaign_id>/: campaign.toml, runsheet.csv, weather.csv, the DBC, the
 rim transfer function and runs/<run_id>/{autobox.mf4, rim.csv, can.asc}), with the ground
 truth beside it in OUT/_truth/<campaign_id>/ (runs.parquet, signals/<run_id>.parquet), where
-the pipeline does not look. The same seed gives byte-identical files."""
+the pipeline does not look. The same seed gives byte-identical files. The sensors are simulated
+as they are (a light barrier's analog front end, a Correvit's latency, coloured noise and height
+dependence, the reflectors' tape, CAN latency, a rim's front end); --ideal-sensors simulates
+them as the estimators assume them."""
 
 
 def _strategies(text: str) -> tuple[str, ...]:
@@ -58,6 +61,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="campaign id (default: <first day>_griesheim-sim<seed>)")
     parser.add_argument("--no-frf", action="store_true",
                         help="do not write transfer/rim_fz_frf.csv")
+    parser.add_argument("--ideal-sensors", action="store_true",
+                        help="sensors as the estimators assume them (a logistic light-barrier "
+                             "edge, a Correvit of white noise without latency or height "
+                             "dependence, exactly 5.000 m between the reflectors, CAN frames "
+                             "on time); default: the sensors as they are")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an existing campaign of the same id")
 
@@ -83,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
             road_condition=road, days=args.days, nuisance_spread=args.spread,
             bad_run_share=args.bad_share, order=args.order, campaign_id=args.campaign_id,
             violation_share=args.violation_share, write_frf=not args.no_frf,
-            overwrite=args.overwrite,
+            ideal_sensors=args.ideal_sensors, overwrite=args.overwrite,
             progress=progress)
     print(f"simulated {args.runs} run(s): campaign {truth.campaign_dir}, "
           f"truth {truth.truth_dir}")

@@ -28,6 +28,16 @@ what the run sheet says. The signals files hold ``time_s``, ``x_m`` (rear bumper
 record start), ``speed_mps``, ``a_x_mps2``, ``fz_contact_fl_n``, ``fx_contact_fl_n`` (the
 braking force at FL, positive while braking) and ``slip_fl`` ... ``slip_rr``.
 
+The sensors are, by default, as they are (:mod:`brake_campaign.synthetic.physical.realistic`):
+drawn per campaign (``sensor_*`` columns: the light barrier's front end and beam, the Correvit's
+latency, noise colour and height sensitivity, the CAN and rim front-end latencies), per test day
+(``correvit_scale_day``, ``reflector_gap_true_m``, ``trigger_delay_day_s``) and per run
+(``correvit_scale``, ``correvit_scale_gap``: the scale the 5 m calibration sees, at the body's
+height over the gap; ``light_barrier_sunlight_v``; ``correvit_height_change_mean_m``); with
+``ideal_sensors=True`` they are as the estimators assume them (``ideal_sensors`` in every row).
+The truth signals add ``p_bmc_bar`` (the true master-cylinder pressure) and
+``correvit_height_change_m`` (the Correvit's height above the road from static).
+
 The measuring rim's true dynamics are drawn once per campaign
 (:func:`brake_campaign.synthetic.physical.rim_dynamics.draw_rim_dynamics`, deliberately not the
 processing's default model) and recorded in every row (``rim_tf_*``: masses, stiffnesses, damping,
@@ -45,6 +55,7 @@ the wall clock. ``bad_run_share`` spoils a share of runs in the ways the pipelin
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import time
 from collections.abc import Callable, Sequence
@@ -65,7 +76,7 @@ from brake_campaign.core.channel_map import ChannelMap, load_channel_map
 from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import ConfigError, describe
 from brake_campaign.process.rim_transfer import write_frf_csv
-from brake_campaign.synthetic.physical import sensors
+from brake_campaign.synthetic.physical import realistic, sensors
 from brake_campaign.synthetic.physical.nuisance import (
     CampaignDraws,
     NuisanceConfig,
@@ -74,6 +85,7 @@ from brake_campaign.synthetic.physical.nuisance import (
 )
 from brake_campaign.synthetic.physical.physics import PhysicsRun, RunConditions, simulate_run
 from brake_campaign.synthetic.physical.rim_dynamics import draw_rim_dynamics, rig_measurement
+from brake_campaign.synthetic.physical.vehicle import VehicleParams
 from brake_campaign.synthetic.writers.campaign_files import (
     write_campaign_toml,
     write_runsheet,
@@ -88,6 +100,8 @@ if TYPE_CHECKING:
 
 SAMPLE_RATE_HZ = 2000.0
 RIM_SAMPLE_RATE_HZ = 2500.0
+#: The Correvit at the rear bumper, behind the body's CG [m] (the simulated vehicle's geometry)
+CORREVIT_ARM_M = VehicleParams().body_arm_rear_m + VehicleParams().rear_overhang_m
 CAN_PERIOD_S = 0.010
 TRUTH_FOLDER = "_truth"
 SITE = "Standard Road, Griesheim airfield"
@@ -198,27 +212,50 @@ def _reflector_passes(phys: PhysicsRun, widths_m: np.ndarray, skip_first: bool
     return tuple(passes)
 
 
+@dataclass(frozen=True)
+class _RealWorld:
+    """The realistic sensors of one run: the campaign's and the run's test day's draws."""
+
+    campaign: realistic.CampaignSensors
+    day: realistic.DaySensors
+    ranges: realistic.SensorRanges
+
+
 def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: Path,
                   rng: np.random.Generator, cmap: ChannelMap, db: Database,
-                  timings: dict[str, float], rim_model: sensors.RimModel
+                  timings: dict[str, float], rim_model: sensors.RimModel,
+                  real: _RealWorld | None = None
                   ) -> tuple[dict[str, object], pd.DataFrame]:
-    """Simulate, instrument and write one run; return its truth row and true signals."""
+    """Simulate, instrument and write one run; return its truth row and true signals.
+
+    ``real`` None gives the ideal sensors (:mod:`.sensors` alone), else the realistic ones
+    (:mod:`.realistic`).
+    """
     t0 = time.perf_counter()
     cond = RunConditions(**run_conditions_kwargs(row))
     phys = simulate_run(cond, sample_rate_hz=SAMPLE_RATE_HZ)
     t1 = time.perf_counter()
     sig, truth, t = phys.signals, phys.truth, np.asarray(phys.time_s, dtype=np.float64)
+    height_change = realistic.bumper_height_change_m(sig["z_body_m"], sig["pitch_body_rad"],
+                                                     CORREVIT_ARM_M, sig["road_z_bumper_m"])
 
     lb = sensors.LightBarrierModel()
     low_v, high_v = sensors.light_barrier_levels(lb, rng)
     widths = rng.uniform(*lb.reflector_width_m, 2)
+    scale = (correvit_base * (1.0 + 0.002 * rng.standard_normal()) if real is None
+             else real.day.correvit_scale_day * (1.0 + real.ranges.correvit_run_sd
+                                                 * rng.standard_normal()))
     setup = sensors.AutoboxSetup(
-        correvit_scale=float(correvit_base * (1.0 + 0.002 * rng.standard_normal())),
+        correvit_scale=float(scale),
         light_barrier_low_v=low_v, light_barrier_high_v=high_v,
         passes=_reflector_passes(phys, widths, skip_first=bad_kind == "missing_reflector"))
     autobox, dropouts = sensors.autobox_channels(t, sig, setup, rng,
                                                  sample_rate_hz=SAMPLE_RATE_HZ,
                                                  slope_pct=float(row["slope_pct"]))
+    real_truth: dict[str, object] = {}
+    if real is not None:
+        real_truth = _realistic_autobox(autobox, dropouts, t, sig, truth, height_change,
+                                        setup, real, rng)
     clock = sensors.RimClock(offset_s=float(rng.uniform(0.05, 0.6)),
                              drift_ppm=float(rng.uniform(-100.0, 100.0)),
                              start_error_s=float(np.clip(rng.normal(0.0, 0.03), -0.08, 0.08)),
@@ -226,9 +263,11 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
     rim_end_s = t[-1] - rng.uniform(0.1, 0.5)
     n_rim = int(np.floor((rim_end_s - clock.offset_s) * RIM_SAMPLE_RATE_HZ
                          * (1.0 + clock.drift_ppm * 1e-6))) + 1
-    t_rim, rim = sensors.rim_channels(t, sig["fz_contact_fl_n"], sig["fx_contact_fl_n"],
-                                      sig["a_x_mps2"], sig["speed_wheel_fl_mps"], clock, n_rim,
-                                      rng, model=rim_model)
+    t_rim, rim = sensors.rim_channels(
+        t, sig["fz_contact_fl_n"], sig["fx_contact_fl_n"], sig["a_x_mps2"],
+        sig["speed_wheel_fl_mps"], clock, n_rim, rng, model=rim_model,
+        frontend_delay_s=0.0 if real is None else real.campaign.rim_frontend_delay_s,
+        a_z_wheel_mps2=None if real is None else sig["a_z_wheel_fl_mps2"])
     can = sensors.can_channels(sig, rng)
     can_phase_s = float(np.round(rng.uniform(0.0, CAN_PERIOD_S), 4))
     t2 = time.perf_counter()
@@ -243,6 +282,15 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
     can_sel = t >= can_phase_s
     frames = frames_from_canonical(db, cmap, t[can_sel], {k: v[can_sel] for k, v in can.items()},
                                    period_s=CAN_PERIOD_S)
+    if real is not None:
+        late = realistic.late_can_timestamps(frames.timestamps_s, rng,
+                                             latency_s=real.campaign.can_latency_s,
+                                             jitter_s=real.campaign.can_jitter_s)
+        order = np.argsort(late, kind="stable")
+        frames = dataclasses.replace(
+            frames, timestamps_s=late[order], arbitration_id=frames.arbitration_id[order],
+            is_extended=frames.is_extended[order], dlc=frames.dlc[order],
+            data=frames.data[order], channel=frames.channel[order])
     write_asc(run_dir / "can.asc", frames, start_time_utc=start)
     bad_detail = _spoil(bad_kind, run_dir, rng) if bad_kind else ""
     t3 = time.perf_counter()
@@ -279,6 +327,8 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
         "duration_s": float(t[-1] - t[0]),
         "n_samples": int(t.size),
         "bad_detail": bad_detail,
+        "ideal_sensors": real is None,
+        **real_truth,
     }
     true_signals = pd.DataFrame({
         "time_s": t,
@@ -288,8 +338,56 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
         "fz_contact_fl_n": np.asarray(sig["fz_contact_fl_n"], dtype=np.float64),
         "fx_contact_fl_n": np.asarray(sig["fx_contact_fl_n"], dtype=np.float64),
         **{f"slip_{w}": np.asarray(sig[f"slip_{w}"], dtype=np.float64) for w in sensors.WHEELS},
+        "p_bmc_bar": np.asarray(sig["p_bmc_bar"], dtype=np.float64),
+        "correvit_height_change_m": height_change,
     })
     return truth_row, true_signals
+
+
+def _realistic_autobox(autobox: dict[str, np.ndarray], dropouts: list[sensors.Dropout],
+                       t: np.ndarray, sig: dict[str, np.ndarray], truth: dict[str, float],
+                       height: np.ndarray, setup: sensors.AutoboxSetup, real: _RealWorld,
+                       rng: np.random.Generator) -> dict[str, object]:
+    """Replace the ideal light barrier and Correvit of ``autobox`` by the realistic ones (in
+    place, with ``dropouts``); return their truth-table columns."""
+    c, r = real.campaign, real.ranges
+    lb = sensors.LightBarrierModel()
+    speeds = [float(np.interp(t_on, t, sig["speed_mps"])) for t_on, _ in setup.passes]
+    autobox["light_barrier_v"], sun_v = realistic.light_barrier_v(
+        t, setup.passes, speeds, rng, low_v=setup.light_barrier_low_v,
+        high_v=setup.light_barrier_high_v, tau_s=c.lb_tau_s, beam_width_m=c.lb_beam_width_m,
+        noise_sd_v=lb.noise_sd_v, sunlight_max_v=r.lb_sunlight_max_v,
+        sunlight_period_s=r.lb_sunlight_period_s)
+    speed, valid, drops = realistic.correvit(
+        t, sig["speed_mps"], height, rng, scale=setup.correvit_scale,
+        latency_s=c.correvit_latency_s, height_per_m=c.correvit_height_per_m,
+        noise_sd_mps=c.correvit_noise_sd_mps, noise_tau_s=c.correvit_noise_tau_s,
+        sample_rate_hz=SAMPLE_RATE_HZ)
+    autobox["speed_correvit_mps"], autobox["correvit_valid"] = speed, valid
+    dropouts[:] = drops
+    braking = (t >= truth["t_trigger_s"]) & (t <= truth["t_standstill_s"])
+    gap = (t >= truth["t_first_reflector_s"]) & (t <= truth["t_trigger_s"])
+    return {"light_barrier_sunlight_v": sun_v,
+            # the scale the 5 m calibration sees: at the body's height over the gap
+            "correvit_scale_gap": setup.correvit_scale * (1.0 - c.correvit_height_per_m
+                                                          * float(height[gap].mean())),
+            "correvit_height_change_mean_m": float(height[braking].mean()),
+            "correvit_height_change_max_m": float(height[braking].max()),
+            "reflector_gap_true_m": real.day.reflector_gap_true_m,
+            "correvit_scale_day": real.day.correvit_scale_day,
+            "trigger_delay_day_s": real.day.trigger_delay_day_s,
+            **c.truth()}
+
+
+def _realistic_conditions(runs: pd.DataFrame, days: list[realistic.DaySensors],
+                          ranges: realistic.SensorRanges, rng: np.random.Generator) -> None:
+    """The physics' conditions the realistic world changes, in place: the day's true reflector
+    gap, and the braking machine's start after the trigger (the day's delay and its scatter)."""
+    day = runs["day_index"].to_numpy()
+    runs["reflector_gap_m"] = [days[d].reflector_gap_true_m for d in day]
+    delay = np.array([days[d].trigger_delay_day_s for d in day])
+    runs["trigger_delay_s"] = np.clip(
+        delay + ranges.trigger_delay_run_sd_s * rng.standard_normal(len(runs)), 0.005, None)
 
 
 def _runsheet(draws: CampaignDraws, bad: dict[int, str], rng: np.random.Generator
@@ -359,6 +457,7 @@ def simulate_campaign(
     campaign_id: str | None = None,
     violation_share: float = 0.05,
     write_frf: bool = True,
+    ideal_sensors: bool = False,
     overwrite: bool = False,
     progress: PROGRESS | None = None,
 ) -> CampaignTruth:
@@ -392,6 +491,11 @@ def simulate_campaign(
     write_frf : bool
         Write ``transfer/rim_fz_frf.csv``, the 4-post rig's measurement of the rim's true
         dynamics (else the folder has none and the processing falls back to its default).
+    ideal_sensors : bool
+        The sensors as the estimators assume them (:mod:`.sensors` alone: logistic light-barrier
+        edges, a Correvit of white noise without latency, exactly the nominal reflector gap, CAN
+        frames on time, the rim's delay in its dynamics); default False, the sensors as they
+        are (:mod:`.realistic`), with every drawn sensor parameter in the truth table.
     overwrite : bool
         Replace an existing campaign folder and truth of the same id (else it is an error).
     progress : callable, optional
@@ -409,6 +513,7 @@ def simulate_campaign(
     strategies = tuple(strategies)
     seq = np.random.SeedSequence(seed)
     plan_seq, nuisance_seq, runs_seq, rim_seq = seq.spawn(4)
+    (sensor_seq,) = seq.spawn(1)
     plan_rng = np.random.default_rng(plan_seq)
     bad = _plan_bad_runs(n_runs, bad_run_share, plan_rng)
     config = NuisanceConfig(
@@ -417,6 +522,9 @@ def simulate_campaign(
         spread=nuisance_spread, violation_share=violation_share, order=order,
         excluded_from_violations=frozenset(bad))
     draws = draw_campaign(config, np.random.default_rng(nuisance_seq))
+    sensor_rng = np.random.default_rng(sensor_seq)
+    ranges = realistic.SensorRanges()
+    real_campaign = None if ideal_sensors else realistic.draw_campaign_sensors(sensor_rng, ranges)
     cid = campaign_id or f"{draws.days[0].isoformat()}_griesheim-sim{seed}"
     problem = id_problem(cid)
     if problem:
@@ -448,6 +556,8 @@ def simulate_campaign(
     write_weather(campaign_dir / "weather.csv", draws.weather)
     rim_rng = np.random.default_rng(rim_seq)
     dynamics = draw_rim_dynamics(rim_rng)
+    if real_campaign is not None:   # the delay is the front end's, common to Sync and forces
+        dynamics = dataclasses.replace(dynamics, delay_s=0.0)
     rig = rig_measurement(dynamics, rim_rng)
     rim_model = sensors.RimModel(outboard_mass_kg=dynamics.outboard_mass_kg, transfer=dynamics)
     if write_frf:
@@ -462,16 +572,23 @@ def simulate_campaign(
     write_runsheet(campaign_dir / "runsheet.csv", sheet)
 
     correvit_base = float(plan_rng.uniform(0.97, 1.03))
+    real_days: list[realistic.DaySensors] = []
+    if real_campaign is not None:
+        real_days = realistic.draw_day_sensors(len(draws.days), correvit_base,
+                                               config.reflector_gap_m, sensor_rng, ranges)
+        _realistic_conditions(draws.runs, real_days, ranges, sensor_rng)
     timings = {"physics": 0.0, "sensors": 0.0, "writing": 0.0}
     run_seqs = runs_seq.spawn(n_runs)
     rows = []
     for i, row in draws.runs.iterrows():
         rid = str(row["run_id"])
         kind = bad.get(int(i), "")
+        real = (None if real_campaign is None else
+                _RealWorld(real_campaign, real_days[int(row["day_index"])], ranges))
         truth_row, true_signals = _simulate_run(row, kind, correvit_base,
                                                 campaign_dir / "runs" / rid,
                                                 np.random.default_rng(run_seqs[int(i)]),
-                                                cmap, db, timings, rim_model)
+                                                cmap, db, timings, rim_model, real)
         t0 = time.perf_counter()
         _write_parquet(truth_dir / "signals" / f"{rid}.parquet", true_signals, _TRUTH_UNITS)
         timings["writing"] += time.perf_counter() - t0
@@ -488,6 +605,7 @@ def simulate_campaign(
                       physics_truth.drop(columns=overlap)], axis=1)
     runs.insert(0, "campaign_id", cid)
     runs["correvit_scale_campaign"] = correvit_base
+    runs["nominal_speed_mps"] = config.nominal_speed_kmh / 3.6
     runs["bad"] = runs["bad_kind"] != ""
     _write_parquet(truth_dir / "runs.parquet", runs, _units_of(list(runs.columns)))
     return CampaignTruth(campaign_id=cid, campaign_dir=campaign_dir, truth_dir=truth_dir,

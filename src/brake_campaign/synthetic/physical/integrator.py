@@ -87,7 +87,9 @@ S_X, S_V, S_AX, S_PBMC, S_TDISC, S_MODE, S_VREF = range(7)
 _B = 7
 (S_PW, S_IV, S_OV, S_S, S_AZW, S_AZB, S_VW, S_SLIP, S_FZ, S_FX, S_MU, S_I, S_VD,
  S_PHASE) = range(_B, _B + 4 * 14, 4)
-N_SIG = _B + 4 * 14
+#: body heave ``zb`` [m] (up) and pitch ``th`` [rad] (nose down) about the body CG
+S_ZB, S_TH = _B + 4 * 14, _B + 4 * 14 + 1
+N_SIG = _B + 4 * 14 + 2
 
 # ---- scalar results: res[...] --------------------------------------------------------------
 (R_N_OUT, R_T_TRIG, R_X_TRIG, R_T_STAND, R_X_STAND, R_KE_TRIG, R_EV_TRIG, R_KE_STAND,
@@ -383,6 +385,8 @@ def integrate(p: np.ndarray, w: np.ndarray, road_z: np.ndarray, road_mu: np.ndar
             out[S_TDISC, k_out] = t_disc[0]
             out[S_MODE, k_out] = strategy
             out[S_VREF, k_out] = vref
+            out[S_ZB, k_out] = zb
+            out[S_TH, k_out] = th
             for i in range(4):
                 arm = w[W_ARM, i]
                 vw = om[i] * r

@@ -122,8 +122,9 @@ class PhysicsRun:
     ``fz_contact_{w}_n``, ``fx_contact_{w}_n`` (positive when braking), ``mu_used_{w}``,
     ``t_disc_fl_degc``, ``i_damper_{w}_a`` (set points), ``damper_mode`` (int8: 0 hard, 1 soft, 2
     controlled), ``damper_velocity_{w}_mps``; and, beyond the contract, ``abs_phase_{w}`` (uint8,
-    :data:`brake_campaign.synthetic.physical.abs_controller.PHASE_NAMES`) and ``v_ref_abs_mps`` (the
-    ABS's own speed estimate).
+    :data:`brake_campaign.synthetic.physical.abs_controller.PHASE_NAMES`), ``v_ref_abs_mps`` (the
+    ABS's own speed estimate), ``z_body_m`` (body heave at the CG, up, from static equilibrium)
+    and ``pitch_body_rad`` (nose down), which the sensor models need (the Correvit's height).
 
     ``truth``: see :func:`simulate_run`.
     """
@@ -252,6 +253,8 @@ def _signals(out: np.ndarray, n: int) -> dict[str, np.ndarray]:
         "t_disc_fl_degc": out[ig.S_TDISC, :n].copy(),
         "damper_mode": out[ig.S_MODE, :n].astype(np.int8),
         "v_ref_abs_mps": out[ig.S_VREF, :n].copy(),
+        "z_body_m": out[ig.S_ZB, :n].copy(),
+        "pitch_body_rad": out[ig.S_TH, :n].copy(),
     }
     rows = {
         "p_wbc_{w}_bar": ig.S_PW, "s_susp_{w}_m": ig.S_S, "a_z_wheel_{w}_mps2": ig.S_AZW,
@@ -365,4 +368,8 @@ def simulate_run(cond: RunConditions, *, sample_rate_hz: float = 2000.0,
             found=f"{cond}"))
     n = int(res[ig.R_N_OUT])
     time_s = np.arange(n) / sample_rate_hz
-    return PhysicsRun(time_s=time_s, signals=_signals(out, n), truth=_truth(cond, res))
+    signals = _signals(out, n)
+    x_track = track.x_m
+    signals["road_z_bumper_m"] = 0.5 * (np.interp(signals["x_m"], x_track, track.z_left_m)
+                                        + np.interp(signals["x_m"], x_track, track.z_right_m))
+    return PhysicsRun(time_s=time_s, signals=signals, truth=_truth(cond, res))

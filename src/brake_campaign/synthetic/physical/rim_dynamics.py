@@ -173,6 +173,33 @@ class TwoMassRimDynamics:
             y = np.interp(n - self.delay_s * sample_rate_hz, n, y)
         return y
 
+    def on_road(self, fz_contact_n: npt.ArrayLike, a_z_wheel_mps2: npt.ArrayLike,
+                sample_rate_hz: float) -> np.ndarray:
+        """Rim force [N] on the road, where the wheel moves as the vehicle makes it move.
+
+        :meth:`apply` lets the wheel move on the model's own suspension against a fixed body
+        (the 4-post rig's case); on the road the wheel's vertical acceleration ``a_z_wheel``
+        [m/s²] is the vehicle's. The belt still rides on the sidewalls,
+        ``m_b z_b'' = F_z − K (z_b − z_w)``, and the sensor carries
+        ``F_z,rim = K (z_b − z_w) − m_r z_w''``, i.e.
+
+            F_z,rim = B (F_z − m_b a_w) − m_r a_w,     B(s) = K / (m_b s² + K),
+
+        ``B`` discretised as :meth:`apply` does (bilinear, prewarped at its resonance), started
+        in steady state; no delay (the front end's is the sensor model's). Below the belt's
+        resonance ``B ≈ 1`` and ``F_z ≈ F_z,rim + (m_b + m_r) a_w``: Newton at the wheel.
+        """
+        f = np.asarray(fz_contact_n, dtype=np.float64)
+        a = np.asarray(a_z_wheel_mps2, dtype=np.float64)
+        x = f - self.belt_mass_kg * a
+        k = np.array([self.sidewall_damping_nspm, self.sidewall_stiffness_npm])
+        num, den = k, np.polyadd([self.belt_mass_kg, 0.0, 0.0], k)
+        f_b = math.sqrt(self.sidewall_stiffness_npm / self.belt_mass_kg) / (2 * math.pi)
+        fs_warped = math.pi * f_b / math.tan(math.pi * f_b / sample_rate_hz)
+        b, a_coef = signal.bilinear(num, den, fs=fs_warped)
+        y, _ = signal.lfilter(b, a_coef, x, zi=signal.lfilter_zi(b, a_coef) * x[0])
+        return y - self.rim_mass_kg * a
+
     def truth(self) -> dict[str, float]:
         """The parameters as truth-table columns (``rim_tf_`` + name, with units)."""
         out = {f"rim_tf_{k}": float(v) for k, v in asdict(self).items()}

@@ -246,7 +246,8 @@ class RimModel:
 
 def rim_channels(time_s: np.ndarray, fz_contact_n: np.ndarray, braking_force_n: np.ndarray,
                  a_x_mps2: np.ndarray, speed_wheel_mps: np.ndarray, clock: RimClock,
-                 n_samples: int, rng: np.random.Generator, *, model: RimModel | None = None
+                 n_samples: int, rng: np.random.Generator, *, model: RimModel | None = None,
+                 frontend_delay_s: float = 0.0, a_z_wheel_mps2: np.ndarray | None = None
                  ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The rim's samples: its own time base [s, rim clock] and canonical channels [SI].
 
@@ -255,17 +256,25 @@ def rim_channels(time_s: np.ndarray, fz_contact_n: np.ndarray, braking_force_n: 
     longitudinal force, positive while braking), the vehicle's longitudinal acceleration
     ``a_x_mps2`` [m/s^2] and the wheel's circumferential speed ``speed_wheel_mps`` [m/s].
     The rim records ``n_samples`` samples, all of which must fall inside ``time_s``.
+    ``frontend_delay_s`` [s] delays every channel, ``Sync`` included, by the rim's analog
+    front end (0 for the ideal rim). With the wheel's vertical acceleration ``a_z_wheel_mps2``
+    [m/s^2] (on ``time_s``) the rim's ``Fz`` follows the wheel's motion on the road
+    (``transfer.on_road``) instead of the rig's response (``transfer.apply``).
     """
     model = model or RimModel()
     t_rim = np.arange(n_samples) / clock.sample_rate_hz
-    t_ab = clock.autobox_time_s(t_rim)
+    t_ab = clock.autobox_time_s(t_rim) - frontend_delay_s
     omega = np.asarray(speed_wheel_mps, dtype=np.float64) / model.r_eff_m
     omega_dot = np.gradient(omega, time_s)
 
     def at_rim(x: np.ndarray) -> np.ndarray:
         return np.interp(t_ab, time_s, np.asarray(x, dtype=np.float64))
 
-    fz = model.transfer.apply(at_rim(fz_contact_n), clock.sample_rate_hz)
+    on_road = getattr(model.transfer, "on_road", None)
+    if a_z_wheel_mps2 is not None and on_road is not None:
+        fz = on_road(at_rim(fz_contact_n), at_rim(a_z_wheel_mps2), clock.sample_rate_hz)
+    else:
+        fz = model.transfer.apply(at_rim(fz_contact_n), clock.sample_rate_hz)
     f_b = at_rim(braking_force_n)
     fx = -f_b - model.outboard_mass_kg * at_rim(a_x_mps2)
     my = -f_b * model.r_eff_m + model.outboard_inertia_kgm2 * at_rim(omega_dot)
