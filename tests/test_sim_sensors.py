@@ -166,3 +166,34 @@ def test_analog_noise_is_named_per_channel():
     assert np.std(x) == pytest.approx(0.2, rel=0.05)
     with pytest.raises(KeyError, match="no noise model for channel 'nope'"):
         sensors.analog("nope", np.zeros(3), rng)
+
+
+def test_realistic_correvit_is_late_height_dependent_and_coloured():
+    from brake_campaign.synthetic.physical import realistic
+
+    fs = 2000.0
+    t = np.arange(0, 4.0, 1 / fs)
+    v = np.where(t < 1.0, 27.0, np.maximum(27.0 - 9.0 * (t - 1.0), 0.0))
+    dh = np.where(t < 1.0, 0.0, 0.07)
+    rng = np.random.default_rng(2)
+    clean, valid, _ = realistic.correvit(
+        t, v, dh, rng, scale=1.01, latency_s=2e-3, height_per_m=0.1, noise_sd_mps=0.0,
+        noise_tau_s=0.01, sample_rate_hz=fs,
+        model=sensors.CorrevitModel(dropout_rate_per_s=0.0))
+    assert valid.all()
+    i = int(2.0 * fs)
+    assert clean[i] == pytest.approx(1.01 * (1 - 0.007) * np.interp(t[i] - 2e-3, t, v))
+    noise = realistic.coloured_noise(200_000, fs, 0.03, 0.010, rng)
+    assert noise.std() == pytest.approx(0.03, rel=0.05)
+    rho = np.corrcoef(noise[1:], noise[:-1])[0, 1]
+    assert rho == pytest.approx(np.exp(-0.05), abs=0.01)      # 0.5 ms over 10 ms
+
+
+def test_realistic_can_frames_are_late_by_the_latency_and_jitter():
+    from brake_campaign.synthetic.physical import realistic
+
+    sent = np.arange(0, 1, 0.01)
+    late = realistic.late_can_timestamps(sent, np.random.default_rng(0), latency_s=4e-3,
+                                         jitter_s=1e-3)
+    d = late - sent
+    assert d.min() >= 4e-3 and d.max() <= 5e-3 and d.std() > 2e-4

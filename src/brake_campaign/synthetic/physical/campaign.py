@@ -255,7 +255,7 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
     real_truth: dict[str, object] = {}
     if real is not None:
         real_truth = _realistic_autobox(autobox, dropouts, t, sig, truth, height_change,
-                                        setup, real, rng)
+                                        setup, real, rng, float(row["slope_pct"]))
     clock = sensors.RimClock(offset_s=float(rng.uniform(0.05, 0.6)),
                              drift_ppm=float(rng.uniform(-100.0, 100.0)),
                              start_error_s=float(np.clip(rng.normal(0.0, 0.03), -0.08, 0.08)),
@@ -347,7 +347,7 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
 def _realistic_autobox(autobox: dict[str, np.ndarray], dropouts: list[sensors.Dropout],
                        t: np.ndarray, sig: dict[str, np.ndarray], truth: dict[str, float],
                        height: np.ndarray, setup: sensors.AutoboxSetup, real: _RealWorld,
-                       rng: np.random.Generator) -> dict[str, object]:
+                       rng: np.random.Generator, slope_pct: float) -> dict[str, object]:
     """Replace the ideal light barrier and Correvit of ``autobox`` by the realistic ones (in
     place, with ``dropouts``); return their truth-table columns."""
     c, r = real.campaign, real.ranges
@@ -365,6 +365,10 @@ def _realistic_autobox(autobox: dict[str, np.ndarray], dropouts: list[sensors.Dr
         sample_rate_hz=SAMPLE_RATE_HZ)
     autobox["speed_correvit_mps"], autobox["correvit_valid"] = speed, valid
     dropouts[:] = drops
+    # the accelerometer tilts with the body's true pitch (tires included), not the pitch the
+    # suspension travels alone give
+    autobox["a_x_body_mps2"] = sensors.analog("a_x_body_mps2", sensors.longitudinal_specific_force(
+        np.asarray(sig["a_x_mps2"]), np.asarray(sig["pitch_body_rad"]), slope_pct), rng)
     braking = (t >= truth["t_trigger_s"]) & (t <= truth["t_standstill_s"])
     gap = (t >= truth["t_first_reflector_s"]) & (t <= truth["t_trigger_s"])
     return {"light_barrier_sunlight_v": sun_v,
