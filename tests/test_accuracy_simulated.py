@@ -1,25 +1,37 @@
-"""The pipeline against the physical simulator's ground truth (issue 4's accuracy targets).
+"""The pipeline against the physical simulator's ground truth.
 
-The simulated rim has dynamics of its own, not the default model the processing knows: with
-the campaign's transfer function (a rig measurement of those dynamics) the contact-patch
-target must be met; without it the processing falls back to the default model, says so in the
-runs table, and is only measured, not held to the target.
+Ideal sensors (``ideal_sensors=True``, processed as before, ``ProcessOptions.as_before()``):
+issue 4's accuracy targets hold (the ideal physics). The simulated rim has dynamics of its own,
+not the model the processing knows: with the campaign's transfer function (a rig measurement of
+those dynamics) the contact-patch target must be met; without it the former default model is
+only measured, not trusted.
+
+Realistic sensors (the simulator's default, the pipeline's defaults): the targets of the
+accuracy issue on the compared responses and on the edges, the Correvit latency and the rim
+alignment, against the truth of the realistic world (the reflector gap's tape and the front
+ends included); without a measured response the contact-patch wheel load is Newton at the
+wheel, flagged ``no_measured_frf``.
 """
 
+import numpy as np
 import pytest
 
 from brake_campaign.pipeline.campaign import run_campaign
+from brake_campaign.process import ProcessOptions
+from brake_campaign.process.rim_inverse import NEWTON_NAME
 from brake_campaign.process.rim_transfer import DEFAULT_MODEL
-from brake_campaign.synthetic.accuracy import compare_with_truth
-from brake_campaign.synthetic.physical.campaign import simulate_campaign
+from brake_campaign.synthetic.accuracy import compare_with_truth, coverage
+from brake_campaign.synthetic.physical.campaign import read_truth, simulate_campaign
 
 pytestmark = pytest.mark.slow  # every test needs the simulated campaign processed
 
 
-def _compare(out, *, n_runs, write_frf):
-    truth = simulate_campaign(out / "campaigns", n_runs=n_runs, seed=11, bad_run_share=0.0,
-                              violation_share=0.0, write_frf=write_frf)
-    result = run_campaign(truth.campaign_dir, out / "wh")
+def _compare(out, *, n_runs, write_frf, ideal=True, days=1, seed=11):
+    truth = simulate_campaign(out / "campaigns", n_runs=n_runs, seed=seed, bad_run_share=0.0,
+                              violation_share=0.0, write_frf=write_frf, ideal_sensors=ideal,
+                              days=days)
+    result = run_campaign(truth.campaign_dir, out / "wh",
+                          process_options=ProcessOptions.as_before() if ideal else None)
     return result, compare_with_truth(out / "wh", out / "campaigns", truth.campaign_id)
 
 
@@ -31,6 +43,14 @@ def compared(tmp_path_factory):
 @pytest.fixture(scope="module")
 def compared_without_frf(tmp_path_factory):
     return _compare(tmp_path_factory.mktemp("sim_nofrf"), n_runs=3, write_frf=False)
+
+
+@pytest.fixture(scope="module")
+def realistic(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sim_real")
+    result, comparison = _compare(out, n_runs=16, write_frf=False, ideal=False, days=2, seed=5)
+    result.runs.attrs["campaigns"] = out / "campaigns"
+    return result, comparison, read_truth(out / "campaigns", result.campaign_id)
 
 
 def test_every_simulated_run_is_processed(compared):
@@ -70,3 +90,44 @@ def test_without_the_measured_response_the_default_model_is_measured_not_trusted
     # only the contact-patch target may be missed, and the miss names the default model
     assert all(f.startswith("contact-patch Fz (" + DEFAULT_MODEL.name) for f in fallback.failures)
     assert bool(fallback.failures) == (ratio > 0.5)
+
+
+def test_realistic_sensors_meet_the_accuracy_targets(realistic):
+    result, comparison, truth = realistic
+    assert [o.status for o in result.outcomes] == ["ok"] * 16
+    e, s = comparison.errors, comparison.summary
+    assert s["braking_distance_corrected_m"]["median_abs"] <= 0.05
+    assert s["braking_distance_corrected_m"]["max_abs"] <= 0.15
+    assert s["reflector_edge_1_s"]["max_abs"] <= 1e-4
+    assert s["reflector_edge_2_s"]["max_abs"] <= 1e-4
+    assert s["rim_clock_offset_s"]["max_abs"] <= 0.2e-3    # the front end's delay is the rim's
+    for name in ("braking_distance_corrected_m", "velocity_integral_corrected_m2ps",
+                 "mfdd_mps2"):
+        u = e[f"{name}_u"]
+        assert (u > 0).all() and (e[name].abs() <= 3 * u).all(), name
+        assert coverage(e, name, k=3.0) == 1.0
+    # the campaign's latency, one value for every run, within its uncertainty's reach
+    lat = result.runs["correvit_latency_s"]
+    assert lat.nunique() == 1
+    true_latency = float(truth["sensor_correvit_latency_s"].iloc[0])
+    assert abs(lat.iloc[0] - true_latency) <= 3 * float(np.hypot(
+        result.runs["correvit_latency_u_s"].iloc[0],
+        result.runs["correvit_latency_dlnc_s"].iloc[0] * 0.058))
+
+
+def test_realistic_without_a_measured_response_uses_newton_and_says_so(realistic):
+    result, comparison, _ = realistic
+    assert result.runs["transfer_function"].str.startswith(NEWTON_NAME).all()
+    assert result.runs["qc_flags"].str.contains("no_measured_frf").all()
+    assert comparison.summary["fz_error_ratio"]["value"] <= 0.5
+
+
+def test_realistic_processing_beats_the_former_one_on_the_same_files(realistic, tmp_path):
+    result, comparison, truth = realistic
+    campaigns = result.runs.attrs["campaigns"]
+    run_campaign(campaigns / result.campaign_id, tmp_path / "wh",
+                 process_options=ProcessOptions.as_before())
+    old = compare_with_truth(tmp_path / "wh", campaigns, result.campaign_id)
+    new_err = comparison.summary["braking_distance_corrected_m"]["median_abs"]
+    old_err = old.summary["braking_distance_corrected_m"]["median_abs"]
+    assert old_err > 4 * new_err and old_err > 0.15   # the bumper's rise, the latency

@@ -11,7 +11,9 @@ from brake_campaign.process.metrics import (
     braking_kinematics,
     corrected_distance,
     corrected_distance_with_delay,
+    corrected_velocity_integral,
     mfdd,
+    onset_distance,
 )
 from brake_campaign.process.options import ProcessOptions
 
@@ -111,3 +113,38 @@ def test_speeding_up_while_braking_shows_in_the_speed_rise():
 def test_unknown_trigger_gives_nan():
     v, _ = constant_deceleration(27.0, 9.0, 3.0, 0.1)
     assert math.isnan(braking_kinematics(T, v, math.nan).braking_distance_m)
+
+
+@pytest.mark.parametrize("v0, a, t_d", [(27.78, 9.5, 0.15), (25.0, 7.0, 0.3), (30.0, 11.2, 0.0)])
+def test_vi_corrected_to_the_nominal_speed_is_exact_for_a_constant_deceleration(v0, a, t_d):
+    """VI = v0^2 t_d + v0^3/(3a) becomes v_nom^2 t_d + v_nom^3/(3a): the delay's part scales
+    with the square of the speed, the braking's with its cube."""
+    t_trig = 3.000271
+    v, t_d = constant_deceleration(v0, a, t_trig, t_d)
+    k = braking_kinematics(T, v, t_trig)
+    v_nom = 100 / 3.6
+    vi_c = corrected_velocity_integral(k.velocity_integral_m2ps, k.initial_speed_mps, v_nom,
+                                       k.delay_to_deceleration_s)
+    assert vi_c == pytest.approx(v_nom**2 * t_d + v_nom**3 / (3 * a), rel=1e-9)
+    # the raw VI's cube scaling alone would err by the delay's part
+    cube = k.velocity_integral_m2ps * (v_nom / v0) ** 3
+    assert t_d == 0 or abs(cube - vi_c) > 1e-3 * abs(v0 - v_nom) * v0 * t_d
+
+
+def test_distance_from_the_brake_onset():
+    """ISO 21994: from the pressure rise; the run-up at constant speed is v0 times the delay."""
+    v0, a, t_trig = 27.0, 9.0, 3.000271
+    v, t_d = constant_deceleration(v0, a, t_trig, 0.15)
+    k = braking_kinematics(T, v, t_trig)
+    t_on = t_trig + 0.04                     # pressure rises 40 ms after the trigger
+    s_on, v_on = onset_distance(T, v, t_trig, t_on, k.braking_distance_m, v0,
+                                accel_mps2=np.gradient(v, T))
+    assert s_on == pytest.approx(k.braking_distance_m - v0 * 0.04, rel=1e-10)
+    assert v_on == pytest.approx(v0, abs=1e-9)
+    # later than the deceleration's onset, the speed there has dropped
+    s_on, v_on = onset_distance(T, v, t_trig, t_trig + t_d + 0.1, k.braking_distance_m, v0,
+                                accel_mps2=np.gradient(v, T))
+    assert v_on == pytest.approx(v0 - a * 0.1, abs=1e-2)
+    assert s_on == pytest.approx(v_on**2 / (2 * a), rel=1e-3)
+    assert onset_distance(T, v, t_trig, math.nan, k.braking_distance_m, v0) == (
+        pytest.approx(math.nan, nan_ok=True), pytest.approx(math.nan, nan_ok=True))

@@ -172,3 +172,30 @@ def test_a_gain_that_is_not_positive_is_named():
     gain[4] = 0.0
     with pytest.raises(ConfigError, match=r"rim_fz_frf.csv.*positive.*gain 0, phase 0 deg at 5 Hz"):
         smoothed_frf(MeasuredFrf(f, gain, np.zeros(f.size), "transfer/rim_fz_frf.csv"))
+
+
+def test_newton_at_the_wheel_recovers_a_rim_on_the_road():
+    """The rim's force as it is on the road (the wheel moving as the vehicle makes it move,
+    TwoMassRimDynamics.on_road): F_z,rim + m_out a_z,wheel follows the contact patch below the
+    belt's mode, where the former default model errs by tens of per cent."""
+    from brake_campaign.process.rim_inverse import newton_fz
+    from brake_campaign.synthetic.physical.rim_dynamics import TwoMassRimDynamics
+
+    rim = TwoMassRimDynamics()
+    rng = np.random.default_rng(3)
+    t = np.arange(N) / FS
+    a_z = (15.0 * np.sin(2 * np.pi * 12 * t) + 6.0 * np.sin(2 * np.pi * 3 * t + 1)
+           + 4.0 * np.sin(2 * np.pi * 25 * t))
+    fz = 4700.0 + 600.0 * np.sin(2 * np.pi * 12 * t + 0.3) + 250 * np.sin(2 * np.pi * 3 * t) \
+        + 150 * np.sin(2 * np.pi * 25 * t + 1.0)
+    f_rim = rim.on_road(fz, a_z, FS) + 8.0 * rng.standard_normal(N)
+    est, gaps = newton_fz(f_rim, a_z + 0.5 * rng.standard_normal(N), FS,
+                          outboard_mass_kg=16.0, lowpass_hz=40.0)
+    assert gaps == 0
+    dynamic = band_rms_error(np.full(N, fz.mean()), fz, FS)
+    assert band_rms_error(est, fz, FS) < 0.1 * dynamic
+    old = band_rms_error(contact_patch_fz(f_rim, None, FS, DEFAULT_MODEL)[0], fz, FS)
+    assert old > 3 * band_rms_error(est, fz, FS)
+    # without the wheel's acceleration only the rim's force, low-passed, is left
+    bare, _ = newton_fz(f_rim, None, FS, outboard_mass_kg=16.0, lowpass_hz=40.0)
+    assert band_rms_error(bare, fz, FS) > 2 * band_rms_error(est, fz, FS)

@@ -33,12 +33,15 @@ V_NOM = 100 / 3.6
 
 
 def run(spec: AnalyticRunSpec | None = None, *, row=None, df=None, **kw):
+    """process_run on an analytic run, with the options of the ideal sensors it has (logistic
+    edges, a Correvit without latency or height dependence, a rim made with the 45 Hz model):
+    ProcessOptions.as_before(); the realistic defaults are tested on the simulator."""
     spec = spec or AnalyticRunSpec()
     if df is None:
         df, _ = analytic_run(spec)
     args = dict(reflector_gap_m=spec.reflector_gap_m, nominal_speed_mps=V_NOM,
                 runsheet_row=row or ROW, weather=WEATHER, held_constant=HELD,
-                track_heading_deg=72.0)
+                track_heading_deg=72.0, options=ProcessOptions.as_before())
     args.update(kw)
     return process_run(df, **args)
 
@@ -222,7 +225,7 @@ def test_measured_transfer_function_is_used_and_named(tmp_path):
 
 
 def test_options_change_the_result():
-    r = run(options=ProcessOptions(k_bound_fraction=0.005))
+    r = run(options=ProcessOptions.as_before(k_bound_fraction=0.005))
     assert "k_out_of_bounds" in codes(r)
 
 

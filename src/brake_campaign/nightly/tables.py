@@ -1,6 +1,8 @@
 """A campaign's runs and events tables, rebuilt from the per-run states.
 
-The runs table is the run sheet joined with every run's outcome, in the campaign's run order,
+The runs table is the run sheet joined with every run's outcome, in the campaign's run order
+(and what the runs know together: the Correvit's factor per test day and its latency,
+:mod:`brake_campaign.process.pooling`),
 whether the outcome was computed tonight or on an earlier night (it is kept, exactly, in the
 nightly state): so the table is the same whatever order, or on how many nights, the runs were
 done. That is what makes a nightly killed half-way and run again equal an uninterrupted one.
@@ -16,7 +18,7 @@ from brake_campaign.nightly.codec import dumps_record, dumps_records, loads_reco
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.state import RunState
 from brake_campaign.nightly.worker import RunReport
-from brake_campaign.pipeline.campaign import RunOutcome, assemble_runs, runsheet_fields
+from brake_campaign.pipeline.campaign import RunOutcome, campaign_runs, runsheet_fields
 from brake_campaign.pipeline.context import CampaignContext
 from brake_campaign.warehouse import WarehouseWriter, check_id
 
@@ -45,7 +47,7 @@ def write_tables(writer: WarehouseWriter, ctx: CampaignContext, outcomes: list[R
                  ) -> Path:
     """Write the campaign's runs table and its events table (removed when it has none)."""
     cid = ctx.campaign_id
-    runs = assemble_runs(runsheet_fields(ctx), outcomes)
+    runs = campaign_runs(runsheet_fields(ctx), outcomes)
     path = writer.write_table("runs", cid, runs)
     failpoint("campaign-tables")
     events = pd.DataFrame([e for o in outcomes for e in o.events])

@@ -190,9 +190,13 @@ def runsheet_fields(ctx: CampaignContext) -> pd.DataFrame:
 
 
 def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLike[str], *,
-                 process: bool = True, progress: ProgressCallback | None = None
-                 ) -> CampaignResult:
-    """Ingest and process every run of one campaign; write its runs, events and log tables."""
+                 process: bool = True, progress: ProgressCallback | None = None,
+                 process_options: ProcessOptions | None = None) -> CampaignResult:
+    """Ingest and process every run of one campaign; write its runs, events and log tables.
+
+    ``process_options`` tune the processing (None: its defaults, as the pipeline file's
+    ``[process]`` table does for the nightly).
+    """
     ctx = load_context(campaign_dir)
     writer = WarehouseWriter(warehouse_root)
     sheet = runsheet_fields(ctx)
@@ -231,7 +235,8 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
                                                    "runsheet.csv")])
             else:
                 try:
-                    run = start_run(ctx, run_id, writer, helper, process=process)
+                    run = start_run(ctx, run_id, writer, helper, process=process,
+                                    process_options=process_options)
                 except BrakeCampaignError as err:  # a defect of ours must not stop the others
                     outcome = _defect(run_id, err)
             if pending is not None:
@@ -241,7 +246,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
                 done(outcome)
         if pending is not None:
             settle(pending)
-    runs = assemble_runs(sheet, outcomes)
+    runs = campaign_runs(sheet, outcomes)
     write_campaign_tables(writer, ctx.campaign_id, runs, outcomes)
     logger.info("campaign %s: runs, events and log tables written", ctx.campaign_id)
     return CampaignResult(ctx.campaign_id, runs, outcomes, ctx.notes, ctx.config)
@@ -257,6 +262,15 @@ def assemble_runs(sheet: pd.DataFrame, outcomes: list[RunOutcome]) -> pd.DataFra
     order = {o.run_id: i for i, o in enumerate(outcomes)}
     runs["_order"] = runs["run_id"].map(order)
     return runs.sort_values("_order", kind="stable").drop(columns="_order").reset_index(drop=True)
+
+
+def campaign_runs(sheet: pd.DataFrame, outcomes: list[RunOutcome]) -> pd.DataFrame:
+    """The campaign's runs table: :func:`assemble_runs`, then what the runs know together (the
+    Correvit's factor per test day, its latency; :func:`brake_campaign.process.pooling
+    .pool_runs`), so that a run's row depends on its day's and its campaign's other runs."""
+    from brake_campaign.process.pooling import pool_runs
+
+    return pool_runs(assemble_runs(sheet, outcomes))
 
 
 def write_campaign_tables(writer: WarehouseWriter, campaign_id: str, runs: pd.DataFrame,

@@ -55,7 +55,8 @@ class _IngestOptions(BaseModel):
 
 
 #: Responses compared when a pipeline names none (the table's contract, issue 4).
-DEFAULT_RESPONSES = ["braking_distance_corrected_m", "velocity_integral_m2ps", "mfdd_mps2"]
+DEFAULT_RESPONSES = ["braking_distance_corrected_m", "velocity_integral_corrected_m2ps",
+                     "mfdd_mps2"]
 
 
 class _StatsOptions(BaseModel):

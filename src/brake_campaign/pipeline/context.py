@@ -17,7 +17,6 @@ from brake_campaign.core.channel_map import ChannelMap, load_channel_map
 from brake_campaign.errors import InputFileError
 from brake_campaign.ingest.can.dbc import load_dbc
 from brake_campaign.process.rim_transfer import (
-    DEFAULT_MODEL,
     MeasuredFrf,
     RimTransferModel,
     read_frf_csv,
@@ -30,7 +29,7 @@ class CampaignContext:
     channel_map: ChannelMap
     dbc: cantools.database.can.Database
     weather: pd.DataFrame | None
-    rim_frf: MeasuredFrf | RimTransferModel
+    rim_frf: MeasuredFrf | RimTransferModel | None
     notes: list[str]
 
     @property
@@ -65,10 +64,11 @@ def load_context(campaign_dir: str | PathLike[str]) -> CampaignContext:
             notes.append(f"weather log not used: {err}")
     else:
         notes.append("no weather.csv: wind, air pressure and air density are not available")
-    rim_frf: MeasuredFrf | RimTransferModel = DEFAULT_MODEL
+    rim_frf: MeasuredFrf | RimTransferModel | None = None
     if layout.transfer_frf_path is None:
-        notes.append("no transfer/rim_fz_frf.csv: the contact-patch wheel load inverts the "
-                     f"{DEFAULT_MODEL.name}, not this rim's measured response")
+        notes.append("no transfer/rim_fz_frf.csv: the contact-patch wheel load is Newton at the "
+                     "wheel (F_z,rim + m_out a_z,wheel; process option rim_default), not this "
+                     "rim's measured response")
     else:
         # named relative to the campaign, so that where the share is mounted does not change
         # what the runs table says (and the same inputs give the same warehouse bytes)

@@ -3,7 +3,10 @@
 Pure functions of arrays, one idea per module:
 
 * :mod:`brake_campaign.process.events` light-barrier pulses and sub-sample edge times
+* :mod:`brake_campaign.process.edge_frontend` the edges through the light barrier's front end
 * :mod:`brake_campaign.process.calibration` Correvit dropouts and the 5 m calibration factor
+* :mod:`brake_campaign.process.body_height` the Correvit's height while braking
+* :mod:`brake_campaign.process.latency` the Correvit's latency against the accelerometer
 * :mod:`brake_campaign.process.metrics` braking distance, MFDD, VI, delays, corrections
 * :mod:`brake_campaign.process.pressure` brake-pressure rise, gradient, release
 * :mod:`brake_campaign.process.abs_state` p_ABS and release phases per wheel
@@ -13,7 +16,8 @@ Pure functions of arrays, one idea per module:
 * :mod:`brake_campaign.process.wheel_load` wheel-load statistics during braking
 * :mod:`brake_campaign.process.nuisance` Table 2.1 parameters and the held-constant check
 * :mod:`brake_campaign.process.uncertainty`, :mod:`brake_campaign.process.abort`,
-  :mod:`brake_campaign.process.qc` error budget, abort reasons, QC codes
+  :mod:`brake_campaign.process.qc` the responses' error budgets, abort reasons, QC codes
+* :mod:`brake_campaign.process.pooling` after the runs: the factor per test day, the latency
 * :mod:`brake_campaign.process.rim_transfer` the rim's transfer function (measured or model)
 * :mod:`brake_campaign.process.air` air density and wind components from the weather
 * :mod:`brake_campaign.process.run` :func:`process_run`, the one entry point

@@ -1,7 +1,8 @@
 """Braking kinematics of one run: distance, MFDD, velocity integral, delays.
 
 All quantities are measured from the trigger, the rising edge of the braking (second)
-reflector, to standstill, on the calibrated speed. Speeds are read as linear between samples
+reflector, to standstill, on the calibrated speed (and, for ISO 21994's distance from the brake
+onset, from the pressure rise: :func:`onset_distance`). Speeds are read as linear between samples
 and integrated exactly, so a constant deceleration ``a`` after a delay ``t_d`` gives, to
 rounding, MFDD = a, s = v0·t_d + v0²/(2a) and VI = v0²·t_d + v0³/(3a).
 
@@ -46,6 +47,20 @@ def corrected_distance_with_delay(distance_m: float, initial_speed_mps: float,
     """
     ratio = nominal_speed_mps / initial_speed_mps
     return nominal_speed_mps * delay_s + (distance_m - initial_speed_mps * delay_s) * ratio**2
+
+
+def corrected_velocity_integral(velocity_integral_m2ps: float, initial_speed_mps: float,
+                                nominal_speed_mps: float, delay_s: float) -> float:
+    """VI corrected to the nominal speed keeping the delay [m²/s].
+
+    ``v_nom² t_d + (VI − v0² t_d) (v_nom/v0)³``: the delay from the trigger to the onset of
+    deceleration runs at the speed (its VI scales with its square), the braking after it
+    with its cube; exact for a constant deceleration after the delay, where
+    ``VI = v0² t_d + v0³ / (3 a)`` becomes ``v_nom² t_d + v_nom³ / (3 a)``.
+    """
+    ratio = nominal_speed_mps / initial_speed_mps
+    return (nominal_speed_mps**2 * delay_s
+            + (velocity_integral_m2ps - initial_speed_mps**2 * delay_s) * ratio**3)
 
 
 def mfdd(v_b_mps: float, v_e_mps: float, s_b_m: float, s_e_m: float) -> float:
@@ -103,6 +118,7 @@ def _refined_crossing(t: np.ndarray, v: np.ndarray, vs: np.ndarray, level: float
 def braking_kinematics(
     time_s: np.ndarray, speed_mps: np.ndarray, t_trigger_s: float,
     options: ProcessOptions | None = None, smoothed_speed_mps: np.ndarray | None = None,
+    initial_speed_mps: float | None = None,
 ) -> BrakingKinematics:
     """Distance, times, MFDD and VI of a full braking from the trigger to standstill.
 
@@ -117,6 +133,9 @@ def braking_kinematics(
     options : ProcessOptions, optional
     smoothed_speed_mps : ndarray, optional
         The speed low-passed at ``speed_smoothing_hz`` if already computed [m/s].
+    initial_speed_mps : float, optional
+        v0 from elsewhere (the light barrier) [m/s]; default the line fitted to the speed over
+        ``initial_speed_window_s`` before the trigger, at the trigger.
     """
     o = options or ProcessOptions()
     t = np.asarray(time_s, dtype=np.float64)
@@ -130,6 +149,8 @@ def braking_kinematics(
     i_trig = int(np.searchsorted(t, t_trigger_s))
     sl0 = window(t, t_trigger_s - o.initial_speed_window_s, t_trigger_s)
     v0, _, noise = linear_fit(t[sl0], v[sl0], t_trigger_s)
+    if initial_speed_mps is not None:
+        v0 = initial_speed_mps
     if not v0 > 0:
         return BrakingKinematics(t_trigger_s, initial_speed_mps=v0, speed_noise_mps=noise)
     d_trig, q_trig = pw.integral(t_trigger_s), pw.integral_sq(t_trigger_s)
@@ -202,3 +223,33 @@ def braking_kinematics(
         max_speed_rise_mps=rise,
         flags=flags,
     )
+
+
+def onset_distance(time_s: np.ndarray, speed_mps: np.ndarray, t_trigger_s: float,
+                   t_onset_s: float, braking_distance_m: float, initial_speed_mps: float,
+                   accel_mps2: np.ndarray | None = None) -> tuple[float, float]:
+    """Distance from the brake onset to standstill [m] and the speed at the onset [m/s].
+
+    ISO 21994 measures from the brake onset (here the pressure rise); the braking distance
+    from the trigger less the distance run from the trigger to the onset (the calibrated
+    speed's exact integral). The speed at the onset is v0 less the speed lost since the
+    trigger, the integral of the accelerometer (relative to its mean over the 0.2 s before the
+    trigger, when the speed is held, which removes its offset and the slope's gravity) where it
+    is given, else the calibrated speed's line over the 20 ms around the onset.
+    """
+    t = np.asarray(time_s, dtype=np.float64)
+    v = np.asarray(speed_mps, dtype=np.float64)
+    if not (math.isfinite(t_onset_s) and math.isfinite(t_trigger_s)
+            and t_trigger_s <= t_onset_s <= t[-1] and math.isfinite(braking_distance_m)):
+        return math.nan, math.nan
+    pw = PiecewiseLinear(t, v)
+    run_up = pw.integral(t_onset_s) - pw.integral(t_trigger_s)
+    if accel_mps2 is not None and np.isfinite(accel_mps2).all():
+        a = np.asarray(accel_mps2, dtype=np.float64)
+        before = a[window(t, t_trigger_s - 0.2, t_trigger_s)]
+        rel = PiecewiseLinear(t, a - (float(before.mean()) if before.size else 0.0))
+        v_on = initial_speed_mps + rel.integral(t_onset_s) - rel.integral(t_trigger_s)
+    else:
+        sl = window(t, t_onset_s - 0.01, t_onset_s + 0.01)
+        v_on, _, _ = linear_fit(t[sl], v[sl], t_onset_s)
+    return braking_distance_m - run_up, float(v_on)

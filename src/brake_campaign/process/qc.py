@@ -39,6 +39,11 @@ QC_CODES: dict[str, tuple[Severity, str]] = {
     "held_constant_unknown": ("warn", "a held-constant parameter could not be determined"),
     "weather_missing": ("warn", "no weather values at the run start"),
     "disc_temp_missing": ("warn", "no disc temperature"),
+    "edge_fit_failed": ("warn", "light-barrier front-end fit not usable; midpoint crossings"),
+    "correvit_height_uncorrected": ("warn", "Correvit scale not corrected for the pitch"),
+    "latency_not_estimated": ("warn", "no estimate of the Correvit's latency from this run"),
+    "k_deviates_from_day": ("warn", "the run's own factor lies off the test day's pooled one"),
+    "no_measured_frf": ("warn", "no measured rim response: Newton at the wheel instead"),
 }
 
 

@@ -5,9 +5,21 @@ sensor (rim well and tire, ``ProcessOptions.outboard_mass_kg``, default 16 kg fo
 205/55 R16 tire on the 6.5"x16" steel rim of Table 3.1: an estimate, not a measurement), so
 the rim's ``F_z,rim`` follows the contact-patch ``F_z`` only at low frequency.
 
-Vertical: the transfer function ``H = F_z,rim / F_z`` (the campaign's measured
-``transfer/rim_fz_frf.csv`` where it exists, else
-:data:`brake_campaign.process.rim_transfer.DEFAULT_MODEL`) is measured on the 4-post rig between the
+Without a measured response (no ``transfer/rim_fz_frf.csv``) the estimate is Newton at the
+wheel (:func:`newton_fz`): outboard of the sensor sit the rim well and the tire, and below the
+tire belt's own mode on the sidewalls (40-70 Hz) they move with the wheel, whose vertical
+acceleration the wheel accelerometer measures, so
+
+    F_z ≈ F_z,rim + m_out · a_z,wheel,     low-passed at ``rim_newton_lowpass_hz``
+
+where the belt starts to move on its own. On simulation (the rim's response on the road, the
+wheel moving as the vehicle makes it) it errs by 3-8 % of the wheel load's fluctuation in each
+band from 0.5 to 20 Hz and 12-14 % from 20 to 40 Hz, against 35-49 % for the former default
+model (:data:`brake_campaign.process.rim_transfer.DEFAULT_MODEL`; ``rim_default =
+"second_order_model"`` keeps it).
+
+Vertical, with a response: the transfer function ``H = F_z,rim / F_z`` (the campaign's measured
+``transfer/rim_fz_frf.csv``, or a model given) is measured on the 4-post rig between the
 contact-patch force and the rim's, so it already holds the outboard mass's inertia: its
 45 Hz resonance *is* the tire and that mass. The estimate is therefore
 
@@ -60,6 +72,7 @@ from scipy import fft
 from scipy.interpolate import make_smoothing_spline
 
 from brake_campaign.errors import ConfigError, describe
+from brake_campaign.process._signal import lowpass
 from brake_campaign.process.rim_transfer import (
     DEFAULT_MODEL,
     MeasuredFrf,
@@ -259,6 +272,32 @@ def contact_patch_fz(fz_rim_n: np.ndarray, a_z_wheel_mps2: np.ndarray | None,
     if a_z_wheel_mps2 is not None and outboard_mass_kg:
         fz = fz + outboard_mass_kg * np.nan_to_num(np.asarray(a_z_wheel_mps2, dtype=np.float64))
     return fz, gaps
+
+
+#: how the runs table names the estimate without a measured response
+NEWTON_NAME = "none measured: Newton at the wheel, F_z,rim + m_out a_z,wheel"
+
+
+def newton_fz(fz_rim_n: np.ndarray, a_z_wheel_mps2: np.ndarray | None, sample_rate_hz: float,
+              *, outboard_mass_kg: float, lowpass_hz: float) -> tuple[np.ndarray, int]:
+    """Contact-patch wheel load [N] by Newton at the wheel (module docstring).
+
+    ``F_z,rim + m_out a_z,wheel`` [N] with ``outboard_mass_kg`` [kg] and the wheel's vertical
+    acceleration [m/s²] (upwards, without gravity; None or NaN drops the term there),
+    low-passed zero-phase (Butterworth, fourth order) at ``lowpass_hz`` [Hz]. Interior NaNs of
+    the rim force are interpolated first; returns the estimate (NaN outside the rim's finite
+    span) and the count of interpolated samples.
+    """
+    x = np.asarray(fz_rim_n, dtype=np.float64)
+    out = np.full(x.shape, np.nan)
+    seg, span, n_gaps = _fill_span(x)
+    if seg.size < 32:
+        return out, n_gaps
+    if a_z_wheel_mps2 is not None and outboard_mass_kg:
+        a = np.nan_to_num(np.asarray(a_z_wheel_mps2, dtype=np.float64)[span])
+        seg = seg + outboard_mass_kg * a
+    out[span] = lowpass(seg, sample_rate_hz, lowpass_hz, order=4)
+    return out, n_gaps
 
 
 def contact_patch_fx(fx_rim_n: np.ndarray, a_x_mps2: np.ndarray | None, sample_rate_hz: float,

@@ -3,8 +3,13 @@
 The rim's sensor sits between hub and rim; between it and the contact patch lie the tire and
 the mass outboard of the sensor, so ``F_z,rim`` follows the contact-patch ``F_z`` only at low
 frequency (seed, section 3.2.3, Figure 3.7). A campaign may bring the 4-post rig's measured
-frequency response as ``transfer/rim_fz_frf.csv`` (``frequency_hz, gain, phase_deg``); where it
-does not, the documented default model of this module stands in:
+frequency response as ``transfer/rim_fz_frf.csv`` (``frequency_hz, gain, phase_deg``). Where it
+does not, the processing no longer inverts a model of a rim it does not know: it takes the
+rim's own dynamics, Newton at the wheel (:func:`brake_campaign.process.rim_inverse.newton_fz`,
+``ProcessOptions.rim_default = "newton"``, with a QC warning ``no_measured_frf``). The second-
+order model of this module, which was the default, has the wrong shape (a real rim's gain falls
+between the wheel's and the belt's modes, where this one rises) and erred by 35-49 % between
+2 and 30 Hz on simulation; it stays for ``rim_default = "second_order_model"``:
 
     H(s) = F_z,rim(s) / F_z(s) = w0^2 / (s^2 + 2 zeta w0 s + w0^2) * exp(-s tau)
 

@@ -20,7 +20,9 @@ from brake_campaign.process.chain.base import Metrics, Part, RunInputs
 from brake_campaign.process.chain.braking import (
     calibration_step,
     kinematics_step,
+    latency_step,
     light_barrier_step,
+    onset_step,
     pressure_step,
 )
 from brake_campaign.process.chain.budget import uncertainty_step
@@ -97,17 +99,22 @@ def process_run(
     o = options or ProcessOptions()
     run_id = runsheet_row.get("run_id")
     inp = RunInputs.from_frame(signals, o, None if run_id is None else str(run_id))
-    edges = light_barrier_step(inp)
+    edges = light_barrier_step(inp, reflector_gap_m=reflector_gap_m)
     cal = calibration_step(inp, edges, reflector_gap_m=reflector_gap_m)
-    kin = kinematics_step(inp, edges, cal, nominal_speed_mps=nominal_speed_mps)
+    kin = kinematics_step(inp, edges, cal, nominal_speed_mps=nominal_speed_mps,
+                          reflector_gap_m=reflector_gap_m)
     pressure = pressure_step(inp, kin)
+    onset = onset_step(inp, cal, kin, pressure, nominal_speed_mps=nominal_speed_mps)
+    latency = latency_step(inp, cal, kin, pressure)
     abs_ = abs_step(inp, kin)
     slip = slip_step(inp, cal, kin)
     dampers = damper_step(inp, kin, strategy=str(runsheet_row.get("strategy") or ""))
     rim = rim_step(inp, cal, kin, rim_frf=rim_frf)
-    budget = uncertainty_step(inp, edges, cal, kin, pressure, abs_,
-                              reflector_gap_m=reflector_gap_m)
-    parts: list[Part] = [edges, cal, kin, pressure, abs_, slip, dampers, rim, budget]
+    budget = uncertainty_step(inp, edges, cal, kin, pressure, abs_, latency,
+                              reflector_gap_m=reflector_gap_m,
+                              nominal_speed_mps=nominal_speed_mps)
+    parts: list[Part] = [edges, cal, kin, pressure, onset, latency, abs_, slip, dampers, rim,
+                         budget]
     metrics = _merged_metrics(parts)
     nuisance = nuisance_step(inp, kin, metrics, runsheet_row=runsheet_row, weather=weather,
                              held_constant=held_constant, track_heading_deg=track_heading_deg)
@@ -115,6 +122,8 @@ def process_run(
     metrics.update(nuisance.metrics)
     flags = [f for part in parts for f in part.flags]
     metrics["transfer_function"] = rim.transfer_function_used
+    metrics["correvit_calibration"] = o.correvit_calibration
+    metrics["correvit_latency_mode"] = o.correvit_latency
     metrics["qc_status"] = qc.qc_status(flags)
     metrics["qc_flags"] = "\n".join(flags)
     events = sorted((e for part in parts for e in part.events), key=lambda e: e["time_s"])

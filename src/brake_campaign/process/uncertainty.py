@@ -1,59 +1,243 @@
-"""Standard-uncertainty budget of the braking distance [m].
+"""Standard-uncertainty budgets of the compared responses (GUM, first order).
 
-Three groups, combined in quadrature:
+Every response ``R`` (the braking distance ``s``, its correction to the nominal speed
+``s_c = s r²`` with ``r = v_nom/v0``, the corrected velocity integral
+``VI_c = v_nom² t_d + (VI − v0² t_d) r³`` and the MFDD) depends on a few elementary,
+independent error sources; each enters through every path it has, so that correlated paths add
+before they are squared:
 
-* calibration: ``s · u_k/k`` with ``(u_k/k)² = (u_gap/gap)² + (v0·u_t1/gap)² + (v0·u_t2/gap)²
-  + (u_Dgap/gap)²``, the reflector gap's placement, both edge timings and the Correvit noise
-  integrated over the gap, ``u_Dgap = σ_v · Δt · sqrt(N_gap)``;
-* edge: the braking edge's timing, ``v0 · u_t2``;
-* sampling: the Correvit noise integrated over the braking, ``σ_v · Δt · sqrt(N)``, the
-  standstill line's error ``v_c · u_vc / a_c``, and per bridged dropout of duration T inside
-  the braking ``T² · σ_a / sqrt(12)`` (σ_a the spread of the deceleration).
+* **speed scale**: the calibrated speed profile ``k v_c`` and ``v0`` scaled together by
+  ``(1 + ε)`` change ``R`` by ``C_R ε`` with ``C_s = s``, ``C_sc = −s_c`` (the calibration enters
+  the corrected distance with the opposite sign, through v0), ``C_VIc = −(VI − v0² t_d) r³``
+  (VI, an integral of the squared speed over time, scales with ``k²``), ``C_MFDD = MFDD``.
+  The reflector gap ``G`` (tape placement, ``u_G``) and both edges scale everything:
+  ``ε = δG/G`` and, since ``k = G/D`` and v0 both follow the gap's interval,
+  ``ε = (v0/G)(δt1 − δt2)``, whichever way v0 is measured (the light barrier's ``G/Δt`` or
+  ``k`` times the Correvit's);
+* **profile only** (v0 held): the Correvit's noise over the gap, which moves ``D`` and so
+  ``k`` but not the light barrier's v0, changes ``R`` by ``K_R δk/k`` with ``K_s = s``,
+  ``K_sc = s_c``, ``K_VIc = 2 VI r³``, ``K_MFDD = MFDD``; with v0 from the Correvit it scales
+  v0 too (``C_R``);
+* **start point**: the trigger edge moves the start of the integrals, ``∂s/∂t2 = −v0``,
+  ``∂s_c/∂t2 = −v0 r²``, ``∂VI_c/∂t2 = −v_nom²`` (VI and ``v0² t_d`` move together),
+  ``∂MFDD/∂t2 = 0``: the trigger edge's total coefficient is ``−C_R v0/G + start_R``, the
+  correlation between its effect on the factor and on the start point;
+* **latency**: a residual ``δL`` of the Correvit's latency moves the start point as ``t2`` does;
+* **noise**: with v0 from the Correvit, its line's noise through v0's path; during the
+  braking the Correvit's coloured noise (standard deviation ``σ``, AR(1)
+  coefficient ``ρ``, effective sample count ``N (1 − ρ)/(1 + ρ)``) integrated over the braking
+  ``T``: ``u_s = σ sqrt(T Δt (1+ρ)/(1−ρ))``, ``u_VI = 2 σ sqrt(VI Δt (1+ρ)/(1−ρ))`` (scaled by
+  ``r²``, ``r³``); the MFDD's window ends found on the noisy speed, ``v σ_w / a`` per end with
+  ``σ_w`` the noise of the local line fit, and the noise integrated between them;
+* **height**: the height correction's own error, its effect ``E_R`` on ``R`` times the
+  sensitivity's and the model's relative uncertainties; where the latency is estimated, a
+  height error also moves its estimate (a scale error that follows the braking looks like a
+  latency), by ``∂L/∂ln c`` (:func:`height_group`), so the two paths add first;
+* **standstill**: the extrapolation from the standstill threshold, ``v_c u_vc / a_c`` (and
+  ``v_c² u_vc / a_c`` for VI), and the bridged dropouts, ``T² σ_a / sqrt(12)`` each.
+
+With the calibration pooled per test day the run's own ``k`` is replaced by the day's: the
+profile path of the gap's noise and the factor path of the edges go, the pooled factor's own
+random uncertainty comes in as ``K_R u_k,day`` (:func:`pooled_total`), the gap stays (the day's
+tape is common to its runs), and the edges keep their path through the light barrier's v0 and
+the start point.
+
+Non-finite inputs count as zero.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+#: the groups a response's budget is reported in, in this order
+GROUPS: tuple[str, ...] = ("calibration", "edge", "gap", "latency", "noise", "height",
+                           "standstill")
+#: the responses with a budget: runs-table column stem and unit suffix
+RESPONSES: dict[str, str] = {
+    "braking_distance": "m",
+    "braking_distance_corrected": "m",
+    "velocity_integral_corrected": "m2ps",
+    "mfdd": "mps2",
+}
+
+
+def _z(x: float | None) -> float:
+    return float(x) if x is not None and math.isfinite(x) else 0.0
 
 
 @dataclass(frozen=True)
-class DistanceUncertainty:
-    """Components and total standard uncertainty [m]."""
+class BudgetInputs:
+    """What the budgets need, SI (see the module docstring for the symbols)."""
 
-    calibration_m: float
-    edge_m: float
-    sampling_m: float
+    initial_speed_mps: float
+    nominal_speed_mps: float
+    braking_distance_m: float
+    velocity_integral_m2ps: float
+    delay_s: float
+    mfdd_mps2: float
+    reflector_gap_m: float
+    reflector_gap_u_m: float
+    edge1_u_s: float
+    edge2_u_s: float
+    gap_duration_s: float
+    braking_duration_s: float
+    sample_interval_s: float
+    speed_noise_mps: float
+    speed_noise_ar1: float
+    #: the MFDD window: speeds at its ends [m/s] and the half width of the line fits [s]
+    mfdd_speeds_mps: tuple[float, float] = (math.nan, math.nan)
+    crossing_half_window_s: float = 0.025
+    latency_u_s: float = 0.0
+    #: effects of the height correction on s, VI and MFDD [m, m²/s, m/s²]
+    height_effect: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    height_u_rel: float = 0.0
+    standstill_speed_mps: float = math.nan
+    standstill_speed_u_mps: float = math.nan
+    standstill_deceleration_mps2: float = math.nan
+    #: (duration [s], speed [m/s]) of every bridged dropout inside the braking
+    dropouts: tuple[tuple[float, float], ...] = ()
+    deceleration_spread_mps2: float = math.nan
+    #: v0 from the light barrier (True) or the Correvit's line over a window [s] (False)
+    light_barrier_v0: bool = True
+    initial_speed_window_s: float = 0.2
 
-    @property
-    def total_m(self) -> float:
-        return math.sqrt(self.calibration_m**2 + self.edge_m**2 + self.sampling_m**2)
+
+@dataclass(frozen=True)
+class ResponseBudget:
+    """One response's budget: standard uncertainty per group, and for pooling the response's
+    sensitivity to the relative calibration factor (``K_R``) and its edge group as it is with
+    the factor pooled."""
+
+    groups: dict[str, float]
+    calibration_sensitivity: float
+    edge_pooled: float
+    #: what the height correction changed the response by (its effect ``E_R``)
+    height_correction: float = 0.0
+    total_u: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "total_u", math.sqrt(sum(g * g for g in self.groups.values())))
 
 
-def braking_distance_uncertainty(
-    *, distance_m: float, initial_speed_mps: float, reflector_gap_m: float,
-    reflector_gap_u_m: float, edge1_u_s: float, edge2_u_s: float, speed_noise_mps: float,
-    sample_interval_s: float, gap_duration_s: float, braking_duration_s: float,
-    standstill_speed_mps: float, standstill_speed_u_mps: float,
-    standstill_deceleration_mps2: float, dropout_durations_s: list[float],
-    deceleration_spread_mps2: float,
-) -> DistanceUncertainty:
-    """The budget of the module docstring; non-finite inputs count as zero."""
+def pooled_total(budget_groups: dict[str, float], calibration_sensitivity: float,
+                 edge_pooled: float, pooled_factor_u_rel: float) -> dict[str, float]:
+    """The groups with the calibration pooled: ``K_R u_k,day`` and the pooled edge group."""
+    out = dict(budget_groups)
+    out["calibration"] = abs(calibration_sensitivity) * pooled_factor_u_rel
+    out["edge"] = edge_pooled
+    return out
 
-    def z(x: float) -> float:
-        return x if math.isfinite(x) else 0.0
 
-    v0, gap, dt = z(initial_speed_mps), reflector_gap_m, sample_interval_s
-    sigma_v = z(speed_noise_mps)
-    u_dgap = sigma_v * dt * math.sqrt(max(z(gap_duration_s), 0.0) / dt)
-    rel_k = math.sqrt((reflector_gap_u_m / gap) ** 2 + (v0 * z(edge1_u_s) / gap) ** 2
-                      + (v0 * z(edge2_u_s) / gap) ** 2 + (u_dgap / gap) ** 2)
-    calibration = z(distance_m) * rel_k
-    edge = v0 * z(edge2_u_s)
-    u_noise = sigma_v * dt * math.sqrt(max(z(braking_duration_s), 0.0) / dt)
-    a_c = z(standstill_deceleration_mps2)
-    u_stop = z(standstill_speed_mps) * z(standstill_speed_u_mps) / a_c if a_c > 0 else 0.0
-    u_drop = math.sqrt(sum((T * T * z(deceleration_spread_mps2) / math.sqrt(12)) ** 2
-                           for T in dropout_durations_s))
-    sampling = math.sqrt(u_noise**2 + u_stop**2 + u_drop**2)
-    return DistanceUncertainty(calibration, edge, sampling)
+def height_group(height_correction: float, start_coefficient: float,
+                 latency_per_height_s: float, height_u_rel: float) -> float:
+    """The height group with the latency estimated: ``|E_R + start_R ∂L/∂ln c| u_c,rel``.
+
+    ``start_coefficient`` is ``∂R/∂L`` (``−v0`` for the distance), ``latency_per_height_s``
+    the latency estimate's change per relative change of the height sensitivity [s].
+    """
+    return abs(_z(height_correction) + _z(start_coefficient) * _z(latency_per_height_s)) \
+        * _z(height_u_rel)
+
+
+def noise_variance_factor(sample_interval_s: float, ar1: float) -> float:
+    """``Δt (1 + ρ)/(1 − ρ)`` [s]: the variance of the integral of unit-variance AR(1) noise
+    over a time T is this times T."""
+    rho = min(max(_z(ar1), 0.0), 0.999)
+    return sample_interval_s * (1 + rho) / (1 - rho)
+
+
+def calibration_factor_u_rel(b: BudgetInputs) -> float:
+    """Relative standard uncertainty of the run's own factor without the gap [1]: both edges
+    and the Correvit's noise over the gap (the part that pooling averages)."""
+    v0, gap = _z(b.initial_speed_mps), b.reflector_gap_m
+    u_d = _z(b.speed_noise_mps) * math.sqrt(max(_z(b.gap_duration_s), 0.0)
+                                            * noise_variance_factor(b.sample_interval_s,
+                                                                    b.speed_noise_ar1))
+    return math.sqrt((v0 * _z(b.edge1_u_s) / gap) ** 2 + (v0 * _z(b.edge2_u_s) / gap) ** 2
+                     + (u_d / gap) ** 2)
+
+
+def response_budgets(b: BudgetInputs) -> dict[str, ResponseBudget]:
+    """The budget of every response of :data:`RESPONSES` with the run's own factor."""
+    v0, vn, s = _z(b.initial_speed_mps), _z(b.nominal_speed_mps), _z(b.braking_distance_m)
+    vi, td, mfdd = _z(b.velocity_integral_m2ps), _z(b.delay_s), _z(b.mfdd_mps2)
+    gap = b.reflector_gap_m
+    r = vn / v0 if v0 > 0 else 0.0
+    s_c = s * r * r
+    scale = {"braking_distance": s, "braking_distance_corrected": -s_c,
+             "velocity_integral_corrected": -(vi - v0 * v0 * td) * r**3, "mfdd": mfdd}
+    profile = {"braking_distance": s, "braking_distance_corrected": s_c,
+               "velocity_integral_corrected": 2 * vi * r**3, "mfdd": mfdd}
+    start = {"braking_distance": -v0, "braking_distance_corrected": -v0 * r * r,
+             "velocity_integral_corrected": -vn * vn, "mfdd": 0.0}
+    noise_f = noise_variance_factor(b.sample_interval_s, b.speed_noise_ar1)
+    sigma = _z(b.speed_noise_mps)
+    u_d_rel = sigma * math.sqrt(max(_z(b.gap_duration_s), 0.0) * noise_f) / gap
+    u_s = sigma * math.sqrt(max(_z(b.braking_duration_s), 0.0) * noise_f)
+    u_vi = 2 * sigma * math.sqrt(max(vi, 0.0) * noise_f)
+    u1, u2 = _z(b.edge1_u_s), _z(b.edge2_u_s)
+    dlnk_dt = v0 / gap                     # the scale's path per second of edge shift
+    a_c, v_c, u_vc = (_z(b.standstill_deceleration_mps2), _z(b.standstill_speed_mps),
+                      _z(b.standstill_speed_u_mps))
+    u_stop_s = v_c * u_vc / a_c if a_c > 0 else 0.0
+    u_stop_vi = v_c * v_c * u_vc / a_c if a_c > 0 else 0.0
+    drop = [(_z(T), _z(v)) for T, v in b.dropouts]
+    sa = _z(b.deceleration_spread_mps2)
+    u_drop_s = math.sqrt(sum((T * T * sa / math.sqrt(12)) ** 2 for T, _ in drop))
+    u_drop_vi = math.sqrt(sum((2 * v * T * T * sa / math.sqrt(12)) ** 2 for T, v in drop))
+    mfdd_noise = _mfdd_noise(b, noise_f)
+    e_s, e_vi, e_mfdd = (_z(x) for x in b.height_effect)
+    height = {"braking_distance": e_s, "braking_distance_corrected": e_s * r * r,
+              "velocity_integral_corrected": e_vi * r**3, "mfdd": e_mfdd}
+    noise = {"braking_distance": u_s, "braking_distance_corrected": u_s * r * r,
+             "velocity_integral_corrected": u_vi * r**3, "mfdd": mfdd_noise}
+    # v0 from the Correvit: the line's value at the window's end, twice its mean's sd
+    n0 = max(b.initial_speed_window_s / b.sample_interval_s, 3.0)
+    u_v0_rel = (0.0 if b.light_barrier_v0 or v0 <= 0
+                else 2 * sigma * math.sqrt(noise_f / b.sample_interval_s / n0) / v0)
+    stop = {"braking_distance": math.hypot(u_stop_s, u_drop_s),
+            "braking_distance_corrected": math.hypot(u_stop_s, u_drop_s) * r * r,
+            "velocity_integral_corrected": math.hypot(u_stop_vi, u_drop_vi) * r**3,
+            "mfdd": 0.0}
+    out = {}
+    for name in RESPONSES:
+        c, k_r, st = scale[name], profile[name], start[name]
+        v0_path = c - k_r               # the path through v0 alone
+        if b.light_barrier_v0:
+            calibration = k_r * u_d_rel
+            v0_part = v0_path           # with the factor pooled, the edges keep v0's path
+        else:                           # v0 = k V: the gap's noise scales v0 too
+            calibration = c * u_d_rel
+            v0_part = 0.0
+        edge = math.hypot(c * dlnk_dt * u1, (-c * dlnk_dt + st) * u2)
+        edge_pooled = math.hypot(v0_part * dlnk_dt * u1, (-v0_part * dlnk_dt + st) * u2)
+        groups = {
+            "calibration": abs(calibration),
+            "edge": edge,
+            "gap": abs(c) * _z(b.reflector_gap_u_m) / gap,
+            "latency": abs(st) * _z(b.latency_u_s),
+            "noise": math.hypot(noise[name], v0_path * u_v0_rel),
+            "height": abs(height[name]) * _z(b.height_u_rel),
+            "standstill": stop[name],
+        }
+        out[name] = ResponseBudget(groups, calibration_sensitivity=k_r if b.light_barrier_v0
+                                   else c, edge_pooled=edge_pooled,
+                                   height_correction=height[name])
+    return out
+
+
+def _mfdd_noise(b: BudgetInputs, noise_f: float) -> float:
+    """The MFDD's noise: the window's ends and the integral between them."""
+    mfdd = _z(b.mfdd_mps2)
+    v_b, v_e = (_z(x) for x in b.mfdd_speeds_mps)
+    if not (mfdd > 0 and v_b > v_e > 0):
+        return 0.0
+    span = (v_b * v_b - v_e * v_e) / (2 * mfdd)
+    sigma = _z(b.speed_noise_mps)
+    n_w = max(2 * b.crossing_half_window_s / b.sample_interval_s, 3.0)
+    # the line's value at the window's centre: σ² (1+ρ)/(1−ρ) / n
+    sigma_line = sigma * math.sqrt(noise_f / b.sample_interval_s / n_w)
+    ends = math.hypot(v_b * sigma_line / mfdd, v_e * sigma_line / mfdd)
+    integral = sigma * math.sqrt((v_b - v_e) / mfdd * noise_f)
+    return mfdd * math.hypot(ends, integral) / span

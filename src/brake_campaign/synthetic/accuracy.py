@@ -25,9 +25,12 @@ import pandas as pd
 from brake_campaign.synthetic.physical.campaign import read_true_signals, read_truth
 from brake_campaign.synthetic.truth import (
     ACCURACY_TARGETS,
+    DERIVED_TRUTH_COLUMNS,
+    TRUTH_COLUMNS,
     accuracy_failures,
     accuracy_summary,
     band_rms_error,
+    derived_truth,
     metric_errors,
 )
 from brake_campaign.warehouse import open_warehouse
@@ -36,6 +39,12 @@ from brake_campaign.warehouse import open_warehouse
 #: contact-patch Fz error as a share of the raw rim Fz's error (0–40 Hz RMS).
 RIM_OFFSET_TARGET_S = 0.2e-3
 FZ_ERROR_RATIO_TARGET = 0.5
+#: compared responses with a per-run standard uncertainty: runs-table column of that
+UNCERTAIN_RESPONSES: dict[str, str] = {
+    "braking_distance_corrected_m": "braking_distance_corrected_uncertainty_m",
+    "velocity_integral_corrected_m2ps": "velocity_integral_corrected_uncertainty_m2ps",
+    "mfdd_mps2": "mfdd_uncertainty_mps2",
+}
 
 
 @dataclass
@@ -63,14 +72,27 @@ def compare_with_truth(warehouse_root: str | PathLike[str], sim_out_dir: str | P
         if run_id not in runs.index or runs.loc[run_id].get("process_status") != "ok":
             continue
         m = runs.loc[run_id]
+        true_sig = read_true_signals(sim_out_dir, campaign_id, str(run_id))
+        true_row = {**t.to_dict(), **derived_truth(
+            true_sig, t.to_dict(), nominal_speed_mps=float(t.get("nominal_speed_mps",
+                                                                 100.0 / 3.6)))}
         row = {"run_id": run_id, "transfer_function": str(m.get("transfer_function", "")),
-               **metric_errors(m.to_dict(), t.to_dict())}
-        row["rim_clock_offset_s"] = float(m["rim_clock_offset_s"] - t["rim_clock_offset_s"])
-        row.update(_fz_errors(wh, campaign_id, str(run_id), sim_out_dir))
+               **metric_errors(m.to_dict(), true_row,
+                               (*TRUTH_COLUMNS, *DERIVED_TRUTH_COLUMNS))}
+        # a rim front end delays Sync and forces alike: the alignment finds its t = 0 that
+        # much earlier, which is right for the forces
+        delay = float(t.get("sensor_rim_frontend_delay_s", 0.0) or 0.0)
+        row["rim_clock_offset_s"] = float(m["rim_clock_offset_s"]
+                                          - (t["rim_clock_offset_s"] - delay))
+        for name in UNCERTAIN_RESPONSES:
+            row[f"{name}_u"] = float(m.get(UNCERTAIN_RESPONSES[name], math.nan))
+        row.update(_fz_errors(wh, campaign_id, str(run_id), sim_out_dir, true_sig))
         rows.append(row)
     errors = pd.DataFrame(rows)
     metric_rows = errors.drop(columns=["run_id", "transfer_function", "fz_rim_rms_n",
-                                       "fz_contact_rms_n"], errors="ignore").to_dict("records")
+                                       "fz_contact_rms_n",
+                                       *(f"{n}_u" for n in UNCERTAIN_RESPONSES)],
+                              errors="ignore").to_dict("records")
     used = list(dict.fromkeys(errors["transfer_function"])) if len(errors) else []
     summary = accuracy_summary(metric_rows)
     failures = accuracy_failures(summary, ACCURACY_TARGETS)
@@ -89,9 +111,18 @@ def compare_with_truth(warehouse_root: str | PathLike[str], sim_out_dir: str | P
                            transfer_functions=used)
 
 
-def _fz_errors(wh, campaign_id: str, run_id: str, sim_out_dir) -> dict[str, float]:
+def coverage(errors: pd.DataFrame, response: str, k: float = 1.96) -> float:
+    """Share of runs whose error lies within ``k`` of their standard uncertainties."""
+    e, u = errors[response].to_numpy(np.float64), errors[f"{response}_u"].to_numpy(np.float64)
+    ok = np.isfinite(e) & np.isfinite(u)
+    return float(np.mean(np.abs(e[ok]) <= k * u[ok])) if ok.any() else math.nan
+
+
+def _fz_errors(wh, campaign_id: str, run_id: str, sim_out_dir,
+               true_signals: pd.DataFrame | None = None) -> dict[str, float]:
     """0–40 Hz RMS error of the raw rim Fz and of the contact-patch estimate, while braking."""
-    true = read_true_signals(sim_out_dir, campaign_id, run_id).set_index("time_s")
+    true = (read_true_signals(sim_out_dir, campaign_id, run_id) if true_signals is None
+            else true_signals).set_index("time_s")
     sig = wh.signals(run_id, ["fz_rim_fl_n"], campaign_id=campaign_id)
     est = wh.derived(run_id, ["fz_contact_fl_n"], campaign_id=campaign_id)
     t = sig.index.to_numpy()

@@ -9,24 +9,34 @@ QC flag that says what could not be computed; no step raises for missing data.
 The order, and what each step reads:
 
 =================================================  ==========================================
-:func:`.braking.light_barrier_step`                ``light_barrier_v``: the two reflector edges
-:func:`.braking.calibration_step`                  edges, ``speed_correvit_mps``: the 5 m
-                                                   factor, the calibrated speed
-:func:`.braking.kinematics_step`                   calibrated speed: trigger, distance, MFDD,
-                                                   VI, standstill
+:func:`.braking.light_barrier_step`                ``light_barrier_v``: the two reflector edges,
+                                                   through the light barrier's front end
+:func:`.braking.calibration_step`                  edges, ``speed_correvit_mps``, the
+                                                   suspension travels: the Correvit's height
+                                                   correction, the 5 m factor, the calibrated
+                                                   speed, its noise and colour
+:func:`.braking.kinematics_step`                   calibrated speed, edges: trigger, v0 (the
+                                                   light barrier's), distance, MFDD, VI and
+                                                   its correction, standstill
 :func:`.braking.pressure_step`                     ``p_bmc_bar``: pressure rise, gradient,
                                                    release
+:func:`.braking.onset_step`                        pressure rise: the distance from the brake
+                                                   onset (ISO 21994)
+:func:`.braking.latency_step`                      ``a_x_body_mps2``: the run's estimate of the
+                                                   Correvit's latency
 :func:`.wheels.abs_step`                           valve bits: p_ABS and release phases
 :func:`.wheels.slip_step`                          calibrated speed, CAN wheel speeds: slip
 :func:`.wheels.damper_step`                        suspension travel, damper currents: damper
                                                    velocity, the strategy actually run
 :func:`.wheels.rim_step`                           the measuring rim: contact-patch forces,
                                                    friction use, wheel load
-:func:`.budget.uncertainty_step`                   the distance's uncertainty budget, the
-                                                   abort reason
+:func:`.budget.uncertainty_step`                   the compared responses' uncertainty
+                                                   budgets, the abort reason
 :func:`.conditions.nuisance_step`                  disc temperature, weather, run sheet: the
                                                    Table 2.1 parameters
 =================================================  ==========================================
 
 :mod:`.base` holds what they share: :class:`~.base.RunInputs` and :class:`~.base.Part`.
+After the runs, :mod:`brake_campaign.process.pooling` does what needs all of a campaign's runs
+(the Correvit's factor per test day, its latency).
 """

@@ -1,16 +1,20 @@
-"""The braking steps of the chain: reflector edges, the 5 m calibration, the kinematics from
-the trigger to standstill, and the brake pressure."""
+"""The braking steps of the chain: reflector edges (through the light barrier's front end), the
+5 m calibration (with the Correvit's height correction), the kinematics from the trigger to
+standstill, the brake pressure, the distance from the brake onset and the run's estimate of
+the Correvit's latency."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from brake_campaign.process import qc
-from brake_campaign.process._signal import derivative, lowpass
-from brake_campaign.process.calibration import Dropout, calibrate
+from brake_campaign.process._signal import derivative, linear_fit, lowpass, window
+from brake_campaign.process.body_height import correvit_height_m, height_corrected_speed
+from brake_campaign.process.calibration import Dropout, bridge_dropouts, calibrate
 from brake_campaign.process.chain.base import (
     NAN,
     Event,
@@ -20,13 +24,19 @@ from brake_campaign.process.chain.base import (
     event_row,
     finite_or_nan,
 )
+from brake_campaign.process.columns import WHEELS
+from brake_campaign.process.edge_frontend import fit_edges
 from brake_campaign.process.events import Pulse, check_pulse_count, find_pulses
+from brake_campaign.process.latency import LatencyEstimate, ar1_coefficient, estimate_latency
 from brake_campaign.process.metrics import (
     BrakingKinematics,
     braking_kinematics,
     corrected_distance,
     corrected_distance_with_delay,
+    corrected_velocity_integral,
+    onset_distance,
 )
+from brake_campaign.process.options import ProcessOptions
 from brake_campaign.process.pressure import PressureFeatures, pressure_features
 
 # ---------------------------------------------------------------- light barrier
@@ -41,23 +51,48 @@ class Edges(Part):
     edge_2_s: float = NAN
 
 
-def light_barrier_step(inp: RunInputs) -> Edges:
+def light_barrier_step(inp: RunInputs, *, reflector_gap_m: float) -> Edges:
+    o = inp.options
     lb = inp.signals.get("light_barrier_v")
     if lb is None:
         return Edges(flags=(qc.flag("light_barrier_missing",
                                     "light_barrier_v absent or all NaN"),))
-    pulses = find_pulses(inp.t, lb, inp.options)
+    pulses = find_pulses(inp.t, lb, o)
     flags = tuple(check_pulse_count(pulses))
     if len(pulses) != 2:
         return Edges(flags=flags, pulses=tuple(pulses))
+    metrics: Metrics = {}
+    if o.light_barrier_frontend == "first_order":
+        pulses, fit_metrics, fit_flags = _front_end_edges(inp.t, lb, pulses, o, reflector_gap_m)
+        metrics.update(fit_metrics)
+        flags += fit_flags
     p1, p2 = pulses
-    metrics = {"reflector_edge_1_s": p1.edge_time_s, "reflector_edge_2_s": p2.edge_time_s,
-               "reflector_edge_1_u_s": p1.edge_uncertainty_s,
-               "reflector_edge_2_u_s": p2.edge_uncertainty_s}
+    metrics.update({"reflector_edge_1_s": p1.edge_time_s, "reflector_edge_2_s": p2.edge_time_s,
+                    "reflector_edge_1_u_s": p1.edge_uncertainty_s,
+                    "reflector_edge_2_u_s": p2.edge_uncertainty_s})
     events = (event_row("reflector_edge_1", p1.edge_time_s, p1.edge_uncertainty_s)
               + event_row("reflector_edge_2", p2.edge_time_s, p2.edge_uncertainty_s))
     return Edges(metrics=metrics, flags=flags, events=events, pulses=tuple(pulses),
                  edge_1_s=p1.edge_time_s, edge_2_s=p2.edge_time_s)
+
+
+def _front_end_edges(t: np.ndarray, lb: np.ndarray, pulses: list[Pulse], o: ProcessOptions,
+                     reflector_gap_m: float) -> tuple[list[Pulse], Metrics, tuple[str, ...]]:
+    """The pulses with their edges through the analog front end (:mod:`..edge_frontend`);
+    the midpoint crossings, with a QC warning, where the fit cannot be used."""
+    interval = pulses[1].edge_time_s - pulses[0].edge_time_s
+    speed = reflector_gap_m / interval if interval > 0 else math.nan
+    if not speed > 0:
+        return pulses, {}, ()
+    fit = fit_edges(t, lb, pulses, ramp_s=o.light_barrier_beam_width_m / speed,
+                    ramp_u_s=o.light_barrier_beam_width_u_m / speed,
+                    tau_prior_s=o.light_barrier_tau_s, tau_prior_u_s=o.light_barrier_tau_u_s)
+    if fit.problem:
+        return pulses, {}, (qc.flag("edge_fit_failed", f"{fit.problem}; the midpoint crossings "
+                                    "are used, late by the front end's delay"),)
+    out = [dataclasses.replace(p, edge_time_s=te, edge_uncertainty_s=ue)
+           for p, te, ue in zip(pulses, fit.edge_times_s, fit.edge_uncertainties_s, strict=True)]
+    return out, {"light_barrier_tau_s": fit.tau_s, "light_barrier_tau_u_s": fit.tau_u_s}, ()
 
 
 # ---------------------------------------------------------------- calibration
@@ -65,13 +100,22 @@ def light_barrier_step(inp: RunInputs) -> Edges:
 
 @dataclass(frozen=True)
 class Calibration(Part):
-    """The 5 m calibration: factor, calibrated and smoothed speed [m/s], deceleration."""
+    """The 5 m calibration: factor, calibrated and smoothed speed [m/s], deceleration; the
+    height correction's change of the Correvit's height [m] and the body's pitch [rad] (empty
+    where not corrected), and the factor's relative uncertainty without the gap's [1]."""
 
     factor: float = NAN
     speed_mps: np.ndarray = field(default_factory=lambda: np.empty(0))
     smoothed_mps: np.ndarray = field(default_factory=lambda: np.empty(0))
     deceleration_mps2: np.ndarray = field(default_factory=lambda: np.empty(0))
     dropouts: tuple[Dropout, ...] = ()
+    height_change_m: np.ndarray = field(default_factory=lambda: np.empty(0))
+    pitch_rad: np.ndarray = field(default_factory=lambda: np.empty(0))
+    #: the Correvit's speed noise [m/s] and its AR(1) coefficient, before the trigger
+    noise_mps: float = NAN
+    noise_ar1: float = NAN
+    #: the Correvit's mean height over the gap from the travels' zero [m] (0: not corrected)
+    height_gap_m: float = 0.0
 
     @property
     def calibrated(self) -> bool:
@@ -91,14 +135,21 @@ def calibration_step(inp: RunInputs, edges: Edges, *, reflector_gap_m: float) ->
     dropouts: tuple[Dropout, ...] = ()
     k = NAN
     speed = inp.nan()
+    dh, pitch, h_gap = np.empty(0), np.empty(0), 0.0
     if vc is None:
         flags = (qc.flag("correvit_missing", "speed_correvit_mps absent or all NaN"),)
         bridged = np.zeros(n, dtype=bool)
     else:
+        height_flags: list[str] = []
+        height = _height_change(inp, vc, edges, height_flags)
+        flags = tuple(height_flags)
+        if height is not None:
+            dh, pitch, h_gap = height
+            vc = height_corrected_speed(vc, dh, o.correvit_height_per_m)
         cal = calibrate(inp.t, vc, inp.signals.get("correvit_valid"), edges.edge_1_s,
                         edges.edge_2_s, reflector_gap_m=reflector_gap_m,
                         accel_mps2=inp.signals.get("a_x_body_mps2"), options=o)
-        flags = tuple(cal.flags)
+        flags += tuple(cal.flags)
         k, speed, bridged = cal.factor, cal.speed_calibrated_mps, cal.bridged
         durations = [d.duration_s for d in cal.dropouts]
         metrics = {"calibration_factor": finite_or_nan(k),
@@ -114,9 +165,57 @@ def calibration_step(inp: RunInputs, edges: Edges, *, reflector_gap_m: float) ->
     decel = -derivative(smoothed, inp.t) if finite else inp.nan()
     derived = {"speed_calibrated_mps": speed if math.isfinite(k) else inp.nan(),
                "correvit_bridged": bridged, "deceleration_mps2": decel}
+    if dh.size:
+        derived["correvit_height_change_m"] = dh
+    noise, ar1 = NAN, NAN
+    if math.isfinite(k) and finite and math.isfinite(edges.edge_2_s):
+        t_to = edges.edge_2_s
+        t_from = t_to - max(o.initial_speed_slope_window_s, o.initial_speed_window_s)
+        ar1 = ar1_coefficient(inp.t, speed, t_from, t_to)
+        seg = window(inp.t, t_from, t_to)
+        _, _, noise = linear_fit(inp.t[seg], speed[seg], t_to)
+        metrics.update(correvit_noise_mps=finite_or_nan(noise),
+                       correvit_noise_ar1=finite_or_nan(ar1))
+    if math.isfinite(k):
+        metrics.update(correvit_height_gap_m=h_gap,
+                       calibration_factor_static=k * (1.0 - o.correvit_height_per_m * h_gap))
     return Calibration(metrics=metrics, flags=flags, events=events, derived=derived, factor=k,
                        speed_mps=speed, smoothed_mps=smoothed, deceleration_mps2=decel,
-                       dropouts=dropouts)
+                       dropouts=dropouts, height_change_m=dh, pitch_rad=pitch,
+                       noise_mps=noise, noise_ar1=ar1, height_gap_m=h_gap)
+
+
+def _height_change(inp: RunInputs, vc: np.ndarray, edges: Edges, flags: list[str]
+                   ) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """The Correvit's height change [m] and the body's pitch [rad] from the gap's
+    (:mod:`..body_height`) and its height over the gap from the travels' zero [m], or None
+    where not corrected (with a QC warning where a suspension travel is missing)."""
+    o = inp.options
+    if not o.correvit_height_correction:
+        return None
+    travel = {w: inp.signals.get(f"s_susp_{w}_m") for w in WHEELS}
+    missing = [w.upper() for w, x in travel.items() if x is None or not np.isfinite(x).all()]
+    if missing or not (math.isfinite(edges.edge_1_s) and math.isfinite(edges.edge_2_s)):
+        if missing:
+            flags.append(qc.flag("correvit_height_uncorrected",
+                                 "suspension travel absent or incomplete at "
+                                 + ", ".join(missing) + ": the Correvit's scale is not "
+                                 "corrected for the body's pitch"))
+        return None
+    bridged, _, _ = bridge_dropouts(inp.t, vc, inp.signals.get("correvit_valid"))
+    if not np.isfinite(bridged).all():
+        return None
+    decel = -derivative(lowpass(bridged, inp.fs, o.speed_smoothing_hz), inp.t)
+    h, pitch = correvit_height_m(
+        {w: x for w, x in travel.items() if x is not None}, decel,
+        behind_rear_axle_m=o.correvit_behind_rear_axle_m, mass_kg=o.vehicle_mass_kg,
+        cg_height_m=o.cg_height_m, wheelbase_m=o.wheelbase_m,
+        tire_stiffness_npm=o.tire_vertical_stiffness_npm)
+    gap = window(inp.t, edges.edge_1_s, edges.edge_2_s)
+    if gap.stop - gap.start < 1:
+        return None
+    h_gap = float(np.mean(h[gap]))
+    return h - h_gap, pitch - float(np.mean(pitch[gap])), h_gap
 
 
 # ---------------------------------------------------------------- braking kinematics
@@ -141,12 +240,30 @@ class Kinematics(Part):
         return self.kinematics.t_mfdd_start_s, self.kinematics.t_mfdd_end_s
 
 
+def initial_speed_light_barrier(t: np.ndarray, speed_mps: np.ndarray, edges: Edges, *,
+                                reflector_gap_m: float, slope_window_s: float) -> float:
+    """v0 from the light barrier [m/s]: the gap over the edges' interval, the mean speed
+    over the gap, plus the calibrated speed's slope over ``slope_window_s`` before the trigger
+    times half the interval (the speed at the gap's end)."""
+    interval = edges.edge_2_s - edges.edge_1_s
+    if not interval > 0:
+        return NAN
+    seg = window(t, edges.edge_2_s - slope_window_s, edges.edge_2_s)
+    _, slope, _ = linear_fit(t[seg], speed_mps[seg], edges.edge_2_s)
+    return reflector_gap_m / interval + (slope if math.isfinite(slope) else 0.0) * interval / 2
+
+
 def kinematics_step(inp: RunInputs, edges: Edges, cal: Calibration, *,
-                    nominal_speed_mps: float) -> Kinematics:
+                    nominal_speed_mps: float, reflector_gap_m: float) -> Kinematics:
     o, t = inp.options, inp.t
     usable = cal.calibrated and cal.finite_speed
     t_trig = edges.edge_2_s if cal.calibrated else NAN
-    kin = (braking_kinematics(t, cal.speed_mps, t_trig, o, cal.smoothed_mps) if usable
+    v0_lb = (initial_speed_light_barrier(t, cal.speed_mps, edges,
+                                         reflector_gap_m=reflector_gap_m,
+                                         slope_window_s=o.initial_speed_slope_window_s)
+             if usable and o.initial_speed_method == "light_barrier" else None)
+    kin = (braking_kinematics(t, cal.speed_mps, t_trig, o, cal.smoothed_mps,
+                              initial_speed_mps=v0_lb) if usable
            else BrakingKinematics(t_trig))
     v0, s, t_d = kin.initial_speed_mps, kin.braking_distance_m, kin.delay_to_deceleration_s
     braking_from = kin.t_trigger_s + t_d if math.isfinite(t_d) else kin.t_trigger_s
@@ -169,6 +286,8 @@ def kinematics_step(inp: RunInputs, edges: Edges, cal: Calibration, *,
         if math.isfinite(t_d):
             metrics["braking_distance_corrected_delay_m"] = corrected_distance_with_delay(
                 s, v0, nominal_speed_mps, t_d)
+            metrics["velocity_integral_corrected_m2ps"] = corrected_velocity_integral(
+                kin.velocity_integral_m2ps, v0, nominal_speed_mps, t_d)
     t_stop = kin.t_standstill_s
     v0_known = finite_or_nan(v0)
     events = (event_row("deceleration_onset", braking_from if math.isfinite(t_d) else NAN, t_d)
@@ -207,3 +326,82 @@ def pressure_step(inp: RunInputs, kin: Kinematics) -> Pressure:
         events += event_row("brake_release", pf.t_release_s,
                          float(np.interp(pf.t_release_s, inp.t, p_bmc)))
     return Pressure(metrics=metrics, events=events, features=pf)
+
+
+# ---------------------------------------------------------------- distance from the onset
+
+
+def onset_step(inp: RunInputs, cal: Calibration, kin: Kinematics, pressure: Pressure, *,
+               nominal_speed_mps: float) -> Part:
+    """ISO 21994's braking distance from the brake onset, the pressure rise."""
+    k = kin.kinematics
+    t_on = pressure.features.t_rise_s
+    if not (cal.calibrated and cal.finite_speed and math.isfinite(t_on)):
+        return Part()
+    s_on, v_on = onset_distance(inp.t, cal.speed_mps, kin.trigger_s, t_on,
+                                k.braking_distance_m, k.initial_speed_mps,
+                                inp.signals.get("a_x_body_mps2"))
+    metrics: Metrics = {"braking_distance_onset_m": finite_or_nan(s_on),
+                        "speed_at_onset_mps": finite_or_nan(v_on)}
+    if math.isfinite(s_on) and v_on > 0:
+        metrics["braking_distance_onset_corrected_m"] = corrected_distance(
+            s_on, v_on, nominal_speed_mps)
+    return Part(metrics=metrics)
+
+
+# ---------------------------------------------------------------- Correvit latency
+
+
+@dataclass(frozen=True)
+class Latency(Part):
+    estimate: LatencyEstimate = field(
+        default_factory=lambda: LatencyEstimate(NAN, NAN, NAN, "not estimated"))
+    #: change of the estimate per relative change of the height sensitivity [s]
+    per_height_sensitivity_s: float = 0.0
+
+#: relative step of the height sensitivity for the estimate's change with it
+_HEIGHT_STEP = 0.1
+
+
+def latency_step(inp: RunInputs, cal: Calibration, kin: Kinematics, pressure: Pressure
+                 ) -> Latency:
+    """The run's estimate of the Correvit's latency against ``a_x_body`` (:mod:`..latency`)."""
+    o = inp.options
+    if o.correvit_latency == "none":
+        return Latency()
+    a_x = inp.signals.get("a_x_body_mps2")
+    vc = inp.signals.get("speed_correvit_mps")
+    t_on = pressure.features.t_rise_s
+    if not math.isfinite(t_on):
+        t_on = kin.braking_from_s
+    t_stop = kin.kinematics.t_standstill_s
+    dl_dc = 0.0
+    if a_x is None or vc is None or not cal.calibrated or not math.isfinite(t_stop):
+        est = LatencyEstimate(NAN, NAN, NAN, "no accelerometer, Correvit or standstill")
+    else:
+        # the accelerometer is the reference: dropouts bridged linearly, not with it
+        v, _, _ = bridge_dropouts(inp.t, vc, inp.signals.get("correvit_valid"))
+
+        def estimate(height_per_m: float) -> LatencyEstimate:
+            speed = (height_corrected_speed(v, cal.height_change_m, height_per_m)
+                     if cal.height_change_m.size else v)
+            return estimate_latency(
+                inp.t, cal.factor * speed, a_x,
+                t_from_s=t_on - o.correvit_latency_before_onset_s,
+                t_to_s=t_stop - o.correvit_latency_before_standstill_s, ar1=cal.noise_ar1,
+                max_lag_s=o.correvit_latency_max_s,
+                pitch_rad=cal.pitch_rad if cal.pitch_rad.size else None)
+
+        est = estimate(o.correvit_height_per_m)
+        if cal.height_change_m.size and not est.problem:
+            # a scale error that follows the braking looks like a latency: the estimate moves
+            # with the height sensitivity (the budget's height group carries it)
+            other = estimate(o.correvit_height_per_m * (1 + _HEIGHT_STEP))
+            if not other.problem:
+                dl_dc = (other.latency_s - est.latency_s) / math.log1p(_HEIGHT_STEP)
+    flags = (() if not est.problem else
+             (qc.flag("latency_not_estimated", f"Correvit latency not estimated: {est.problem}"),))
+    return Latency(metrics={"correvit_latency_run_s": finite_or_nan(est.latency_s),
+                            "correvit_latency_run_u_s": finite_or_nan(est.latency_u_s),
+                            "correvit_latency_run_dlnc_s": dl_dc},
+                   flags=flags, estimate=est, per_height_sensitivity_s=dl_dc)

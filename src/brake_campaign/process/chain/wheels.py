@@ -24,9 +24,12 @@ from brake_campaign.process.chain.braking import Calibration, Kinematics
 from brake_campaign.process.columns import WHEELS
 from brake_campaign.process.damper import check_strategy, damper_velocity, rms
 from brake_campaign.process.rim_inverse import (
+    NEWTON_NAME,
+    FrequencyResponse,
     RimFrfArg,
     contact_patch_fx,
     contact_patch_fz,
+    newton_fz,
     transfer_function,
 )
 from brake_campaign.process.slip import braking_slip, friction_use
@@ -152,14 +155,27 @@ def rim_step(inp: RunInputs, cal: Calibration, kin: Kinematics, *, rim_frf: RimF
                             "friction_use_fl": nan},
                    transfer_function_used="none: no measuring-rim channels")
     flags: list[str] = []
-    frf, name = transfer_function(rim_frf)
     a_z = inp.signals.get("a_z_wheel_fl_mps2")
-    if o.fz_inertia_term and a_z is None:
-        flags.append(qc.flag("wheel_accel_missing", "a_z_wheel_fl_mps2 absent: contact-patch "
-                             "wheel load without the outboard inertia term"))
-    fz_c, gaps = contact_patch_fz(fz_rim, a_z if o.fz_inertia_term else None, fs, frf,
-                                  outboard_mass_kg=o.outboard_mass_kg if o.fz_inertia_term
-                                  else 0.0, min_gain=o.rim_min_gain, pad_s=o.rim_pad_s)
+    newton = rim_frf is None and o.rim_default == "newton"
+    frf: FrequencyResponse | None = None
+    if newton:
+        name = f"{NEWTON_NAME} ({o.outboard_mass_kg:g} kg, low-passed at " \
+               f"{o.rim_newton_lowpass_hz:g} Hz)"
+        flags.append(qc.flag("no_measured_frf", "no transfer/rim_fz_frf.csv: the contact-patch "
+                             "wheel load is Newton at the wheel, F_z,rim + m_out a_z,wheel"))
+        if a_z is None:
+            flags.append(qc.flag("wheel_accel_missing", "a_z_wheel_fl_mps2 absent: contact-"
+                                 "patch wheel load is the rim's force low-passed"))
+        fz_c, gaps = newton_fz(fz_rim, a_z, fs, outboard_mass_kg=o.outboard_mass_kg,
+                               lowpass_hz=o.rim_newton_lowpass_hz)
+    else:
+        frf, name = transfer_function(rim_frf)
+        if o.fz_inertia_term and a_z is None:
+            flags.append(qc.flag("wheel_accel_missing", "a_z_wheel_fl_mps2 absent: contact-"
+                                 "patch wheel load without the outboard inertia term"))
+        fz_c, gaps = contact_patch_fz(fz_rim, a_z if o.fz_inertia_term else None, fs, frf,
+                                      outboard_mass_kg=o.outboard_mass_kg if o.fz_inertia_term
+                                      else 0.0, min_gain=o.rim_min_gain, pad_s=o.rim_pad_s)
     if gaps:
         flags.append(qc.flag("rim_gaps", f"{gaps} rim samples interpolated inside the "
                              "recording"))
@@ -167,7 +183,8 @@ def rim_step(inp: RunInputs, cal: Calibration, kin: Kinematics, *, rim_frf: RimF
     if cal.calibrated and np.isfinite(cal.smoothed_mps).all():
         a_x = derivative(cal.smoothed_mps, t)
     if fx_rim is not None:
-        fx_c = contact_patch_fx(fx_rim, a_x, fs, frf if o.fx_inversion == "fz_frf" else None,
+        fx_c = contact_patch_fx(fx_rim, a_x, fs,
+                                frf if o.fx_inversion == "fz_frf" and frf is not None else None,
                                 outboard_mass_kg=o.outboard_mass_kg, min_gain=o.rim_min_gain,
                                 pad_s=o.rim_pad_s)
         mu = friction_use(fx_c, fz_c, o.friction_min_wheel_load_n)
