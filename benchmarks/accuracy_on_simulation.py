@@ -1,8 +1,11 @@
-"""Accuracy of the per-run processing against the simulator's ground truth.
+"""Accuracy of the per-run processing against the simulator's ground truth, ideal sensors.
 
-Simulates a campaign (default 40 runs, with Correvit dropouts, sensor noise, the rim on its
-own drifting clock and with dynamics of its own), runs ingest and processing, and prints per
-metric the median and worst absolute error against the truth, beside issue 4's targets.
+Simulates a campaign with the sensors as the estimators assume them (``ideal_sensors=True``;
+default 40 runs, with Correvit dropouts, sensor noise, the rim on its own drifting clock and
+with dynamics of its own), runs ingest and the processing made for them
+(``ProcessOptions.as_before()``), and prints per metric the median and worst absolute error
+against the truth, beside issue 4's targets. The sensors as they are, and the processing's
+defaults, are ``benchmarks/accuracy_realistic.py``.
 
 The contact-patch wheel load is measured twice on the same simulated runs: with the campaign's
 ``transfer/rim_fz_frf.csv`` (a 4-post rig's noisy measurement of the rim's true dynamics,
@@ -24,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from brake_campaign.pipeline.campaign import run_campaign
+from brake_campaign.process import ProcessOptions
 from brake_campaign.synthetic.accuracy import (
     FZ_ERROR_RATIO_TARGET,
     RIM_OFFSET_TARGET_S,
@@ -36,9 +40,11 @@ from brake_campaign.synthetic.truth import ACCURACY_TARGETS
 
 def _case(out: Path, runs: int, seed: int, write_frf: bool) -> tuple[TruthComparison, str]:
     t0 = time.perf_counter()
-    truth = simulate_campaign(out / "campaigns", n_runs=runs, seed=seed, write_frf=write_frf)
+    truth = simulate_campaign(out / "campaigns", n_runs=runs, seed=seed, write_frf=write_frf,
+                              ideal_sensors=True)
     t1 = time.perf_counter()
-    result = run_campaign(truth.campaign_dir, out / "wh")
+    result = run_campaign(truth.campaign_dir, out / "wh",
+                          process_options=ProcessOptions.as_before())
     t2 = time.perf_counter()
     cmp = compare_with_truth(out / "wh", out / "campaigns", truth.campaign_id)
     rim = truth.runs.iloc[0]

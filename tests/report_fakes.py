@@ -120,6 +120,7 @@ def write_fake_campaign(root: Path, campaign_id: str = "2026-06-03_fake", *, n_r
             "initial_speed_kmh": v0 * 3.6, "braking_distance_m": dist * (v0 * 3.6 / 100) ** 2,
             "braking_distance_corrected_m": dist, "mfdd_mps2": (100 / 3.6) ** 2 / (2 * dist),
             "velocity_integral_m2ps": 2 * dist * (100 / 3.6) / 3,
+            "velocity_integral_corrected_m2ps": 2 * dist * (100 / 3.6) / 3,
             "mean_deceleration_mps2": v0**2 / (2 * dist), "stopping_time_s": 2 * dist / v0,
             "delay_to_pressure_s": 0.05 + rng.normal(0, 0.005),
             "braking_distance_uncertainty_m": 0.03, "abort_reason": "",
@@ -142,7 +143,8 @@ def write_fake_campaign(root: Path, campaign_id: str = "2026-06-03_fake", *, n_r
             row.update({key: np.nan for key in ("calibration_factor", "initial_speed_mps",
                                                 "braking_distance_m", "mfdd_mps2",
                                                 "braking_distance_corrected_m",
-                                                "velocity_integral_m2ps")})
+                                                "velocity_integral_m2ps",
+                                                "velocity_integral_corrected_m2ps")})
             row.update(ingest_status="failed", process_status="",
                        ingest_error=f"runs/{run_id}/rim.csv (run {run_id}): truncated <file>")
             log.append({"run_id": run_id, "time_utc": start, "step": "ingest",

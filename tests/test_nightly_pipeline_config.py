@@ -22,7 +22,8 @@ def test_the_shipped_pipeline_names_every_step_with_its_options():
     config = load_pipeline()
     assert config.steps == STEP_NAMES
     assert config.step_config("stats") == {
-        "responses": ["braking_distance_corrected_m", "velocity_integral_m2ps", "mfdd_mps2"],
+        "responses": ["braking_distance_corrected_m", "velocity_integral_corrected_m2ps",
+                      "mfdd_mps2"],
         "covariates": "auto"}
     assert config.step_config("process") == {}  # every process option at its default
     assert config.sources == (str(shipped_pipeline()),)

@@ -165,3 +165,25 @@ def test_cli_report_command(fake, tmp_path, capsys):
     assert "report:" in printed and "soft vs hard" in printed
     assert main(["report", "missing", "--warehouse", str(fake.root), "-o", str(out)]) == 2
 
+
+
+def test_the_report_says_which_correvit_calibration_was_used():
+    import pandas as pd
+
+    from brake_campaign.report.sections_qc import calibration_used
+
+    runs = pd.DataFrame({"test_day": ["d1", "d1", "d2"],
+                         "correvit_calibration": ["test_day", "test_day", "run"],
+                         "calibration_factor_day": [1.01, 1.01, float("nan")],
+                         "calibration_factor_day_u_rel": [1e-4, 1e-4, float("nan")],
+                         "calibration_factor_deviation_u": [0.5, 3.5, float("nan")],
+                         "correvit_latency_s": [2e-3] * 3, "correvit_latency_u_s": [3e-4] * 3})
+    table, note = calibration_used(runs)
+    assert table["runs with the day's factor"].tolist() == [2, 0]
+    assert table["runs off the day's factor (> 3 u)"].tolist() == [1, 0]
+    assert "pooled factor where the day's runs agree" in note
+    assert "2.00 ± 0.30 ms" in note
+    none, note = calibration_used(runs.assign(correvit_calibration="run",
+                                              correvit_latency_s=0.0))
+    assert "each run's own 5 m factor" in note and "no Correvit latency" in note
+    assert calibration_used(runs.drop(columns="correvit_calibration"))[0].empty

@@ -28,6 +28,8 @@ SHORT_LABELS: dict[str, str] = {
     "braking_distance_corrected_m": "Corrected braking distance",
     "braking_distance_m": "Braking distance",
     "velocity_integral_m2ps": "Velocity integral VI",
+    "velocity_integral_corrected_m2ps": "Corrected velocity integral VI",
+    "braking_distance_onset_m": "Braking distance from the onset",
     "mfdd_mps2": "MFDD",
     "initial_speed_kmh": "Initial speed",
     "disc_temp_start_degc": "Disc temperature at the start",

@@ -35,7 +35,10 @@ RUN_FACT_COLUMNS: tuple[str, ...] = (
     "strategy", "strategy_detected", "start_utc", "test_day", "run_order", "driver", "valid",
     "initial_speed_mps", "initial_speed_kmh", "braking_distance_m",
     "braking_distance_corrected_m", "braking_distance_corrected_delay_m",
-    "braking_distance_uncertainty_m", "mfdd_mps2", "velocity_integral_m2ps",
+    "braking_distance_uncertainty_m", "braking_distance_corrected_uncertainty_m",
+    "braking_distance_onset_m", "mfdd_mps2", "velocity_integral_m2ps",
+    "velocity_integral_corrected_m2ps", "correvit_calibration", "calibration_factor_used",
+    "correvit_latency_s",
     "mean_deceleration_mps2", "stopping_time_s", "delay_to_pressure_s", "calibration_factor",
     "abs_cycles_fl", "abs_cycles_fr", "abs_cycles_rl", "abs_cycles_rr", "disc_temp_start_degc",
     "tire_temp_degc", "abort_reason", "ingest_status", "process_status", "qc_status",
@@ -84,6 +87,39 @@ def failures_table(runs: pd.DataFrame, ingest_log: pd.DataFrame | None,
     return pd.concat(parts, ignore_index=True)
 
 
+def calibration_used(runs: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    """Per test day: how the Correvit was calibrated in the responses (each run's own 5 m
+    factor or the day's pooled one), the day's factor, and the latency corrected; with a
+    sentence saying which was used."""
+    if "correvit_calibration" not in runs.columns:
+        return pd.DataFrame(), ""
+    rows = []
+    day = runs["test_day"] if "test_day" in runs.columns else pd.Series("", index=runs.index)
+    for name, part in runs.groupby(day.astype(str), sort=True):
+        modes = part["correvit_calibration"].fillna("").astype(str)
+        k_day = pd.to_numeric(part.get("calibration_factor_day"), errors="coerce")
+        u_day = pd.to_numeric(part.get("calibration_factor_day_u_rel"), errors="coerce")
+        dev = pd.to_numeric(part.get("calibration_factor_deviation_u"), errors="coerce")
+        rows.append({"test day": name,
+                     "runs with the day's factor": int((modes == "test_day").sum()),
+                     "runs with their own factor": int((modes == "run").sum()),
+                     "day's factor": k_day.dropna().iloc[0] if k_day.notna().any() else None,
+                     "its relative uncertainty": u_day.dropna().iloc[0]
+                     if u_day.notna().any() else None,
+                     "runs off the day's factor (> 3 u)": int((dev.abs() > 3).sum())})
+    lat = pd.to_numeric(runs.get("correvit_latency_s"), errors="coerce")
+    lat_u = pd.to_numeric(runs.get("correvit_latency_u_s"), errors="coerce")
+    modes = runs["correvit_calibration"].fillna("").astype(str)
+    how = ("each run's own 5 m factor" if (modes != "test_day").all() else
+           "the test day's pooled factor" if (modes == "test_day").all() else
+           "the test day's pooled factor where the day's runs agree, else the run's own")
+    latency = (f"the Correvit's latency estimated over the campaign, "
+               f"{lat.dropna().iloc[0] * 1e3:.2f} ± {lat_u.dropna().iloc[0] * 1e3:.2f} ms, is "
+               "corrected" if lat.notna().any() and (lat != 0).any()
+               else "no Correvit latency is corrected")
+    return pd.DataFrame(rows), f"The responses use {how}; {latency}."
+
+
 def add_qc(report: Report, runs: pd.DataFrame, analysis: Analysis, colors: Mapping[str, str],
            *, ingest_log: pd.DataFrame | None,
            failures: Sequence[Mapping[str, Any]] | pd.DataFrame | None) -> None:
@@ -107,6 +143,10 @@ def add_qc(report: Report, runs: pd.DataFrame, analysis: Analysis, colors: Mappi
         out = ordered[(k - 1).abs() > K_BOUND_FRACTION]
         report.add_table(out, section=sec, title="Calibration factors outside the bound",
                          columns=["run_id", "strategy", "calibration_factor"])
+        used, note = calibration_used(runs)
+        if len(used):
+            report.add_table(used, section=sec, title="Correvit calibration and latency used",
+                             caption=note)
     else:
         report.add_unavailable(section=sec, title="Calibration factors",
                                reason="no calibration_factor column in the runs table")

@@ -20,7 +20,7 @@ from brake_campaign.errors import BrakeCampaignError, StatisticsError, describe,
 
 DEFAULT_RESPONSES: tuple[str, ...] = (
     "braking_distance_corrected_m",
-    "velocity_integral_m2ps",
+    "velocity_integral_corrected_m2ps",
     "mfdd_mps2",
 )
 
@@ -29,6 +29,8 @@ _RESPONSE_LABELS: dict[str, str] = {
     "braking_distance_corrected_m": "Braking distance corrected to the nominal speed",
     "braking_distance_m": "Braking distance as measured",
     "velocity_integral_m2ps": "Velocity integral VI (integral of the squared speed)",
+    "velocity_integral_corrected_m2ps": "Velocity integral VI corrected to the nominal speed",
+    "braking_distance_onset_m": "Braking distance from the brake onset (ISO 21994)",
     "mfdd_mps2": "Mean fully developed deceleration MFDD",
 }
 

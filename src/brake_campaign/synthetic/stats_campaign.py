@@ -233,6 +233,7 @@ def synthetic_campaign(
     d = runs["braking_distance_corrected_m"]
     runs["mfdd_mps2"] = NOMINAL_SPEED_MPS**2 / (2.0 * d)
     runs["velocity_integral_m2ps"] = 2.0 * d * NOMINAL_SPEED_MPS / 3.0
+    runs["velocity_integral_corrected_m2ps"] = runs["velocity_integral_m2ps"]
     runs["run_order"] = runs["run_order"].astype("int32")
     return SyntheticCampaign(
         runs=runs, effects_m=effects, baseline=baseline, coefficients=coef,
