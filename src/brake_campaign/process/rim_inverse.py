@@ -13,10 +13,13 @@ acceleration the wheel accelerometer measures, so
     F_z ≈ F_z,rim + m_out · a_z,wheel,     low-passed at ``rim_newton_lowpass_hz``
 
 where the belt starts to move on its own. On simulation (the rim's response on the road, the
-wheel moving as the vehicle makes it) it errs by 3-8 % of the wheel load's fluctuation in each
-band from 0.5 to 20 Hz and 12-14 % from 20 to 40 Hz, against 35-49 % for the former default
-model (:data:`brake_campaign.process.rim_transfer.DEFAULT_MODEL`; ``rim_default =
-"second_order_model"`` keeps it).
+wheel moving as the vehicle makes it; 64 runs of ``benchmarks/accuracy_realistic.py``) its RMS
+error over the true fluctuation's is 0.1 %, 0.9 %, 3 %, 6 % and 12 % in the bands 0.5-2,
+2-5, 5-10, 10-15 and 15-20 Hz, 26 % at 20-30 Hz and 46 % at 30-40 Hz (the belt's mode lies at
+38-68 Hz, the low-pass at 40 Hz), against 2 %, 8 %, 27 %, 31 %, 33 %, 40 % and 65 % for the
+former default model (:data:`brake_campaign.process.rim_transfer.DEFAULT_MODEL`;
+``rim_default = "second_order_model"`` keeps it) and 6-20 % for a rig-measured response,
+which holds the wheel's motion on the rig, not on the road.
 
 Vertical, with a response: the transfer function ``H = F_z,rim / F_z`` (the campaign's measured
 ``transfer/rim_fz_frf.csv``, or a model given) is measured on the 4-post rig between the

@@ -8,8 +8,8 @@ does not, the processing no longer inverts a model of a rim it does not know: it
 rim's own dynamics, Newton at the wheel (:func:`brake_campaign.process.rim_inverse.newton_fz`,
 ``ProcessOptions.rim_default = "newton"``, with a QC warning ``no_measured_frf``). The second-
 order model of this module, which was the default, has the wrong shape (a real rim's gain falls
-between the wheel's and the belt's modes, where this one rises) and erred by 35-49 % between
-2 and 30 Hz on simulation; it stays for ``rim_default = "second_order_model"``:
+between the wheel's and the belt's modes, where this one rises) and errs by 27-33 % between
+5 and 20 Hz on simulation (Newton: 3-12 %); it stays for ``rim_default = "second_order_model"``:
 
     H(s) = F_z,rim(s) / F_z(s) = w0^2 / (s^2 + 2 zeta w0 s + w0^2) * exp(-s tau)
 
