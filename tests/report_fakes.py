@@ -160,6 +160,7 @@ def write_fake_campaign(root: Path, campaign_id: str = "2026-06-03_fake", *, n_r
             **{f"mu_slip_c{j + 1}_{w}": c for w in WHEELS for j, c in enumerate(CURVE)},
             **{f"fz_{w}_std_{b}_n": BAND_STD_N[strategy][j] * (1 + rng.normal(0, 0.08))
                for w in WHEELS for j, b in enumerate(BANDS)},
+            "velocity_integral_corrected_m2ps": 2 * dist * (100 / 3.6) / 3,
             "delay_to_pressure_s": 0.05 + rng.normal(0, 0.005),
             "braking_distance_uncertainty_m": 0.03, "abort_reason": "",
             "disc_temp_start_degc": disc, "pressure_gradient_start_barps": rng.normal(1200, 120),
@@ -185,7 +186,8 @@ def write_fake_campaign(root: Path, campaign_id: str = "2026-06-03_fake", *, n_r
             row.update({key: np.nan for key in ("calibration_factor", "initial_speed_mps",
                                                 "braking_distance_m", "mfdd_mps2",
                                                 "braking_distance_corrected_m",
-                                                "velocity_integral_m2ps")})
+                                                "velocity_integral_m2ps",
+                                                "velocity_integral_corrected_m2ps")})
             row.update(ingest_status="failed", process_status="",
                        ingest_error=f"runs/{run_id}/rim.csv (run {run_id}): truncated <file>")
             log.append({"run_id": run_id, "time_utc": start, "step": "ingest",

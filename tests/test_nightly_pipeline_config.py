@@ -27,8 +27,8 @@ def test_the_shipped_pipeline_names_every_step_with_its_options():
                                            "covariates": "auto"}
     # the shipped file, the pipeline's default and the statistics' default agree
     assert DEFAULT_RESPONSES == list(STATS_DEFAULT_RESPONSES)
-    assert DEFAULT_RESPONSES[:3] == ["braking_distance_corrected_m", "velocity_integral_m2ps",
-                                     "mfdd_mps2"]
+    assert DEFAULT_RESPONSES[:3] == ["braking_distance_corrected_m",
+                                     "velocity_integral_corrected_m2ps", "mfdd_mps2"]
     assert config.step_config("process") == {}  # every process option at its default
     assert config.sources == (str(shipped_pipeline()),)
 

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid  # np.trapezoid needs numpy 2
 
 from brake_campaign.campaign.vehicle import (
     VehicleConfig,
@@ -13,7 +14,7 @@ from brake_campaign.campaign.vehicle import (
     vehicle_registry,
 )
 from brake_campaign.errors import ConfigError
-from brake_campaign.process import process_run
+from brake_campaign.process import ProcessOptions, process_run
 from brake_campaign.process.fz_fb_lag import effective_load, fz_fb_lag
 from brake_campaign.process.levers import deceleration_levers
 from brake_campaign.process.load_dynamics import band_std, load_dynamics, load_transfer_n
@@ -155,7 +156,7 @@ def test_levers_exact_for_constant_deceleration_after_a_delay(delay_s):
     # the centroid is the time centroid of the deceleration itself
     t = np.linspace(0.0, total, 2_000_001)
     acc = np.where(t >= delay_s, a, 0.0)
-    assert np.trapezoid(t * acc, t) / np.trapezoid(acc, t) == pytest.approx(t_c, abs=1e-5)
+    assert trapezoid(t * acc, t) / trapezoid(acc, t) == pytest.approx(t_c, abs=1e-5)
 
 
 @pytest.mark.parametrize("delay_s", [0.0, 0.2])
@@ -164,7 +165,8 @@ def test_analytic_run_gives_the_levers_and_balanced_forces(delay_s):
     df, truth = analytic_run(spec)
     r = process_run(df, reflector_gap_m=spec.reflector_gap_m,
                     nominal_speed_mps=spec.initial_speed_mps, runsheet_row={"run_id": "a"},
-                    weather=None, held_constant={}, track_heading_deg=0.0)
+                    weather=None, held_constant={}, track_heading_deg=0.0,
+                    options=ProcessOptions.for_ideal_sensors())  # an analytic run's sensors
     m = r.metrics
     t_c = delay_s + (truth.stopping_time_s - delay_s) / 2
     # the pipeline's distance and stopping time are exact to ~1e-7 relative here

@@ -133,6 +133,10 @@ class VehicleConfig(BaseModel):
     frontal_area_m2: float = Field(default=_default("frontal_area_m2"), ge=0.0, lt=20.0)
     tire_relaxation_length_m: float = Field(default=_default("tire_relaxation_length_m"), ge=0.0,
                                             lt=2.0)
+    tire_vertical_stiffness_npm: float = Field(default=_default("tire_vertical_stiffness_npm"),
+                                               gt=0.0)
+    correvit_behind_rear_axle_m: float = Field(default=_default("correvit_behind_rear_axle_m"),
+                                               ge=0.0, lt=5.0)
 
     @model_validator(mode="after")
     def _cross_checks(self) -> VehicleConfig:

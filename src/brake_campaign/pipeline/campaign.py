@@ -247,8 +247,8 @@ def runsheet_fields(ctx: CampaignContext) -> pd.DataFrame:
 
 
 def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLike[str], *,
-                 process: bool = True, progress: ProgressCallback | None = None
-                 ) -> CampaignResult:
+                 process: bool = True, progress: ProgressCallback | None = None,
+                 process_options: ProcessOptions | None = None) -> CampaignResult:
     """Ingest and process every run of one campaign; write its runs, events and log tables.
 
     What ``brake-campaign process`` (and, with ``process=False``, ``ingest``) does. Each run's
@@ -267,6 +267,9 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
         False: ingest only (signals, runs table, ingest log), no processing.
     progress : callable, optional
         Called as ``progress(run_id, status, done, total)`` after every run.
+    process_options : ProcessOptions, optional
+        Tune the processing (None: its defaults, as the pipeline file's ``[process]`` table
+        does for the nightly).
 
     Returns
     -------
@@ -296,11 +299,13 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
         moved = check_origin(writer.root, ctx.layout)
         if moved is not None:
             ctx.notes.append(moved)
-        return _run_locked(ctx, writer, process=process, progress=progress)
+        return _run_locked(ctx, writer, process=process, progress=progress,
+                           process_options=process_options)
 
 
 def _run_locked(ctx: CampaignContext, writer: WarehouseWriter, *, process: bool,
-                progress: ProgressCallback | None) -> CampaignResult:
+                progress: ProgressCallback | None,
+                process_options: ProcessOptions | None) -> CampaignResult:
     """:func:`run_campaign` once the lock is held and the campaign id checked."""
     sheet = runsheet_fields(ctx)
     run_ids = list(ctx.layout.runs)
@@ -341,7 +346,8 @@ def _run_locked(ctx: CampaignContext, writer: WarehouseWriter, *, process: bool,
                                                    "runsheet.csv")])
             else:
                 try:
-                    run = start_run(ctx, run_id, writer, helper, process=process)
+                    run = start_run(ctx, run_id, writer, helper, process=process,
+                                    process_options=process_options)
                 except WarehouseWriteError:
                     raise  # as in settle: the tables written before stay as they were
                 except Exception as err:  # a defect of ours must not stop the others
@@ -353,7 +359,7 @@ def _run_locked(ctx: CampaignContext, writer: WarehouseWriter, *, process: bool,
                 done(outcome)
         if pending is not None:
             settle(pending)
-    runs = assemble_runs(sheet, outcomes)
+    runs = campaign_runs(sheet, outcomes)
     write_campaign_tables(writer, ctx.campaign_id, runs, outcomes, ctx.layout)
     logger.info("campaign %s: runs, events and log tables written", ctx.campaign_id)
     return CampaignResult(ctx.campaign_id, runs, outcomes, ctx.notes, ctx.config)
@@ -369,6 +375,15 @@ def assemble_runs(sheet: pd.DataFrame, outcomes: list[RunOutcome]) -> pd.DataFra
     order = {o.run_id: i for i, o in enumerate(outcomes)}
     runs["_order"] = runs["run_id"].map(order)
     return runs.sort_values("_order", kind="stable").drop(columns="_order").reset_index(drop=True)
+
+
+def campaign_runs(sheet: pd.DataFrame, outcomes: list[RunOutcome]) -> pd.DataFrame:
+    """The campaign's runs table: :func:`assemble_runs`, then what the runs know together (the
+    Correvit's factor per test day, its latency; :func:`brake_campaign.process.pooling
+    .pool_runs`), so that a run's row depends on its day's and its campaign's other runs."""
+    from brake_campaign.process.pooling import pool_runs
+
+    return pool_runs(assemble_runs(sheet, outcomes))
 
 
 def write_campaign_tables(writer: WarehouseWriter, campaign_id: str, runs: pd.DataFrame,

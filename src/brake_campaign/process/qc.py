@@ -45,6 +45,11 @@ QC_CODES: dict[str, tuple[Severity, str]] = {
     "wheel_load_missing": ("warn", "suspension travel absent; no wheel load at that wheel"),
     "wheel_inertia_gear": ("warn", "no wheel inertia for the run's gear; the neutral one used"),
     "braking_force_balance": ("warn", "sum of the braking forces off m a + drag beyond 5 %"),
+    "edge_fit_failed": ("warn", "light-barrier front-end fit not usable; midpoint crossings"),
+    "correvit_height_uncorrected": ("warn", "Correvit scale not corrected for the pitch"),
+    "latency_not_estimated": ("warn", "no estimate of the Correvit's latency from this run"),
+    "k_deviates_from_day": ("warn", "the run's own factor lies off the test day's pooled one"),
+    "no_measured_frf": ("warn", "no measured rim response: Newton at the wheel instead"),
 }
 
 

@@ -21,7 +21,9 @@ from brake_campaign.process.chain.base import Metrics, Part, RunInputs
 from brake_campaign.process.chain.braking import (
     calibration_step,
     kinematics_step,
+    latency_step,
     light_barrier_step,
+    onset_step,
     pressure_step,
 )
 from brake_campaign.process.chain.budget import uncertainty_step
@@ -125,13 +127,14 @@ def process_run(
     An analytic run (constant speed, then a constant deceleration to standstill) whose
     braking distance is known in closed form:
 
-    >>> from brake_campaign.process import process_run
+    >>> from brake_campaign.process import ProcessOptions, process_run
     >>> from brake_campaign.synthetic.analytic_run import analytic_run
-    >>> signals, truth = analytic_run()
+    >>> signals, truth = analytic_run()  # ideal sensors: processed as such
     >>> result = process_run(
     ...     signals, reflector_gap_m=5.0, nominal_speed_mps=100 / 3.6,
     ...     runsheet_row={"run_id": "r001", "strategy": "hard", "gear": "N"}, weather=None,
-    ...     held_constant={}, track_heading_deg=72.0)
+    ...     held_constant={}, track_heading_deg=72.0,
+    ...     options=ProcessOptions.for_ideal_sensors())
     >>> round(result.metrics["braking_distance_m"], 2), round(truth.braking_distance_m, 2)
     (44.78, 44.78)
     >>> result.qc_status, result.qc_flags
@@ -143,19 +146,24 @@ def process_run(
     veh = vehicle or default_vehicle()
     run_id = runsheet_row.get("run_id")
     inp = RunInputs.from_frame(signals, o, None if run_id is None else str(run_id))
-    edges = light_barrier_step(inp)
-    cal = calibration_step(inp, edges, reflector_gap_m=reflector_gap_m)
-    kin = kinematics_step(inp, edges, cal, nominal_speed_mps=nominal_speed_mps)
+    edges = light_barrier_step(inp, reflector_gap_m=reflector_gap_m)
+    cal = calibration_step(inp, edges, reflector_gap_m=reflector_gap_m, vehicle=veh)
+    kin = kinematics_step(inp, edges, cal, nominal_speed_mps=nominal_speed_mps,
+                          reflector_gap_m=reflector_gap_m)
     pressure = pressure_step(inp, kin)
+    onset = onset_step(inp, cal, kin, pressure, nominal_speed_mps=nominal_speed_mps)
+    latency = latency_step(inp, cal, kin, pressure)
     abs_ = abs_step(inp, kin)
     slip = slip_step(inp, cal, kin)
     dampers = damper_step(inp, kin, strategy=str(runsheet_row.get("strategy") or ""),
                           damper_ratios=tuple(float(x) for x in veh.damper_ratios()))
     rim = rim_step(inp, cal, kin, rim_frf=rim_frf)
-    budget = uncertainty_step(inp, edges, cal, kin, pressure, abs_,
-                              reflector_gap_m=reflector_gap_m)
+    budget = uncertainty_step(inp, edges, cal, kin, pressure, abs_, latency,
+                              reflector_gap_m=reflector_gap_m,
+                              nominal_speed_mps=nominal_speed_mps)
     driver = driver_step(inp, kin, pressure, runsheet_row=runsheet_row)
-    parts: list[Part] = [edges, cal, kin, pressure, abs_, slip, dampers, rim, budget, driver]
+    parts: list[Part] = [edges, cal, kin, pressure, onset, latency, abs_, slip, dampers, rim,
+                         budget, driver]
     metrics = _merged_metrics(parts)
     nuisance = nuisance_step(inp, kin, metrics, runsheet_row=runsheet_row, weather=weather,
                              held_constant=held_constant, track_heading_deg=track_heading_deg)
@@ -169,6 +177,8 @@ def process_run(
     metrics.update(levers.metrics)
     flags = [f for part in parts for f in part.flags]
     metrics["transfer_function"] = rim.transfer_function_used
+    metrics["correvit_calibration"] = o.correvit_calibration
+    metrics["correvit_latency_mode"] = o.correvit_latency
     metrics["qc_status"] = qc.qc_status(flags)
     metrics["qc_flags"] = "\n".join(flags)
     events = sorted((e for part in parts for e in part.events), key=lambda e: e["time_s"])
