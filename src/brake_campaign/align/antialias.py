@@ -4,7 +4,9 @@ A Butterworth filter (order :data:`ANTIALIAS_ORDER` each way, applied forward an
 -3 dB at :data:`ANTIALIAS_FRACTION` times the target rate) removes the content that would fold
 down when a channel is resampled to a slower grid, and adds no delay. The channels of one time
 base are filtered together, block by block (:func:`sosfiltfilt_rows`: scipy's ``sosfiltfilt``
-without its slow subnormal tail on channels that sit at exactly zero).
+without its slow subnormal tail on channels that sit at exactly zero). The design and the
+filter loop are :mod:`brake_campaign.core.iir`'s (scipy's arithmetic, without importing
+``scipy.signal`` on the ingest path).
 """
 
 from __future__ import annotations
@@ -12,8 +14,8 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy import signal
 
+from brake_campaign.core import iir
 from brake_campaign.core.masks import runs_of
 from brake_campaign.errors import SignalError, describe
 
@@ -30,7 +32,7 @@ STATE_FLUSH = 1e-100
 @functools.lru_cache(maxsize=16)
 def _antialias_sos(cutoff_hz: float, source_rate_hz: float) -> np.ndarray:
     """The anti-alias Butterworth design (the same for every channel of a run: designed once)."""
-    return signal.butter(ANTIALIAS_ORDER, cutoff_hz, fs=source_rate_hz, output="sos")
+    return iir.butter_lowpass_sos(ANTIALIAS_ORDER, cutoff_hz, source_rate_hz)
 
 
 def antialias_filter(time_s: np.ndarray, values: np.ndarray, target_rate_hz: float
@@ -144,7 +146,7 @@ def zero_run_limit(sos: np.ndarray) -> int:
 
 @functools.lru_cache(maxsize=16)
 def _zero_run_limit(sos_bytes: bytes) -> int:
-    _, poles, _ = signal.sos2zpk(np.frombuffer(sos_bytes).reshape(-1, 6))
+    poles = iir.sos_poles(np.frombuffer(sos_bytes).reshape(-1, 6))
     slowest = float(np.abs(poles).max())
     return int(np.log(np.finfo(np.float64).tiny) / np.log(slowest) / 4)
 
@@ -164,20 +166,11 @@ def _sosfiltfilt_padded(sos: np.ndarray, buffer: np.ndarray, pad: int, block: in
     n = buffer.shape[1] - 2 * pad
     x = buffer[:, pad:pad + n]
     largest = np.maximum(x.max(axis=1), -x.min(axis=1))  # max |x| without a copy of |x|
-    floor = STATE_FLUSH * largest[None, :, None]
     # odd extension, as scipy.signal's odd_ext
     buffer[:, :pad] = 2 * x[:, :1] - x[:, pad:0:-1]
     buffer[:, pad + n:] = 2 * x[:, -1:] - x[:, -2:-(pad + 2):-1]
-    zi = signal.sosfilt_zi(sos)[:, None, :]  # (sections, 1, 2): steady state for a unit step
-    _sosfilt_blocks(sos, buffer, buffer, zi * buffer[None, :, :1], floor, block)
-    backward = buffer[:, ::-1]
-    _sosfilt_blocks(sos, backward, backward, zi * backward[None, :, :1], floor, block)
-
-
-def _sosfilt_blocks(sos: np.ndarray, src: np.ndarray, dst: np.ndarray, z: np.ndarray,
-                    floor: np.ndarray, block: int) -> None:
-    """Filter ``src`` into ``dst`` (which may be ``src``) along axis 1 from the states ``z``."""
-    for a in range(0, src.shape[1], block):
-        # sosfilt copies its input block before the output overwrites it
-        dst[:, a:a + block], z = signal.sosfilt(sos, src[:, a:a + block], axis=-1, zi=z)
-        z[np.abs(z) < floor] = 0.0
+    zi = iir.sosfilt_zi(sos)[None, :, :]  # (1, sections, 2): steady state for a unit step
+    floor = STATE_FLUSH * largest
+    iir.sosfilt_rows(sos, buffer, zi * buffer[:, :1, None], floor=floor, block=block)
+    iir.sosfilt_rows(sos, buffer, zi * buffer[:, -1:, None], floor=floor, block=block,
+                     backward=True)

@@ -11,8 +11,8 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy import signal
 
+from brake_campaign.core import iir
 from brake_campaign.core.masks import runs_of as runs_of  # shared with the ingestors
 
 
@@ -23,15 +23,19 @@ def sample_rate_hz(time_s: np.ndarray) -> float:
 
 @lru_cache(maxsize=32)
 def _butter_sos(order: int, cutoff_hz: float, fs_hz: float) -> np.ndarray:
-    return signal.butter(order, cutoff_hz, fs=fs_hz, output="sos")
+    return iir.butter_lowpass_sos(order, cutoff_hz, fs_hz)
 
 
 def lowpass(x: np.ndarray, fs_hz: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
-    """Zero-phase Butterworth low-pass (forward-backward) of a finite signal."""
+    """Zero-phase Butterworth low-pass (forward-backward) of a finite signal.
+
+    ``scipy.signal.sosfiltfilt`` of ``scipy.signal.butter``'s sections, computed by
+    :mod:`brake_campaign.core.iir` (the same arithmetic, without importing scipy.signal).
+    """
     if x.size < 16 or cutoff_hz >= 0.5 * fs_hz:
         return x.copy()
     sos = _butter_sos(int(order), float(cutoff_hz), float(round(fs_hz, 6)))
-    return signal.sosfiltfilt(sos, x, padlen=min(x.size - 1, int(3 * fs_hz / cutoff_hz)))
+    return iir.sosfiltfilt(sos, x, padlen=min(x.size - 1, int(3 * fs_hz / cutoff_hz)))
 
 
 def derivative(x: np.ndarray, time_s: np.ndarray) -> np.ndarray:

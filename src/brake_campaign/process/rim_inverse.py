@@ -56,8 +56,6 @@ from os import PathLike
 from typing import Protocol
 
 import numpy as np
-from scipy import fft
-from scipy.interpolate import make_smoothing_spline
 
 from brake_campaign.errors import ConfigError, describe
 from brake_campaign.process.rim_transfer import (
@@ -136,6 +134,10 @@ def filled_response(frf: FrequencyResponse, frequency_hz: np.ndarray) -> tuple[n
 @lru_cache(maxsize=8)
 def _smoothed(f_bytes: bytes, gain_bytes: bytes, phase_bytes: bytes
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # only a measured response is smoothed: scipy.interpolate (0.15 s of CPU to import) is
+    # loaded by the campaigns that bring one, once per process
+    from scipy.interpolate import make_smoothing_spline
+
     f = np.frombuffer(f_bytes)
     gain = np.frombuffer(gain_bytes)
     phase = np.unwrap(np.deg2rad(np.frombuffer(phase_bytes)))
@@ -203,6 +205,26 @@ def inverse_filter(frf: FrequencyResponse, frequency_hz: np.ndarray, min_gain: f
     return g
 
 
+def next_fast_len_real(target: int) -> int:
+    """The smallest 5-smooth number (2**a * 3**b * 5**c) not below ``target``: the length
+    ``scipy.fft.next_fast_len(target, real=True)`` gives, for numpy's FFT (the same
+    pocketfft, with no scipy import on the process path)."""
+    if target <= 6:
+        return max(int(target), 1)
+    best = 2 ** int(math.ceil(math.log2(target)))
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            # the smallest power of two that brings p35 to the target
+            quotient = -(-target // p35)
+            p2 = 1 << (quotient - 1).bit_length()
+            best = min(best, p2 * p35)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
 def _fill_span(x: np.ndarray) -> tuple[np.ndarray, slice, int]:
     """Interpolate interior NaNs; return the filled finite span, its slice, and the NaN count."""
     ok = np.isfinite(x)
@@ -234,11 +256,11 @@ def invert_rim_force(f_rim_n: np.ndarray, sample_rate_hz: float, frf: FrequencyR
         return out, n_gaps
     pad = min(int(pad_s * sample_rate_hz), seg.size - 1)
     padded = np.pad(seg, pad, mode="reflect")
-    n = fft.next_fast_len(padded.size, real=True)
-    spec = fft.rfft(padded, n)
-    g = inverse_filter(frf, fft.rfftfreq(n, 1.0 / sample_rate_hz), min_gain,
+    n = next_fast_len_real(padded.size)
+    spec = np.fft.rfft(padded, n)
+    g = inverse_filter(frf, np.fft.rfftfreq(n, 1.0 / sample_rate_hz), min_gain,
                        smoothing=smoothing)
-    y = fft.irfft(spec * g, n)[pad:pad + seg.size]
+    y = np.fft.irfft(spec * g, n)[pad:pad + seg.size]
     out[span] = y
     return out, n_gaps
 

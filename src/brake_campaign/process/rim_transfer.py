@@ -25,7 +25,6 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from brake_campaign.errors import ConfigError, InputFileError, describe
 
@@ -51,8 +50,12 @@ class RimTransferModel:
 
         The second-order part is discretised with the bilinear transform (prewarped at f0),
         the delay applied by linear interpolation; the filter starts in steady state at the
-        first sample so that a constant input gives a constant output.
+        first sample so that a constant input gives a constant output. (The simulator's and
+        the tests' use: scipy.signal is imported here, not by the ingest and process path
+        that imports this module.)
         """
+        from scipy import signal
+
         x = np.asarray(fz_contact_n, dtype=np.float64)
         w0 = 2 * np.pi * self.f0_hz
         num = [w0**2]
