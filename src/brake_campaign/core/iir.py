@@ -21,8 +21,10 @@ functions, the tests' references) uses ``scipy.signal`` itself.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import cache
+
 import numpy as np
-from numba import njit
 
 
 def butter_lowpass_sos(order: int, cutoff_hz: float, fs_hz: float) -> np.ndarray:
@@ -271,11 +273,21 @@ def sosfilt_rows(sos: np.ndarray, x: np.ndarray, zi: np.ndarray, *, backward: bo
                          f"not {zi.shape}")
     if floor is None or block <= 0:
         floor, block = np.zeros(x.shape[0]), x.shape[1] + 1
-    _sosfilt_kernel(np.ascontiguousarray(sos, dtype=np.float64), x, zi,
-                    np.ascontiguousarray(floor, dtype=np.float64), int(block), bool(backward))
+    _compiled_kernel()(np.ascontiguousarray(sos, dtype=np.float64), x, zi,
+                       np.ascontiguousarray(floor, dtype=np.float64), int(block),
+                       bool(backward))
 
 
-@njit(cache=True, nogil=True)
+@cache
+def _compiled_kernel() -> Callable[..., None]:
+    """:func:`_sosfilt_kernel` compiled (and cached on disk) by numba, which is imported when
+    the first filter runs, as the rim export's parse does: importing this module costs
+    nothing of it."""
+    from numba import njit
+
+    return njit(cache=True, nogil=True)(_sosfilt_kernel)
+
+
 def _sosfilt_kernel(sos: np.ndarray, x: np.ndarray, zi: np.ndarray, floor: np.ndarray,
                     block: int, backward: bool) -> None:
     n_rows, n = x.shape
