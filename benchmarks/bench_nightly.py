@@ -1,34 +1,57 @@
 """The nightly batch: end-to-end throughput with 1 and 2 workers, and a night with nothing new.
 
-Throughput: a campaign of ``--runs`` runs (default 100) from the physical simulator
+Throughput: a campaign of ``--runs`` runs (default 40) from the physical simulator
 (``brake_campaign.synthetic.physical``; ``--source analytic`` uses the fast analytic campaign
 instead) goes through ``run_nightly`` into a fresh warehouse, ingest, process, statistics and
-report, once with ``--jobs 1`` and once with ``--jobs 2``. Figures: wall time, raw samples per
-second (every value of the three raw files: Autobox channels, rim columns, decoded CAN signals) and
-the scaling from 1 to 2 workers. Beside it, in the same process and on the same files, the naive
-baseline: asammdf's ``MDF.export("parquet")`` of each Autobox file and a pandas script that computes
-the braking metrics from the export (reflector edges, 5 m calibration, braking distance and its
-correction, MFDD, VI). The baseline reads only the Autobox file and computes only those metrics: no
-rim alignment, CAN, ABS, slip, wheel load, nuisance parameters, QC, statistics or report; its
-samples per second count the Autobox values only.
+report. Each night is a fresh process (interpreter start and imports included, as the
+command pays them), ``--jobs 1`` and ``--jobs 2`` interleaved, ``--repeat`` times each. The
+machine is shared with other work, so each night's CPU time is printed beside its wall time:
+the driver's, and that of every process of the night (driver, fork server, run and step
+workers: this script makes itself the subreaper of its children, so that the workers'
+times reach it even after their parent is gone). Per night also the phases: when the first
+run's result was in, the window from the first run's result to the last, and the campaign
+steps. From the CPU times follows what no scheduling can beat on the cores the night may use:
+``--jobs 2`` takes at least its CPU time divided by the two cores.
+
+The reference in the same run: ``--baseline-rev REV`` (default ``main``; ``none`` to skip)
+extracts that revision's ``src`` and shipped data with ``git archive`` and runs the same
+nights with it first on ``PYTHONPATH``.
+
+Beside it, in the same process and on the same files, the naive baseline: asammdf's
+``MDF.export("parquet")`` of each Autobox file and a pandas script that computes the braking
+metrics from the export (reflector edges, 5 m calibration, braking distance and its
+correction, MFDD, VI). The baseline reads only the Autobox file and computes only those
+metrics: no rim alignment, CAN, ABS, slip, wheel load, nuisance parameters, QC, statistics or
+report; its samples per second count the Autobox values only.
 
 No-op night: ``--noop-runs`` runs (default 500, five analytic campaigns) are processed once
 (without the report step, which has nothing to do with the no-op path), then the second
 night is timed, in the process (``run_nightly``) and as the command line in a fresh process.
 
-    python benchmarks/bench_nightly.py [--runs 100] [--source sim|analytic] [--repeat 3]
-                                       [--noop-runs 500] [--skip-throughput] [--skip-noop]
+``--campaigns K`` splits the runs over K campaigns (their statistics and reports run side by
+side on the step workers); the CPU budget below and the naive baseline are then left out.
 
-The machine's other load disturbs the scaling figure most: each worker count is run
-``--repeat`` times and the fastest night counts.
+CPU budget (one campaign): each process role of a night (the driver, the fork server, the
+runs, the step worker) in a fresh process of its own, part by part, and from it the serial
+part of a night, the runs' share and the best scaling from 1 to 2 workers that the serial
+part allows even with the runs exactly twice as fast.
+
+    python benchmarks/bench_nightly.py [--runs 40] [--campaigns 1] [--source sim|analytic]
+                                       [--repeat 3] [--baseline-rev main] [--noop-runs 500]
+                                       [--skip-throughput] [--skip-noop]
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
+import json
 import os
+import resource
+import statistics
 import subprocess
 import sys
+import tarfile
 import tempfile
 import time
 import warnings
@@ -37,17 +60,168 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+REPO = Path(__file__).resolve().parents[1]
+PR_SET_CHILD_SUBREAPER = 36
 
-def _simulated(out: Path, runs: int) -> tuple[Path, str]:
+#: one night in a fresh process: marks of its phases and the driver's CPU time, as JSON
+NIGHT = """
+import json, resource, sys, time, warnings
+t0 = time.time()
+from brake_campaign.nightly.batch import run_nightly
+marks = {}
+def on_run(record):
+    now = time.time() - t0
+    marks.setdefault("first_result", now)
+    marks["last_result"] = now
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    result = run_nightly(sys.argv[1], sys.argv[2], jobs=int(sys.argv[3]),
+                         on_start=lambda n, d: marks.setdefault("submitted", time.time() - t0),
+                         on_run=on_run)
+me = resource.getrusage(resource.RUSAGE_SELF)
+steps = {}
+for camp in result.campaigns:  # summed over the campaigns
+    for k, v in camp.step_seconds.items():
+        steps[k] = steps.get(k, 0.0) + v
+where = sorted({getattr(c, "steps_worker", "") or "driver" for c in result.campaigns})
+print("NIGHT " + json.dumps({
+    "marks": marks, "driver_cpu": me.ru_utime + me.ru_stime, "exit": result.exit_status,
+    "done": sum(r.action == "done" for r in result.runs), "failed": len(result.failed_runs),
+    "steps": steps, "steps_worker": ", ".join(where), "start": t0}))
+"""
+
+
+#: the CPU time of one process role of a night, measured part by part in a fresh process
+BUDGET = """
+import json, sys, time, warnings
+from pathlib import Path
+warnings.simplefilter("ignore")
+role, campaign, wh = sys.argv[1], Path(sys.argv[2]).resolve(), Path(sys.argv[3])
+out = {}
+def part(name, fn):
+    c = time.process_time()
+    value = fn()
+    out[name] = time.process_time() - c
+    return value
+def plan():
+    from brake_campaign.nightly.plan import plan_campaign
+    from brake_campaign.pipeline.config import load_pipeline
+    return plan_campaign(campaign, wh, load_pipeline(None))
+if role == "driver":
+    part("import of the nightly", lambda: __import__("brake_campaign.nightly.batch"))
+    part("plan (hashes, keys)", plan)
+    from brake_campaign.pipeline.context import load_context
+    part("prepare (campaign context: the ingest code)", lambda: load_context(campaign))
+elif role == "fork server":
+    part("import of the per-run code and warm-up", lambda: __import__(
+        "brake_campaign.nightly.preload"))
+elif role == "runs":
+    import brake_campaign.nightly.preload
+    from brake_campaign.pipeline.campaign import run_campaign
+    part("ingest and process, every run", lambda: run_campaign(campaign, wh))
+else:
+    p = plan()
+    def imports():
+        import brake_campaign.nightly.report_step, brake_campaign.nightly.stats_step
+        import brake_campaign.report
+    part("import of statistics and report", imports)
+    options = p.pipeline.step_config("stats")
+    def stats():
+        from brake_campaign.nightly.stats_step import run_stats
+        from brake_campaign.warehouse import open_warehouse
+        runs = open_warehouse(wh).runs_of(p.campaign_id)
+        return run_stats(wh, p.campaign_id, runs, options, p.layout.config.baseline_strategy)
+    res = part("statistics", stats)
+    def report():
+        from brake_campaign.nightly.report_step import run_report
+        run_report(wh, p.campaign_id, wh / "reports", config=p.layout.config,
+                   responses=options["responses"], comparisons=res.comparisons)
+    part("report", report)
+print("BUDGET " + json.dumps(out))
+"""
+ROLES = ("driver", "fork server", "runs", "step worker")
+
+
+def cpu_budget(campaign: Path, warehouse: Path, env: dict[str, str]
+               ) -> dict[str, dict[str, float]]:
+    """CPU time [s] of each part of a night, per process role, each role in a fresh process
+    (the runs' role writes the warehouse the step worker's role reads)."""
+    out = {}
+    for role in ROLES:
+        res = subprocess.run([sys.executable, "-c", BUDGET, role, str(campaign),
+                              str(warehouse)], env=env, capture_output=True, text=True,
+                             check=True)
+        line = next(x for x in res.stdout.splitlines() if x.startswith("BUDGET "))
+        out[role] = json.loads(line[7:])
+    return out
+
+
+def _become_subreaper() -> bool:
+    """Orphaned descendants (the workers of a finished night) are re-parented to this
+    process, which reaps them, so their CPU time counts in ``RUSAGE_CHILDREN``."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _reap_all() -> None:
+    while True:
+        try:
+            os.waitpid(-1, 0)
+        except ChildProcessError:
+            return
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _fresh_night(root: Path, warehouse: Path, jobs: int, env: dict[str, str]
+                 ) -> dict[str, object]:
+    """Wall and CPU time [s] of one night in a fresh process, with its phases."""
+    cpu0 = _children_cpu()
+    t0 = time.time()
+    res = subprocess.run([sys.executable, "-c", NIGHT, str(root), str(warehouse), str(jobs)],
+                         env=env, capture_output=True, text=True)
+    wall = time.time() - t0
+    _reap_all()
+    if res.returncode != 0:
+        raise RuntimeError(f"night with {jobs} worker(s) failed:\n{res.stderr[-3000:]}")
+    line = next(x for x in res.stdout.splitlines() if x.startswith("NIGHT "))
+    out = json.loads(line[6:])
+    out.update(wall=wall, cpu=_children_cpu() - cpu0, python_start=out["start"] - t0)
+    return out
+
+
+def _baseline_env(rev: str, where: Path) -> dict[str, str] | None:
+    """The environment that runs ``rev``'s code (extracted with ``git archive``)."""
+    if rev == "none":
+        return None
+    archive = where / "baseline.tar"
+    with archive.open("wb") as f:
+        subprocess.run(["git", "-C", str(REPO), "archive", rev, "src", "data_schema",
+                        "pipelines", "reports"], check=True, stdout=f)
+    with tarfile.open(archive) as tar:
+        tar.extractall(where / "baseline", filter="data")
+    src = str(where / "baseline" / "src")
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+
+
+def _simulated(out: Path, runs: int, index: int = 0) -> tuple[Path, str]:
     from brake_campaign.synthetic.physical.campaign import simulate_campaign
 
-    truth = simulate_campaign(out, n_runs=runs, strategies=("hard", "soft", "wlc"), seed=7)
+    truth = simulate_campaign(out, n_runs=runs, strategies=("hard", "soft", "wlc"),
+                              seed=7 + index)
     return (Path(truth.campaign_dir),
             "physical simulator (brake_campaign.synthetic.physical), 3 strategies")
 
 
-def _analytic(out: Path, runs: int, campaign_id: str = "bench_campaign",
+def _analytic(out: Path, runs: int, index: int = 0, campaign_id: str | None = None,
               duration_s: float = 7.0) -> tuple[Path, str]:
+    campaign_id = campaign_id or f"bench_campaign_{index}"
     from brake_campaign.synthetic.example_campaign import write_example_campaign
 
     root, _ = write_example_campaign(out, n_runs=runs, duration_s=duration_s, seed=1,
@@ -154,41 +328,109 @@ def naive_baseline(campaign: Path, out: Path) -> tuple[float, pd.DataFrame]:
     return time.perf_counter() - t0, pd.DataFrame(rows)
 
 
-def throughput(work: Path, runs: int, source: str, repeat: int) -> None:
+def _range(values: list[float]) -> str:
+    return f"{min(values):6.1f} {statistics.median(values):6.1f} {max(values):6.1f}"
+
+
+def throughput(work: Path, runs: int, source: str, repeat: int, baseline_rev: str,
+               n_campaigns: int = 1) -> None:
     root = work / "root"
     maker = _simulated if source == "sim" else _analytic
     t0 = time.perf_counter()
-    campaign, what = maker(root, runs)
-    print(f"campaign: {runs} runs from the {what}; written in {time.perf_counter() - t0:.1f} s")
-    samples = raw_samples(campaign)
+    made = [maker(root, runs // n_campaigns, i) for i in range(n_campaigns)]
+    campaign, what = made[0]
+    print(f"{n_campaigns} campaign(s) of {runs // n_campaigns} runs from the {what}; written "
+          f"in {time.perf_counter() - t0:.1f} s")
+    counts = [raw_samples(c) for c, _ in made]
+    samples = {k: sum(c[k] for c in counts) for k in counts[0]}
     total = sum(samples.values())
     print(f"raw values: {total / 1e6:.1f} M (Autobox {samples['autobox'] / 1e6:.1f} M, "
-          f"rim {samples['rim'] / 1e6:.1f} M, CAN {samples['can'] / 1e6:.2f} M)\n")
-    # warm up: the fork server's imports and the driver's (statistics, report) happen once
+          f"rim {samples['rim'] / 1e6:.1f} M, CAN {samples['can'] / 1e6:.2f} M)")
+    subreaper = _become_subreaper()
+    print("CPU of the workers: " + ("counted (this process is their subreaper)" if subreaper
+                                    else "NOT counted (prctl unavailable): driver's only"))
+    trees = {"this tree": dict(os.environ)}
+    base_env = _baseline_env(baseline_rev, work)
+    if base_env is not None:
+        trees[f"baseline {baseline_rev}"] = base_env
     warm, _ = _analytic(work / "warm_root", 4, campaign_id="warm_up")
-    _night(work / "warm_root", work / "warm_wh", 2)
-    walls, runs_s = {}, {}
-    for jobs in (1, 2):
-        tries = [_night(root, work / f"wh{jobs}-{i}", jobs) for i in range(repeat)]
-        wall, result = min(tries, key=lambda t: t[0])  # the least disturbed by other load
-        walls[jobs], runs_s[jobs] = wall, result.runs_s
-        done = sum(r.action == "done" for r in result.runs)
-        camp = result.campaigns[0]
-        steps = ", ".join(f"{k} {camp.step_seconds.get(k, 0.0):.1f} s" for k in camp.steps)
-        print(f"nightly --jobs {jobs}: {wall:7.1f} s  {total / wall / 1e6:6.2f} M values/s  "
-              f"{wall / done * 1e3:6.0f} ms/run  ({done} runs, {len(result.failed_runs)} not "
-              f"ok; runs {result.runs_s:.1f} s, {total / result.runs_s / 1e6:.2f} M values/s; "
-              f"{steps})")
-    print(f"scaling 1 -> 2 workers (best of {repeat} each): {walls[1] / walls[2]:.2f}x end to end, "
-          f"{runs_s[1] / runs_s[2]:.2f}x for the runs alone")
+    for k, env in enumerate(trees.values()):  # page cache, numba's on-disk cache of each tree
+        _fresh_night(warm, work / f"warm_wh{k}", 2, env)
+    nights: dict[tuple[str, int], list[dict[str, object]]] = {
+        (tree, jobs): [] for tree in trees for jobs in (1, 2)}
+    for i in range(repeat):
+        for (tree, jobs), rows in nights.items():
+            rows.append(_fresh_night(root, work / f"wh-{tree[:4]}-{jobs}-{i}", jobs,
+                                     trees[tree]))
+    print(f"\nnights in fresh processes, jobs 1 and 2 interleaved, {repeat} each "
+          "(min median max)")
+    print(f"{'':27s} {'wall [s]':>20s} {'CPU all [s]':>20s} {'CPU driver':>20s} "
+          f"{'first result':>20s} {'runs window':>20s}")
+    for (tree, jobs), rows in nights.items():
+        first = [r["marks"]["first_result"] for r in rows]
+        window = [r["marks"]["last_result"] - r["marks"]["first_result"] for r in rows]
+        print(f"{tree:18s} jobs {jobs}:  {_range([r['wall'] for r in rows])}  "
+              f"{_range([r['cpu'] for r in rows])}  {_range([r['driver_cpu'] for r in rows])}  "
+              f"{_range(first)}  {_range(window)}")
+        steps = {k: statistics.median(r["steps"].get(k, 0.0) for r in rows)
+                 for k in ("tables", "stats", "report")}
+        done = rows[0]["done"]
+        print(f"{'':27s} {done} runs done, {rows[0]['failed']} not ok; median steps: "
+              + ", ".join(f"{k} {v:.1f} s" for k, v in steps.items())
+              + f" (where: {rows[0]['steps_worker'] or 'driver'})")
+    print("\nscaling 1 -> 2 workers, end to end:")
+    for tree in trees:
+        one, two = nights[(tree, 1)], nights[(tree, 2)]
+        med = statistics.median(r["wall"] for r in one) / statistics.median(
+            r["wall"] for r in two)
+        best = min(r["wall"] for r in one) / min(r["wall"] for r in two)
+        cpu2 = statistics.median(r["cpu"] for r in two)
+        bound = min(r["wall"] for r in one) / (cpu2 / 2)
+        print(f"  {tree:18s}: {med:.2f}x (medians), {best:.2f}x (best of each); jobs 2 needs "
+              f"at least its CPU / 2 cores = {cpu2 / 2:.1f} s, so at most {bound:.2f}x against "
+              "the best jobs-1 night")
+    if len(trees) > 1:
+        base = next(t for t in trees if t != "this tree")
+        for jobs in (1, 2):
+            ratio = statistics.median(r["wall"] for r in nights[(base, jobs)]) / \
+                statistics.median(r["wall"] for r in nights[("this tree", jobs)])
+            cpu = statistics.median(r["cpu"] for r in nights[(base, jobs)]) / \
+                statistics.median(r["cpu"] for r in nights[("this tree", jobs)])
+            print(f"  jobs {jobs}: {base} / this tree = {ratio:.2f}x wall, {cpu:.2f}x CPU "
+                  "(medians)")
+
+    if n_campaigns > 1:
+        return  # the budget and the naive baseline are of one campaign
+    print("\nCPU budget of a night's parts, each process role in a fresh process (this tree; "
+          "the driver's prepare runs beside the fork server, the step worker's imports "
+          "beside the runs):")
+    budget = cpu_budget(campaign, work / "budget_wh", trees["this tree"])
+    for role, parts in budget.items():
+        for name, cpu in parts.items():
+            print(f"  {role + ': ' + name:62s} {cpu:6.2f} s")
+    drv, runs_cpu = budget["driver"], budget["runs"]["ingest and process, every run"]
+    steps = budget["step worker"]
+    serial = (drv["import of the nightly"] + drv["plan (hashes, keys)"]
+              + max(drv["prepare (campaign context: the ingest code)"],
+                    budget["fork server"]["import of the per-run code and warm-up"])
+              + steps["statistics"] + steps["report"])
+    total = sum(sum(parts.values()) for parts in budget.values())
+    print(f"  on the critical path without the runs: about {serial:.1f} s of CPU; the runs "
+          f"{runs_cpu:.1f} s of {total:.1f} s in all. Even with the runs exactly twice as "
+          f"fast on two workers, 1 -> 2 workers gives at most "
+          f"{(serial + runs_cpu) / (serial + runs_cpu / 2):.2f}x; idle-machine estimates: "
+          f"jobs 1 {serial + runs_cpu:.1f} s, jobs 2 {serial + runs_cpu / 2:.1f} s")
+
     base_wall, metrics = naive_baseline(campaign, work / "naive")
     n = len(metrics)
-    print(f"naive baseline:    {base_wall:7.1f} s  {samples['autobox'] / base_wall / 1e6:6.2f} M "
+    best_two = min(r["wall"] for r in nights[("this tree", 2)])
+    print(f"\nnaive baseline:    {base_wall:7.1f} s  {samples['autobox'] / base_wall / 1e6:6.2f} M "
           f"Autobox values/s  {base_wall / n * 1e3:6.0f} ms/run  (asammdf export + pandas "
-          "metrics, Autobox file only, one process)")
+          f"metrics, Autobox file only, one process); the nightly with 2 workers: "
+          f"{best_two:.1f} s at best, {total / best_two / 1e6:.2f} M values/s")
     from brake_campaign import open_warehouse
 
-    ours = open_warehouse(work / "wh1-0").runs.set_index("run_id")
+    ours = open_warehouse(work / "wh-this-1-0").runs.set_index("run_id")
     both = metrics.set_index("run_id").join(
         ours[["braking_distance_m"]].rename(columns=lambda c: f"{c}_nightly"))
     diff = (both["braking_distance_m"] - both["braking_distance_m_nightly"]).abs()
@@ -232,11 +474,15 @@ def noop(work: Path, runs: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", type=int, default=100)
+    parser.add_argument("--runs", type=int, default=40)
     parser.add_argument("--source", choices=("sim", "analytic"), default="sim")
+    parser.add_argument("--campaigns", type=int, default=1,
+                        help="split the runs over this many campaigns (default: 1)")
     parser.add_argument("--noop-runs", type=int, default=500)
     parser.add_argument("--repeat", type=int, default=3,
-                        help="nights per worker count; the fastest counts (default: 3)")
+                        help="nights per worker count and tree (default: 3)")
+    parser.add_argument("--baseline-rev", default="main",
+                        help="revision to time beside this tree ('none': skip)")
     parser.add_argument("--skip-throughput", action="store_true")
     parser.add_argument("--skip-noop", action="store_true")
     args = parser.parse_args()
@@ -245,7 +491,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bench_nightly_") as tmp:
         work = Path(tmp)
         if not args.skip_throughput:
-            throughput(work, args.runs, args.source, args.repeat)
+            throughput(work, args.runs, args.source, args.repeat, args.baseline_rev,
+                       args.campaigns)
         if not args.skip_noop:
             noop(work, args.noop_runs)
 

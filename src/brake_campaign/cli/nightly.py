@@ -39,7 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--warehouse", type=Path, required=True, metavar="DIR",
                         help="warehouse folder (created if absent)")
     parser.add_argument("--jobs", type=_positive, default=None, metavar="N",
-                        help="worker processes of the local pool (default: the CPUs available)")
+                        help="worker processes of the local pool for the runs, and at most as "
+                             "many for the campaigns' statistics and reports (default: the "
+                             "CPUs available)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="run the runs on a Dask distributed cluster, e.g. "
                              "tcp://10.0.0.5:8786 (workers must see ROOT and DIR under the "

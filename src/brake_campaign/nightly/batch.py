@@ -11,6 +11,12 @@ warehouse as an uninterrupted run): a run's signals (by the worker) -> the run's
 (checkpointed every few seconds, with the attempt log first) -> the campaign's tables -> the
 campaign's step state -> statistics -> report -> index. Each write is atomic; each later
 write is keyed on what the earlier ones hold, so whatever a kill leaves undone is redone.
+
+Where the time goes: as soon as the plan shows runs to redo, the workers start (the fork
+server imports and warms the per-run code) while the driver loads the campaigns' contexts,
+and a step worker starts importing the statistics and report code; a campaign's statistics
+and report then run on that step worker as soon as its last run is in, beside the runs of
+other campaigns and the steps of others (:mod:`brake_campaign.nightly.finish`).
 """
 
 from __future__ import annotations
@@ -30,8 +36,15 @@ from typing import Any
 
 from brake_campaign.campaign.layout import discover_campaigns
 from brake_campaign.errors import BrakeCampaignError, NightlyError, describe
+from brake_campaign.nightly.executor import (
+    Executor,
+    LocalExecutor,
+    StepPool,
+    default_jobs,
+    make_executor,
+)
 from brake_campaign.nightly.failpoints import failpoint
-from brake_campaign.nightly.finish import CampaignSteps
+from brake_campaign.nightly.finish import JOB_STEPS, CampaignSteps, init_step_worker
 from brake_campaign.nightly.lock import WarehouseLock
 from brake_campaign.nightly.plan import CampaignPlan, plan_campaign
 from brake_campaign.nightly.result import CampaignRecord, NightlyResult, RunRecord
@@ -100,6 +113,8 @@ class _Night:
         self._last_checkpoint = time.monotonic()
         self.steps = CampaignSteps(warehouse, self.writer, reports_dir, self.nightly_id,
                                    self.result.notes)
+        self.executor: Executor | None = None
+        self.step_pool: StepPool | None = None
 
     # planning -----------------------------------------------------------------------------
     def plan(self) -> None:
@@ -125,6 +140,8 @@ class _Night:
                      len(plan.todo), folder)
             self.records[cid] = CampaignRecord(cid, str(folder), runs=len(plan.order),
                                                redone=len(plan.todo), notes=plan.notes)
+            if plan.todo:  # the workers start now, beside the rest of the night's planning
+                self._start_workers(len(plan.todo), len(folders))
             self._decide_invalid(plan)
             for run_id in plan.order:
                 if run_id not in plan.todo and run_id not in plan.invalid:
@@ -195,34 +212,54 @@ class _Night:
         return changed
 
     def run(self) -> NightlyResult:
-        self.plan()
-        self._absent_campaigns()
-        tasks: list[Any] = []
-        idle = []
-        for cid, plan in self.plans.items():
-            if not plan.todo:
-                idle.append(plan)
-                continue
-            try:
-                tasks += self._prepare(plan)
-            except BrakeCampaignError as err:
-                rec = self.records[cid]
-                rec.status, rec.error, rec.redone = "failed", str(err), 0
-                plan.todo, plan.pending = [], 0
-        if tasks:
-            self._execute(tasks, idle)
-        else:
-            for plan in idle:
-                self._finish(plan)
-        self.steps.index()
+        try:
+            self.plan()
+            self._absent_campaigns()
+            tasks: list[Any] = []
+            idle = []
+            for cid, plan in self.plans.items():
+                if not plan.todo:
+                    idle.append(plan)
+                    continue
+                try:
+                    tasks += self._prepare(plan)
+                except BrakeCampaignError as err:
+                    rec = self.records[cid]
+                    rec.status, rec.error, rec.redone = "failed", str(err), 0
+                    plan.todo, plan.pending = [], 0
+            if tasks and self.executor is not None:
+                self._execute(self.executor, tasks, idle)
+                self.executor.close()  # its workers' memory goes before the last steps
+                self.executor = None
+            else:
+                for plan in idle:
+                    self._finish(plan)
+            self.steps.index()
+        finally:
+            if self.executor is not None:
+                self.executor.close()
+            if self.step_pool is not None:
+                self.step_pool.close()
         return self._close()
 
-    def _execute(self, tasks: list[Any], idle: list[CampaignPlan]) -> None:
+    def _start_workers(self, n_tasks: int, n_campaigns: int) -> None:
+        """Start the run workers and the first step worker (once a night): their imports
+        run while the driver plans and prepares the campaigns. Steps go to the step workers
+        unless no campaign of the root can have statistics or a report."""
+        if self.executor is None:
+            self.executor = make_executor(self.jobs, self.scheduler)
+        self.executor.start(n_tasks)
+        if self.step_pool is None and any(self.base.enabled(s) for s in JOB_STEPS):
+            workers = (self.executor.workers if isinstance(self.executor, LocalExecutor)
+                       else default_jobs())
+            self.step_pool = StepPool(max(1, min(workers, n_campaigns)), init_step_worker)
+            self.step_pool.warm()
+            self.steps.attach(self.step_pool)
+
+    def _execute(self, executor: Executor, tasks: list[Any], idle: list[CampaignPlan]) -> None:
         """Run the tasks; campaigns without runs to redo are finished while they run."""
-        from brake_campaign.nightly.executor import make_executor
         from brake_campaign.nightly.worker import RunReport, error_report, run_task
 
-        executor = make_executor(self.jobs, self.scheduler)
         self.result.executor = executor.description
         logger.info("%d run(s) to do on %s", len(tasks), executor.description)
         if self.on_start is not None:
@@ -244,13 +281,12 @@ class _Night:
                     self._last_checkpoint = time.monotonic()
                 if plan.pending == 0:
                     self._finish(plan)
+                self.steps.collect()
         except BaseException:  # interrupted, or the cluster went away: keep what is done
             for p in self.plans.values():
                 if p.dirty:
                     self._checkpoint(p)
             raise
-        finally:
-            executor.close()
 
     def _record(self, plan: CampaignPlan, report: Any) -> None:
         from brake_campaign.nightly.tables import state_of
@@ -366,7 +402,9 @@ def run_nightly(root: str | PathLike[str], warehouse: str | PathLike[str], *,
     warehouse : path-like
         Warehouse folder (created if absent).
     jobs : int, optional
-        Worker processes of the local pool (default: the CPUs this process may use).
+        Worker processes of the local pool for the runs (default: the CPUs this process may
+        use); the campaigns' statistics and reports run on at most as many step workers of
+        their own.
     scheduler : str, optional
         Address of a Dask distributed scheduler; the runs then run on its workers.
     pipeline : path-like, optional

@@ -117,9 +117,16 @@ def import_closure(modules: Iterable[str]) -> list[str]:
         seen.add(name)
         parts = name.split(".")
         todo.extend(".".join(parts[:i]) for i in range(1, len(parts)))  # parent packages
-        tree = ast.parse(path.read_bytes(), filename=str(path))
-        todo.extend(_imported(tree, name, path.name == "__init__.py") - seen)
+        todo.extend(_module_imports(path, name) - seen)
     return sorted(seen)
+
+
+@cache
+def _module_imports(path: Path, name: str) -> frozenset[str]:
+    """What module ``name`` (source ``path``) imports; parsed once per process, as
+    :func:`code_version` is computed once (the steps' closures share most modules)."""
+    tree = ast.parse(path.read_bytes(), filename=str(path))
+    return frozenset(_imported(tree, name, path.name == "__init__.py"))
 
 
 def _data_files(rel: str) -> list[Path]:

@@ -4,8 +4,11 @@ Both map the same picklable function over the runs to redo and hand back each ru
 as soon as it is done, in whatever order the runs finish:
 
 * :class:`LocalExecutor` (the default, ``--jobs N``): a ``ProcessPoolExecutor`` of N worker
-  processes started from a fork server that has already imported the ingest code; they die
-  with the nightly (a killed nightly leaves no worker behind). A worker
+  processes started from a fork server that has already imported the ingest code and paid
+  its first-use costs (:mod:`brake_campaign.nightly.preload`); they die with the nightly (a
+  killed nightly leaves no worker behind). :meth:`LocalExecutor.start` starts them as soon as
+  the nightly knows there is work, so that their start-up runs while the driver prepares
+  the campaigns. A worker
   that dies (a crash in a native library, the kernel's OOM killer) breaks the pool; the runs
   that were still open are then redone one at a time, each in a fresh worker, so that the run
   that kills its worker is named and the others complete.
@@ -13,6 +16,11 @@ as soon as it is done, in whatever order the runs finish:
   workers, on any machine, must see the campaign folders and the warehouse under the same
   paths as the nightly (a shared folder) and run the same brake_campaign (checked per run).
   Dask retries a task whose worker died and gives up with ``KilledWorker``.
+
+The campaign steps after the runs (statistics, report, index page) run on a
+:class:`StepPool` of local processes of their own, forked from the same fork server, which
+import the statistics and the report code while the runs run: so the steps of different
+campaigns run side by side and beside the runs of others, and the driver only records them.
 """
 
 from __future__ import annotations
@@ -36,6 +44,8 @@ Outcome = tuple[Any, Any]  # (task, result or the exception it raised)
 class Executor(Protocol):
     description: str
     workers: int
+
+    def start(self, n_tasks: int) -> None: ...
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Sequence[Any]
                       ) -> Iterator[Outcome]: ...
@@ -81,12 +91,21 @@ def die_with_parent(nightly_pid: int, interval_s: float = 0.5) -> None:
     threading.Thread(target=watch, name="watch-nightly", daemon=True).start()
 
 
+#: what the fork server imports before it forks the first worker (the per-run code, warmed)
+PRELOAD = "brake_campaign.nightly.preload"
+
+
 def _mp_context() -> multiprocessing.context.BaseContext:
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["brake_campaign.nightly.worker"])
+        ctx.set_forkserver_preload([PRELOAD])
         return ctx
     return multiprocessing.get_context("spawn")
+
+
+def _ready() -> int:
+    """A worker's answer to :meth:`LocalExecutor.start`: that it is up (its pid)."""
+    return os.getpid()
 
 
 class LocalExecutor:
@@ -100,18 +119,34 @@ class LocalExecutor:
         self.description = f"local process pool, {self.workers} worker(s)"
         self._ctx = _mp_context()
         self._open: list[ProcessPoolExecutor] = []
+        self._started: ProcessPoolExecutor | None = None
 
     def _pool(self, workers: int) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(max_workers=workers, mp_context=self._ctx,
                                    initializer=die_with_parent, initargs=(os.getpid(),))
+
+    def start(self, n_tasks: int) -> None:
+        """Start workers for ``n_tasks`` runs (at most :attr:`workers`) now, without waiting
+        for them: the fork server's imports and the workers' start run beside whatever the
+        driver does next. :meth:`map_unordered` then uses this pool, which starts more
+        workers (up to :attr:`workers`) if it is given more tasks."""
+        if self._started is not None or n_tasks < 1:
+            return
+        pool = self._pool(self.workers)
+        self._open.append(pool)
+        for _ in range(min(self.workers, n_tasks)):  # a submit starts a process if none idle
+            pool.submit(_ready)
+        self._started = pool
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Sequence[Any]
                       ) -> Iterator[Outcome]:
         """Submit every task now; the iterator yields each result as it is done."""
         if not tasks:
             return iter(())
-        pool = self._pool(min(self.workers, len(tasks)))
-        self._open.append(pool)
+        pool, self._started = self._started, None
+        if pool is None:
+            pool = self._pool(min(self.workers, len(tasks)))
+            self._open.append(pool)
         futures: dict[Future[Any], Any] = {pool.submit(fn, t): t for t in tasks}
         return self._results(fn, pool, futures)
 
@@ -176,6 +211,67 @@ def _succeeded(future: Future[Any]) -> bool:
     return future.done() and not future.cancelled() and future.exception() is None
 
 
+class StepPool:
+    """Local worker processes for the campaign steps (statistics, report, index page).
+
+    Forked from the nightly's fork server like the run workers, they die with the nightly
+    too; each imports the step code when it starts (``initializer``), and :meth:`warm`
+    starts the first one at once, so that its imports run while the runs run. Up to
+    ``workers`` processes run the steps of as many campaigns side by side. A worker that dies
+    fails the step it ran (the caller records it and the next night redoes it); the pool is
+    then replaced for the steps that follow.
+    """
+
+    def __init__(self, workers: int, initializer: Callable[..., None]):
+        if workers < 1:
+            raise BrakeCampaignError(describe("a step pool needs at least one worker",
+                                              found=str(workers)))
+        self.workers = workers
+        self._initializer = initializer
+        self._ctx = _mp_context()
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _current(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx,
+                                             initializer=self._initializer,
+                                             initargs=(os.getpid(),))
+        return self._pool
+
+    def warm(self) -> None:
+        """Start one worker now (its imports run in the background)."""
+        self._current().submit(_ready)
+
+    def submit(self, fn: Callable[[Any], T], task: Any) -> Future[T]:
+        """Run ``fn(task)`` on a step worker; a broken pool is replaced first."""
+        try:
+            return self._current().submit(fn, task)
+        except BrokenProcessPool:
+            self._discard()
+            return self._current().submit(fn, task)
+
+    def run_alone(self, fn: Callable[[Any], T], task: Any) -> T:
+        """Run ``fn(task)`` in a fresh worker of its own and wait for it: after a worker died,
+        so that the job that kills its worker is the only one it takes with it."""
+        self._discard()  # broken: the next submit starts a new pool
+        pool = ProcessPoolExecutor(max_workers=1, mp_context=self._ctx,
+                                   initializer=self._initializer, initargs=(os.getpid(),))
+        try:
+            return pool.submit(fn, task).result()
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def _discard(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = None
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pool = None
+
+
 class DaskExecutor:
     """Runs the tasks on a Dask distributed cluster (see the module docs)."""
 
@@ -189,6 +285,9 @@ class DaskExecutor:
                                           found=address)) from err
         self.workers = len(self.client.scheduler_info().get("workers", {}))
         self.description = f"Dask scheduler {address}, {self.workers} worker(s)"
+
+    def start(self, n_tasks: int) -> None:
+        """Nothing to start: the cluster's workers are up."""
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Sequence[Any]
                       ) -> Iterator[Outcome]:

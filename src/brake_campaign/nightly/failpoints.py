@@ -4,7 +4,9 @@ Set ``BRAKE_CAMPAIGN_NIGHTLY_FAILPOINT`` to ``<name>[:<n>][@<action>]``: the ``n
 (default the first) the process passes :func:`failpoint` ``(name)``, it performs the action:
 ``kill`` (the default: SIGKILL to itself, no clean-up of any kind) or ``hang`` (sleep until
 killed from outside). Unset, :func:`failpoint` does nothing. The names are listed in
-:data:`POINTS`; ``worker:<run_id>`` fires inside the worker process that runs that run.
+:data:`POINTS`; ``worker:<run_id>`` fires inside the worker process that runs that run,
+``step-worker:<campaign_id>`` inside the process that runs that campaign's statistics and
+report.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ POINTS = (
     "stats",            # its statistics are written, its report is not
     "index",            # every campaign is done, the index page is not written
     "worker",           # worker:<run_id>: inside the worker, the run's signals are written
+    "step-worker",      # step-worker:<campaign_id>: where the campaign's statistics and report
+                        # are about to run (a step worker, or the driver without one)
 )
 
 _counts: dict[str, int] = {}

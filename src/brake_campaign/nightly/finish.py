@@ -3,17 +3,33 @@
 Each step is keyed on what it reads (:func:`brake_campaign.nightly.plan.tables_key`,
 :func:`brake_campaign.nightly.plan.step_key`) and recorded in ``nightly_steps`` once done, so a step
 is redone exactly when its key changed, or when a killed nightly left it undone.
+
+The driver writes the tables (they are rebuilt from the run states it holds) and decides
+which of the statistics and the report to redo; the two then run together as one
+:class:`StepsJob`, on a :class:`~brake_campaign.nightly.executor.StepPool` worker when the
+night has one (:meth:`CampaignSteps.run` returns at once and :meth:`CampaignSteps.collect`
+records the job when it is back) or in the driver. Either way the job writes the step outputs
+(each atomically) and the driver records their states afterwards, in the order statistics,
+report: a kill in between leaves an output without its state, which the next night redoes.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import os
+import socket
 import time
 import warnings
+from collections.abc import Mapping
+from concurrent.futures import Future
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from brake_campaign.nightly.cache import sha256_json
 from brake_campaign.nightly.code import code_version
+from brake_campaign.nightly.executor import StepPool, die_with_parent
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.plan import CampaignPlan, step_key, tables_key
 from brake_campaign.nightly.result import CampaignRecord, StepResult
@@ -27,17 +43,138 @@ from brake_campaign.nightly.state import (
 )
 from brake_campaign.warehouse import WarehouseWriter
 
+#: the campaign steps that may run in a step worker, in their order
+JOB_STEPS = ("stats", "report")
+
+
+@dataclass(frozen=True)
+class StepsJob:
+    """The statistics and/or the report of one campaign, as a worker needs them (picklable).
+
+    Attributes
+    ----------
+    campaign_id : str
+    warehouse, reports_dir : str
+        Paths valid where the job runs (a step worker is a local process).
+    steps : tuple of str
+        What to do, in :data:`JOB_STEPS` order.
+    stats_options : dict
+        The pipeline's ``[stats]`` options (``responses``, ``covariates``).
+    baseline : str
+        The campaign's baseline strategy.
+    config : CampaignConfig
+        The campaign's ``campaign.toml``, for the report.
+    """
+
+    campaign_id: str
+    warehouse: str
+    reports_dir: str
+    steps: tuple[str, ...]
+    stats_options: Mapping[str, Any]
+    baseline: str
+    config: Any
+
+
+@dataclass
+class StepsDone:
+    """What a :class:`StepsJob` did: per step its result (without the comparisons, which
+    stay in the job's process) and its wall time [s]; where it ran (``host:pid``)."""
+
+    campaign_id: str
+    results: list[tuple[str, StepResult, float]] = field(default_factory=list)
+    worker: str = field(default_factory=lambda: f"{socket.gethostname()}:{os.getpid()}")
+
+
+def run_steps_job(job: StepsJob) -> StepsDone:
+    """Run a campaign's statistics and/or report; a step's failure is its result, never an
+    exception. The report gets the comparisons the statistics made in the same job."""
+    failpoint(f"step-worker:{job.campaign_id}")
+    done = StepsDone(job.campaign_id)
+    comparisons: dict[str, Any] = {}
+    for step in job.steps:
+        t0 = time.perf_counter()
+        res = _run_step(step, job, comparisons)
+        if step == "stats":
+            comparisons = res.comparisons
+        done.results.append((step, dataclasses.replace(res, comparisons={}),
+                             time.perf_counter() - t0))
+    return done
+
+
+def _run_step(step: str, job: StepsJob, comparisons: Mapping[str, Any]) -> StepResult:
+    """Run a campaign step; its warnings become notes, its exceptions a failed status."""
+    root = Path(job.warehouse)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            if step == "stats":
+                from brake_campaign.nightly.stats_step import run_stats
+                from brake_campaign.warehouse import open_warehouse
+
+                runs = open_warehouse(root).runs_of(job.campaign_id)
+                res = run_stats(root, job.campaign_id, runs, job.stats_options, job.baseline)
+            else:
+                from brake_campaign.nightly.report_step import run_report
+
+                res = run_report(root, job.campaign_id, Path(job.reports_dir),
+                                 config=job.config, responses=job.stats_options["responses"],
+                                 comparisons=comparisons)
+        except Exception as err:  # a step's defect must not stop the other campaigns
+            res = StepResult("failed", f"{type(err).__name__}: {err}")
+    seen = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
+    if seen:
+        res.note = "\n".join([res.note, *(f"warning {w}" for w in seen)]).strip()
+    return res
+
+
+def run_index_job(job: tuple[str, str, list[str]]) -> StepResult:
+    """The index page (``warehouse, reports_dir, report details``), where a job runs."""
+    from brake_campaign.nightly.report_step import run_index
+
+    warehouse, reports_dir, details = job
+    return run_index(Path(warehouse), Path(reports_dir), details)
+
+
+def init_step_worker(nightly_pid: int) -> None:
+    """Start a step worker: die with the nightly, import the statistics and the report code
+    (statsmodels, scipy.stats, plotly) before the first job comes."""
+    die_with_parent(nightly_pid)
+    import brake_campaign.nightly.report_step
+    import brake_campaign.nightly.stats_step
+    import brake_campaign.report  # noqa: F401  the report imports the statistics
+
+
+@dataclass
+class _Pending:
+    plan: CampaignPlan
+    record: CampaignRecord
+    states: dict[str, StepState]
+    keys: dict[str, str]
+    job: StepsJob
+    future: Future[StepsDone]
+
 
 class CampaignSteps:
-    """Runs the campaign steps of one night against one warehouse."""
+    """Runs the campaign steps of one night against one warehouse.
+
+    ``pool``: where the statistics and reports run (None: in this process, at once);
+    :meth:`attach` may give one later.
+    """
 
     def __init__(self, warehouse: Path, writer: WarehouseWriter, reports_dir: Path,
-                 nightly_id: str, notes: list[str]):
+                 nightly_id: str, notes: list[str], pool: StepPool | None = None):
         self.warehouse, self.writer, self.reports_dir = warehouse, writer, reports_dir
         self.nightly_id, self.notes = nightly_id, notes
+        self.pool = pool
+        self._pending: list[_Pending] = []
+
+    def attach(self, pool: StepPool | None) -> None:
+        """Run the jobs of the campaigns finished from now on on ``pool``."""
+        self.pool = pool
 
     def run(self, plan: CampaignPlan, record: CampaignRecord) -> None:
-        """Rebuild the tables and redo the statistics and the report where their keys changed."""
+        """Rebuild the tables and redo the statistics and the report where their keys changed
+        (on the pool: :meth:`collect` records them)."""
         cid = plan.campaign_id
         steps = read_step_states(self.warehouse, cid)
         key = tables_key(plan)
@@ -53,7 +190,9 @@ class CampaignSteps:
             record.steps["tables"] = "done"
         else:
             record.steps["tables"] = "unchanged"
-        for step in ("stats", "report"):
+        todo: list[str] = []
+        keys: dict[str, str] = {}
+        for step in JOB_STEPS:
             if not plan.pipeline.enabled(step):
                 if steps.pop(step, None) is not None:
                     self._remove_step_output(step, cid)
@@ -66,12 +205,52 @@ class CampaignSteps:
                 record.steps[step] = "unchanged" + (f" ({old.status}: {old.note})"
                                                     if old.status != "done" else "")
                 continue
-            t0 = time.perf_counter()
-            res = self._run_step(step, plan)
-            record.step_seconds[step] = time.perf_counter() - t0
-            steps[step] = StepState(step, key if res.status != "failed" else "", res.status,
-                                    res.note, self._where(res.output), self.nightly_id,
-                                    res.detail)
+            todo.append(step)
+            keys[step] = key
+        if not todo:
+            return
+        job = StepsJob(cid, str(self.warehouse), str(self.reports_dir), tuple(todo),
+                       plan.pipeline.step_config("stats"), plan.layout.config.baseline_strategy,
+                       plan.layout.config)
+        future: Future[StepsDone] = Future()
+        if self.pool is None:
+            future.set_result(run_steps_job(job))
+        else:
+            future = self.pool.submit(run_steps_job, job)
+        self._pending.append(_Pending(plan, record, steps, keys, job, future))
+        if self.pool is None:
+            self.collect()
+
+    def collect(self, *, block: bool = False) -> None:
+        """Record the jobs that are back (``block``: wait for every one), in the order their
+        campaigns finished."""
+        while self._pending:
+            item = self._pending[0]
+            if not block and not item.future.done():
+                return
+            self._pending.pop(0)
+            try:
+                try:
+                    done = item.future.result()
+                except BrokenProcessPool:  # a step worker died: this job again, alone
+                    assert self.pool is not None
+                    done = self.pool.run_alone(run_steps_job, item.job)
+            except Exception as err:  # its worker died again, or the job could not be sent
+                reason = (f"{type(err).__name__}: {err} (the step worker running it died; "
+                          "redone next night)")
+                done = StepsDone(item.job.campaign_id,
+                                 [(s, StepResult("failed", reason), 0.0) for s in item.job.steps],
+                                 worker="")
+            self._record(item, done)
+
+    def _record(self, item: _Pending, done: StepsDone) -> None:
+        cid, steps, record = item.plan.campaign_id, item.states, item.record
+        record.steps_worker = done.worker
+        for step, res, seconds in done.results:
+            record.step_seconds[step] = seconds
+            steps[step] = StepState(step, item.keys[step] if res.status != "failed" else "",
+                                    res.status, res.note, self._where(res.output),
+                                    self.nightly_id, res.detail)
             write_step_states(self.warehouse, cid, steps)
             record.steps[step] = res.status + (f": {res.note}" if res.note else "")
             failpoint(step)
@@ -86,36 +265,6 @@ class CampaignSteps:
         outcomes = [outcome_of(plan.states[r]) for r in plan.order if r in plan.states]
         write_tables(self.writer, plan.ctx, outcomes)
 
-    def _run_step(self, step: str, plan: CampaignPlan) -> Any:
-        """Run a campaign step; its warnings become notes, its exceptions a failed status."""
-        cid = plan.campaign_id
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            try:
-                if step == "stats":
-                    from brake_campaign.warehouse import open_warehouse
-
-                    runs = open_warehouse(self.warehouse).runs_of(cid)
-                    from brake_campaign.nightly.stats_step import run_stats
-
-                    res = run_stats(self.warehouse, cid, runs,
-                                                   plan.pipeline.step_config("stats"),
-                                                   plan.layout.config.baseline_strategy)
-                    plan.comparisons = res.comparisons
-                else:
-                    stats = plan.pipeline.step_config("stats")
-                    from brake_campaign.nightly.report_step import run_report
-
-                    res = run_report(
-                        self.warehouse, cid, self.reports_dir, config=plan.layout.config,
-                        responses=stats["responses"], comparisons=plan.comparisons)
-            except Exception as err:  # a step's defect must not stop the other campaigns
-                res = StepResult("failed", f"{type(err).__name__}: {err}")
-        seen = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
-        if seen:
-            res.note = "\n".join([res.note, *(f"warning {w}" for w in seen)]).strip()
-        return res
-
     def _remove_step_output(self, step: str, cid: str) -> None:
         if step == "stats":
             from brake_campaign.nightly.stats_step import remove_stats
@@ -125,7 +274,9 @@ class CampaignSteps:
             (self.reports_dir / f"{cid}.html").unlink(missing_ok=True)
 
     def index(self) -> None:
-        """The index page of every campaign in the warehouse that has a report."""
+        """The index page of every campaign in the warehouse that has a report (after every
+        job is recorded)."""
+        self.collect(block=True)
         reports = {}
         base = self.warehouse / "nightly_steps"
         for part in sorted(base.glob("campaign_id=*")) if base.is_dir() else []:
@@ -142,11 +293,11 @@ class CampaignSteps:
         if saved is not None and saved.get("key") == key:
             return
         failpoint("index")
-        from brake_campaign.nightly.report_step import run_index
-
+        job = (str(self.warehouse), str(self.reports_dir),
+               [reports[c].detail_json for c in sorted(reports)])
         try:
-            res = run_index(self.warehouse, self.reports_dir,
-                            [reports[c].detail_json for c in sorted(reports)])
+            res = (run_index_job(job) if self.pool is None
+                   else self.pool.submit(run_index_job, job).result())
         except Exception as err:  # recorded in the summary; the night's runs stand
             self.notes.append(f"index page failed: {type(err).__name__}: {err}")
             return

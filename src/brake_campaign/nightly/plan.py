@@ -53,7 +53,6 @@ class CampaignPlan:
     log_rows: list[dict[str, Any]] = field(default_factory=list)
     attempt_rows: list[dict[str, Any]] = field(default_factory=list)
     ctx: Any = None
-    comparisons: dict[str, Any] = field(default_factory=dict)
 
     @property
     def campaign_id(self) -> str:

@@ -32,6 +32,8 @@ class CampaignRecord:
     redone: int = 0
     steps: dict[str, str] = field(default_factory=dict)
     step_seconds: dict[str, float] = field(default_factory=dict)  # wall time of steps done
+    steps_worker: str = ""  # host:pid that ran the statistics and report (the driver's, or a
+    # step worker's)
     notes: list[str] = field(default_factory=list)
 
 

@@ -86,6 +86,21 @@ def _check_code(task: RunTask) -> None:
                 "the same brake_campaign on every worker")
 
 
+def warm_up() -> None:
+    """Pay the per-run path's first-use costs now, on inputs of a few bytes: numba and its
+    compiled kernels (the rim parse, the section filter). The fork server calls it
+    (:mod:`brake_campaign.nightly.preload`) so that every worker starts warm."""
+    import numpy as np
+
+    from brake_campaign.core import iir
+    from brake_campaign.ingest.rim_csv import numbers
+
+    numbers.parse_block(b"0,0;1,5\n0,0004;-2,5\n", 0,
+                        {0: np.dtype(np.float64), 1: np.dtype(np.float32)}, 2)
+    sos = iir.butter_lowpass_sos(2, 10.0, 100.0)
+    iir.sosfiltfilt(sos, np.zeros(40), padlen=9)
+
+
 def _failure_of(outcome: RunOutcome) -> tuple[str, str, str]:
     """(step, error, file) of a failed outcome, from its last failed log row."""
     for row in reversed(outcome.log):

@@ -1,0 +1,14 @@
+"""What the nightly's fork server loads before it forks a worker (:mod:`.executor`).
+
+The per-run code (:mod:`brake_campaign.nightly.worker`, which imports the ingest and process
+path) and its first-use costs: numba's start and the compiled kernels of the rim export's
+parse and of the section filter, loaded from numba's on-disk cache (or compiled, on the first
+night after an install). Every worker forked afterwards starts with them, so they are paid
+once per night, not once per worker, and while the driver prepares the campaigns.
+"""
+
+from __future__ import annotations
+
+from brake_campaign.nightly.worker import warm_up
+
+warm_up()
