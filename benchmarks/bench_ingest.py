@@ -12,6 +12,8 @@ interleaved and best of ``--repeat`` (the machine is shared):
   store of a run's signals run in threads beside the parse (the store of run i while run
   i + 1 is read), so this method uses up to two cores; the CPU column (every thread's time)
   shows what it costs beside the wall time;
+* ``full_low_memory``: the same with ``low_memory=True`` (``--low-memory``): hash, read and
+  store each run in turn in one thread, one run's data at a time;
 * ``autobox``: ``read_mdf4`` + ``write_signals`` of the Autobox channels alone, the part the
   references also do;
 * ``asammdf``: ``MDF(path).export("parquet", filename=...)`` of each Autobox file;
@@ -109,6 +111,13 @@ def method_full(root: Path, out: Path) -> None:
     assert not result.failed, [o.error for o in result.failed]
 
 
+def method_full_low_memory(root: Path, out: Path) -> None:
+    from brake_campaign.pipeline.campaign import run_campaign
+
+    result = run_campaign(root, out, process=False, low_memory=True)
+    assert not result.failed, [o.error for o in result.failed]
+
+
 def method_autobox(root: Path, out: Path) -> None:
     from brake_campaign.core.channel_map import load_channel_map
     from brake_campaign.ingest.mdf.reader import read_mdf4
@@ -197,7 +206,8 @@ def _child(method: str, root: str, warmup_root: str, out: str) -> None:
         warm = _vm_hwm_mib()
         method_floor(tables, o / "measured")
     else:
-        fn = {"full": method_full, "autobox": method_autobox, "asammdf": method_asammdf}[method]
+        fn = {"full": method_full, "full_low_memory": method_full_low_memory,
+              "autobox": method_autobox, "asammdf": method_asammdf}[method]
         interpreter = _vm_hwm_mib()
         fn(w, o / "warmup")
         warm = _vm_hwm_mib()
@@ -243,11 +253,13 @@ def main() -> None:
         # timing and dropped after, so that one set at a time is in memory
         method_full(root, work / "source_full")
         method_autobox(root, work / "source_autobox")
-        inputs = {"full": lambda: root, "autobox": lambda: root, "asammdf": lambda: root,
+        inputs = {"full": lambda: root, "full_low_memory": lambda: root,
+                  "autobox": lambda: root, "asammdf": lambda: root,
                   "floor": lambda: _signal_tables(work / "source_full"),
                   "floor_autobox": lambda: _signal_tables(work / "source_autobox"),
                   "pyarrow_defaults": lambda: _asammdf_tables(root)}
-        methods = {"full": method_full, "autobox": method_autobox, "asammdf": method_asammdf,
+        methods = {"full": method_full, "full_low_memory": method_full_low_memory,
+                   "autobox": method_autobox, "asammdf": method_asammdf,
                    "floor": method_floor, "floor_autobox": method_floor,
                    "pyarrow_defaults": method_pyarrow_defaults}
         best = dict.fromkeys(methods, np.inf)
@@ -263,14 +275,16 @@ def main() -> None:
                 shutil.rmtree(out, ignore_errors=True)
 
         peaks = {name: _peak(name, root, warmup, work / f"mem_{name}")
-                 for name in ("full", "autobox", "asammdf", "floor", "floor_autobox")}
+                 for name in ("full", "full_low_memory", "autobox", "asammdf", "floor",
+                              "floor_autobox")}
         fixed = _peak("full", root, warmup, work / "mem_full_fixed",
                       {"MALLOC_MMAP_THRESHOLD_": FIXED_MMAP_THRESHOLD})
 
-        n = {"full": total, "floor": total}
+        n = {"full": total, "full_low_memory": total, "floor": total}
         n.update(dict.fromkeys(("autobox", "asammdf", "floor_autobox", "pyarrow_defaults"),
                                samples["autobox"]))
         labels = {"full": "brake_campaign ingest (all instruments)",
+                  "full_low_memory": "the same, low_memory=True (one thread)",
                   "autobox": "brake_campaign (Autobox MDF4 only)",
                   "asammdf": "asammdf MDF.export('parquet')",
                   "floor": "floor: bare write of the ingest's tables",
@@ -307,6 +321,13 @@ def main() -> None:
         print(f"  with glibc's mmap threshold fixed at {FIXED_MMAP_THRESHOLD} B: "
               f"{fixed['peak_mib']:.0f} MiB, {fixed['peak_mib'] - fixed['warm_mib']:.1f} MiB "
               f"above its warm baseline ({fixed['warm_mib']:.0f} MiB)")
+        low = peaks["full_low_memory"]
+        low_fixed = _peak("full_low_memory", root, warmup, work / "mem_low_fixed",
+                          {"MALLOC_MMAP_THRESHOLD_": FIXED_MMAP_THRESHOLD})
+        print(f"peak RSS with low_memory=True: {low['peak_mib']:.0f} MiB, "
+              f"{low['peak_mib'] - low['warm_mib']:.1f} MiB above its warm baseline; with the "
+              f"mmap threshold fixed {low_fixed['peak_mib'] - low_fixed['warm_mib']:.1f} MiB; "
+              f"{best['full_low_memory'] / best['full']:.2f}x the time of the default")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

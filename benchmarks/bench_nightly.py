@@ -87,7 +87,8 @@ where = sorted({getattr(c, "steps_worker", "") or "driver" for c in result.campa
 print("NIGHT " + json.dumps({
     "marks": marks, "driver_cpu": me.ru_utime + me.ru_stime, "exit": result.exit_status,
     "done": sum(r.action == "done" for r in result.runs), "failed": len(result.failed_runs),
-    "steps": steps, "steps_worker": ", ".join(where), "start": t0}))
+    "steps": steps, "steps_worker": ", ".join(where), "start": t0,
+    "run_workers": sorted({r.worker for r in result.runs if r.action == "done"})}))
 """
 
 
@@ -179,20 +180,102 @@ def _children_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _fresh_night(root: Path, warehouse: Path, jobs: int, env: dict[str, str]
-                 ) -> dict[str, object]:
-    """Wall and CPU time [s] of one night in a fresh process, with its phases."""
+def _descendants(pid: int) -> list[int]:
+    """``pid`` and every process below it (from ``/proc``)."""
+    children: dict[int, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        children.setdefault(ppid, []).append(int(entry.name))
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        todo += children.get(p, [])
+    return out
+
+
+def _memory_kib(pid: int) -> dict[str, int] | None:
+    """RSS, PSS and private (USS) memory of a process [KiB], from ``smaps_rollup``."""
+    try:
+        text = Path(f"/proc/{pid}/smaps_rollup").read_text()
+    except OSError:
+        return None
+    fields = {}
+    for line in text.splitlines()[1:]:
+        key, _, rest = line.partition(":")
+        if rest.strip().endswith("kB"):
+            fields[key] = int(rest.split()[0])
+    return {"rss": fields.get("Rss", 0), "pss": fields.get("Pss", 0),
+            "uss": fields.get("Private_Clean", 0) + fields.get("Private_Dirty", 0)}
+
+
+def _role(pid: int, driver: int) -> str:
+    if pid == driver:
+        return "driver"
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return "other"
+    if b"forkserver" in cmdline:
+        return "fork server"
+    if b"resource_tracker" in cmdline:
+        return "resource tracker"
+    return "worker"
+
+
+def _fresh_night(root: Path, warehouse: Path, jobs: int, env: dict[str, str], *,
+                 sample_memory: bool = False) -> dict[str, object]:
+    """Wall and CPU time [s] of one night in a fresh process, with its phases; with
+    ``sample_memory``, the peak memory [KiB] of each of its processes, sampled every 0.2 s."""
     cpu0 = _children_cpu()
     t0 = time.time()
-    res = subprocess.run([sys.executable, "-c", NIGHT, str(root), str(warehouse), str(jobs)],
-                         env=env, capture_output=True, text=True)
-    wall = time.time() - t0
+    with tempfile.TemporaryFile("w+") as out_f, tempfile.TemporaryFile("w+") as err_f:
+        proc = subprocess.Popen([sys.executable, "-c", NIGHT, str(root), str(warehouse),
+                                 str(jobs)], env=env, stdout=out_f, stderr=err_f, text=True)
+        peaks: dict[int, dict[str, int]] = {}
+        roles: dict[int, str] = {}
+        night_pss = 0
+        while proc.poll() is None:
+            if sample_memory:
+                total = 0
+                for pid in _descendants(proc.pid):
+                    mem = _memory_kib(pid)
+                    if mem is None:
+                        continue
+                    roles.setdefault(pid, _role(pid, proc.pid))
+                    top = peaks.setdefault(pid, dict.fromkeys(mem, 0))
+                    for k, v in mem.items():
+                        top[k] = max(top[k], v)
+                    total += mem["pss"]
+                night_pss = max(night_pss, total)
+            time.sleep(0.2 if sample_memory else 0.05)
+        wall = time.time() - t0
+        out_f.seek(0)
+        err_f.seek(0)
+        stdout, stderr = out_f.read(), err_f.read()
     _reap_all()
-    if res.returncode != 0:
-        raise RuntimeError(f"night with {jobs} worker(s) failed:\n{res.stderr[-3000:]}")
-    line = next(x for x in res.stdout.splitlines() if x.startswith("NIGHT "))
+    if proc.returncode != 0:
+        raise RuntimeError(f"night with {jobs} worker(s) failed:\n{stderr[-3000:]}")
+    line = next(x for x in stdout.splitlines() if x.startswith("NIGHT "))
     out = json.loads(line[6:])
     out.update(wall=wall, cpu=_children_cpu() - cpu0, python_start=out["start"] - t0)
+    if sample_memory:
+        run_pids = {int(w.rsplit(":", 1)[1]) for w in out["run_workers"]}
+        step_pids = {int(w.rsplit(":", 1)[1]) for w in out["steps_worker"].split(", ")
+                     if ":" in w}
+        by_role: dict[str, dict[str, int]] = {}
+        for pid, top in peaks.items():
+            role = ("run worker" if pid in run_pids else "step worker" if pid in step_pids
+                    else roles[pid])
+            agg = by_role.setdefault(role, dict.fromkeys(top, 0))
+            for k, v in top.items():
+                agg[k] = max(agg[k], v)
+        out["memory"] = {"roles": by_role, "night_pss_kib": night_pss}
     return out
 
 
@@ -414,12 +497,26 @@ def throughput(work: Path, runs: int, source: str, repeat: int, baseline_rev: st
               + max(drv["prepare (campaign context: the ingest code)"],
                     budget["fork server"]["import of the per-run code and warm-up"])
               + steps["statistics"] + steps["report"])
-    total = sum(sum(parts.values()) for parts in budget.values())
+    all_cpu = sum(sum(parts.values()) for parts in budget.values())
     print(f"  on the critical path without the runs: about {serial:.1f} s of CPU; the runs "
-          f"{runs_cpu:.1f} s of {total:.1f} s in all. Even with the runs exactly twice as "
+          f"{runs_cpu:.1f} s of {all_cpu:.1f} s in all. Even with the runs exactly twice as "
           f"fast on two workers, 1 -> 2 workers gives at most "
           f"{(serial + runs_cpu) / (serial + runs_cpu / 2):.2f}x; idle-machine estimates: "
           f"jobs 1 {serial + runs_cpu:.1f} s, jobs 2 {serial + runs_cpu / 2:.1f} s")
+
+    print("\nmemory of a night with 2 workers, sampled every 0.2 s (peak per process role; PSS "
+          "shares a page among the processes that map it, USS is what a process alone holds):")
+    print(f"  {'':18s} {'role':16s} {'RSS':>7s} {'PSS':>7s} {'USS':>7s}  [MiB]")
+    for tree, env in trees.items():
+        night = _fresh_night(root, work / f"mem-{tree[:4]}", 2, env, sample_memory=True)
+        mem = night["memory"]
+        for role in ("driver", "fork server", "run worker", "step worker"):
+            if role in mem["roles"]:
+                r = mem["roles"][role]
+                print(f"  {tree:18s} {role:16s} {r['rss'] / 1024:7.0f} {r['pss'] / 1024:7.0f} "
+                      f"{r['uss'] / 1024:7.0f}")
+        print(f"  {tree:18s} {'the whole night':16s} {'':7s} {mem['night_pss_kib'] / 1024:7.0f}"
+              "          (peak of the summed PSS)")
 
     base_wall, metrics = naive_baseline(campaign, work / "naive")
     n = len(metrics)

@@ -243,3 +243,50 @@ def test_finish_run_removes_the_data_of_a_failed_store_only(example, tmp_path):
     with pytest.raises(WarehouseError, match="disk full"):
         finish_run(in_flight(failed), writer)
     assert not path.exists()
+
+
+def test_low_memory_mode_stores_each_run_before_the_next_is_read(example, tmp_path,
+                                                                 monkeypatch):
+    """--low-memory: one thread, one run's data at a time, the same warehouse bytes, and a
+    store that fails still fails only its run."""
+    from brake_campaign.errors import WarehouseError
+    from brake_campaign.pipeline import campaign as pipeline_campaign
+    from brake_campaign.warehouse import WarehouseWriter
+
+    root, _ = example
+    assert main(["process", str(root), "--warehouse", str(tmp_path / "default"), "-q"]) == 0
+    events = []
+    read, write = pipeline_campaign.ingest_run, WarehouseWriter.write_signals
+
+    def reading(ctx, run_id):
+        events.append(("read", run_id, threading.current_thread().name))
+        return read(ctx, run_id)
+
+    def storing(self, campaign_id, run_id, time_s, channels):
+        events.append(("store", run_id, threading.current_thread().name))
+        return write(self, campaign_id, run_id, time_s, channels)
+
+    monkeypatch.setattr(pipeline_campaign, "ingest_run", reading)
+    monkeypatch.setattr(WarehouseWriter, "write_signals", storing)
+    assert main(["process", str(root), "--warehouse", str(tmp_path / "low"), "--low-memory",
+                 "-q"]) == 0
+    main_thread = threading.main_thread().name
+    assert events == [(what, f"r00{i}", main_thread) for i in range(1, 5)
+                      for what in ("read", "store")]
+
+    def tables(wh):
+        return {k: v for k, v in _hashes(wh).items() if k.parts[0] != "ingest_log"}
+
+    assert tables(tmp_path / "low") == tables(tmp_path / "default")
+
+    def flaky(self, campaign_id, run_id, time_s, channels):
+        if run_id == "r002":
+            raise WarehouseError("disk full (test)")
+        return write(self, campaign_id, run_id, time_s, channels)
+
+    monkeypatch.setattr(WarehouseWriter, "write_signals", flaky)
+    result = run_campaign(root, tmp_path / "flaky", low_memory=True)
+    assert [o.status for o in result.outcomes] == ["ok", "failed", "ok", "ok"]
+    assert "disk full (test)" in result.outcomes[1].error
+    assert not WarehouseWriter(tmp_path / "flaky").signals_path(result.campaign_id,
+                                                                "r002").exists()

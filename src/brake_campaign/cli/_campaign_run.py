@@ -14,6 +14,9 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                         help="campaign folder (holding campaign.toml)")
     parser.add_argument("--warehouse", type=Path, required=True, metavar="DIR",
                         help="warehouse folder (created if absent)")
+    parser.add_argument("--low-memory", action="store_true",
+                        help="one run's data in memory at a time: store each run before the "
+                             "next is read, in one thread (slower)")
 
 
 def run_and_report(args: argparse.Namespace, *, process: bool) -> int:
@@ -36,7 +39,7 @@ def run_and_report(args: argparse.Namespace, *, process: bool) -> int:
 
     try:
         result = run_campaign(args.campaign_dir, args.warehouse, process=process,
-                              progress=progress)
+                              progress=progress, low_memory=args.low_memory)
     finally:
         bar.close()
     for note in [] if args.quiet else result.notes:

@@ -57,6 +57,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint-seconds", type=float, default=2.0, metavar="S",
                         help="how often finished runs are saved during a long night "
                              "(default: 2)")
+    parser.add_argument("--low-memory", action="store_true",
+                        help="each worker stores a run's signals before processing it, in "
+                             "one thread (with --jobs 1: one run's data at a time)")
 
 
 class _Progress:
@@ -102,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
                              scheduler=args.scheduler, pipeline=args.pipeline,
                              reports_dir=args.reports, rehash=args.rehash,
                              checkpoint_s=args.checkpoint_seconds, on_start=progress.start,
-                             on_run=progress.run)
+                             on_run=progress.run, low_memory=args.low_memory)
     finally:
         progress.close()
     for note in [] if args.quiet else result.notes:

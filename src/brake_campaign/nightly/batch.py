@@ -98,10 +98,11 @@ def clean_temp_files(warehouse: Path, *, older_than_s: float = TEMP_STALE_S) -> 
 class _Night:
     def __init__(self, root: Path, warehouse: Path, base: PipelineConfig, *, jobs: int | None,
                  scheduler: str | None, reports_dir: Path, rehash: bool, checkpoint_s: float,
-                 on_start: StartCallback | None, on_run: RunCallback | None):
+                 on_start: StartCallback | None, on_run: RunCallback | None,
+                 low_memory: bool = False):
         self.root, self.warehouse, self.base = root, warehouse, base
         self.jobs, self.scheduler, self.reports_dir = jobs, scheduler, reports_dir
-        self.rehash, self.checkpoint_s = rehash, checkpoint_s
+        self.rehash, self.checkpoint_s, self.low_memory = rehash, checkpoint_s, low_memory
         self.on_start, self.on_run = on_start, on_run
         self.writer = WarehouseWriter(warehouse)
         self.nightly_id = _nightly_id()
@@ -196,7 +197,8 @@ class _Night:
         versions = tuple((s, v["code"]) for s, v in plan.run_steps.items()
                          if isinstance(v, dict))
         return [RunTask(str(plan.folder), plan.campaign_id, run_id, str(self.warehouse.resolve()),
-                        plan.keys[run_id], plan.campaign_key, plan.process, options, versions)
+                        plan.keys[run_id], plan.campaign_key, plan.process, options, versions,
+                        self.low_memory)
                 for run_id in plan.todo]
 
     def _process_options(self, plan: CampaignPlan) -> dict[str, Any] | None:
@@ -392,7 +394,7 @@ def run_nightly(root: str | PathLike[str], warehouse: str | PathLike[str], *,
                 pipeline: str | PathLike[str] | None = None,
                 reports_dir: str | PathLike[str] | None = None, rehash: bool = False,
                 checkpoint_s: float = 2.0, on_start: StartCallback | None = None,
-                on_run: RunCallback | None = None) -> NightlyResult:
+                on_run: RunCallback | None = None, low_memory: bool = False) -> NightlyResult:
     """Process every new or changed run of every campaign below ``root`` into ``warehouse``.
 
     Parameters
@@ -418,6 +420,10 @@ def run_nightly(root: str | PathLike[str], warehouse: str | PathLike[str], *,
     on_start, on_run : callable, optional
         ``on_start(n_runs, executor_description)`` before the runs start,
         ``on_run(record)`` after each.
+    low_memory : bool
+        Each worker stores a run's signals before processing it, in one thread
+        (:func:`brake_campaign.pipeline.campaign.run_campaign`); with ``jobs=1`` a night holds
+        one run's data at a time. Not part of any cache key: the results are the same.
 
     Returns
     -------
@@ -445,7 +451,7 @@ def run_nightly(root: str | PathLike[str], warehouse: str | PathLike[str], *,
         clean_temp_files(warehouse)
         night = _Night(root, warehouse, base, jobs=jobs, scheduler=scheduler,
                        reports_dir=reports, rehash=rehash, checkpoint_s=checkpoint_s,
-                       on_start=on_start, on_run=on_run)
+                       on_start=on_start, on_run=on_run, low_memory=low_memory)
         if lock.recovered is not None:
             night.result.notes.append(f"recovered the stale lock of {lock.recovered.describe()}")
         with night_log(control_dir(warehouse) / "logs" / f"{night.nightly_id}.log"):

@@ -41,6 +41,7 @@ class RunTask:
     process: bool
     process_options: dict[str, Any] | None = None
     code_versions: tuple[tuple[str, str], ...] = ()
+    low_memory: bool = False
 
 
 @dataclass
@@ -147,7 +148,7 @@ def run_task(task: RunTask) -> RunReport:
         options = ProcessOptions(**task.process_options)
     try:
         outcome = do_run(ctx, task.run_id, writer, process=task.process,
-                         process_options=options)
+                         process_options=options, low_memory=task.low_memory)
     except BrakeCampaignError as err:  # bad data found outside do_run's own recording
         outcome = RunOutcome(task.run_id, "failed",
                              {"ingest_status": "failed", "ingest_error": str(err)})

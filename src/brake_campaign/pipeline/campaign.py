@@ -12,6 +12,11 @@ run is processed or, in :func:`run_campaign`, while the next run is read. One th
 the parse keeps a core of its own on a two-core machine. At most one store is pending, so a
 campaign holds at most two runs' signals at a time; a run counts as done only once its files
 are on disk, and a store that fails fails its run.
+
+``low_memory=True`` does the same work one thing after the other in the calling thread: the
+files are hashed, then read, the signals stored, and only then is the run processed or the
+next one read. One run's data at a time, at the price of the overlap
+(``benchmarks/bench_ingest.py`` measures both).
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import logging
 import time
 import warnings as _warnings
 from collections.abc import Callable, Iterator
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -98,10 +103,26 @@ def _log_row(run_id: str, step: str, status: str, seconds: float, error: str = "
             "duration_s": seconds, "error": error, "file": file}
 
 
+class _Inline(Executor):
+    """An executor that does what it is given at once, in the calling thread."""
+
+    def submit(self, fn: Callable[..., object], /, *args: object, **kwargs: object
+               ) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as err:  # handed on as a thread's would be, by Future.result()
+            future.set_exception(err)
+        return future
+
+
 @contextmanager
-def helper_thread() -> Iterator[ThreadPoolExecutor]:
-    """The background thread for :func:`start_run` (see the module docs); leaving the block
-    waits for its work."""
+def helper_thread(low_memory: bool = False) -> Iterator[Executor]:
+    """The background thread for :func:`start_run` (see the module docs), or, with
+    ``low_memory``, none: the work is done at once. Leaving the block waits for its work."""
+    if low_memory:
+        yield _Inline()
+        return
     with ThreadPoolExecutor(1, thread_name_prefix="brake-campaign-store") as helper:
         yield helper
 
@@ -118,19 +139,22 @@ class RunInFlight:
 
 
 def do_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter, *,
-           process: bool = True, process_options: ProcessOptions | None = None) -> RunOutcome:
+           process: bool = True, process_options: ProcessOptions | None = None,
+           low_memory: bool = False) -> RunOutcome:
     """Ingest (and process) one run and store its signals; never raises for bad data.
 
     ``process_options`` (from the pipeline config) are handed to the process step as
-    ``options=``; None leaves the step's defaults. Returns once the run's files are on disk.
+    ``options=``; None leaves the step's defaults. ``low_memory``: store the signals before
+    processing, in this thread (see the module docs). Returns once the run's files are on
+    disk.
     """
-    with helper_thread() as helper:
+    with helper_thread(low_memory) as helper:
         return finish_run(start_run(ctx, run_id, writer, helper, process=process,
                                     process_options=process_options), writer)
 
 
 def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter,
-              helper: ThreadPoolExecutor, *,
+              helper: Executor, *,
               process: bool = True, process_options: ProcessOptions | None = None
               ) -> RunInFlight:
     """:func:`do_run` up to the store of the run's signals, which goes on in ``helper``;
@@ -209,8 +233,8 @@ def runsheet_fields(ctx: CampaignContext) -> pd.DataFrame:
 
 
 def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLike[str], *,
-                 process: bool = True, progress: ProgressCallback | None = None
-                 ) -> CampaignResult:
+                 process: bool = True, progress: ProgressCallback | None = None,
+                 low_memory: bool = False) -> CampaignResult:
     """Ingest and process every run of one campaign; write its runs, events and log tables.
 
     What ``brake-campaign process`` (and, with ``process=False``, ``ingest``) does. Each run's
@@ -229,6 +253,10 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
         False: ingest only (signals, runs table, ingest log), no processing.
     progress : callable, optional
         Called as ``progress(run_id, status, done, total)`` after every run.
+    low_memory : bool
+        One run's data in memory at a time: hash, read, store and process each run in turn
+        in this thread, without overlapping the store with the next run's read (slower; see
+        the module docs).
 
     Returns
     -------
@@ -275,7 +303,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
             done(_defect(run.outcome.run_id, err))
 
     pending: RunInFlight | None = None  # the previous run, stored while this one is read
-    with helper_thread() as helper:
+    with helper_thread(low_memory) as helper:
         for run_id in run_ids:
             run: RunInFlight | None = None
             if run_id not in ctx.layout.runs:
@@ -294,6 +322,9 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
             pending = run
             if run is None:
                 done(outcome)
+            elif low_memory:  # stored already: done before the next run is read
+                settle(run)
+                pending = None
         if pending is not None:
             settle(pending)
     runs = assemble_runs(sheet, outcomes)
