@@ -32,7 +32,7 @@ STATE_FLUSH = 1e-100
 @functools.lru_cache(maxsize=16)
 def _antialias_sos(cutoff_hz: float, source_rate_hz: float) -> np.ndarray:
     """The anti-alias Butterworth design (the same for every channel of a run: designed once)."""
-    return iir.butter_lowpass_sos(ANTIALIAS_ORDER, cutoff_hz, source_rate_hz)
+    return iir.butter_sos(ANTIALIAS_ORDER, cutoff_hz, source_rate_hz)
 
 
 def antialias_filter(time_s: np.ndarray, values: np.ndarray, target_rate_hz: float

@@ -5,7 +5,15 @@ stops the campaign: :class:`~brake_campaign.errors.ConfigError`,
 :class:`~brake_campaign.errors.InputFileError`) and then looks at ``runs/``. Everything wrong
 with a single run becomes a message in :attr:`CampaignLayout.problems` under its run id, and
 the other runs go on: a run sheet row without a folder, a folder without a row, a folder name
-that is not a valid run id, a missing file. Files are not opened here.
+that is not a valid run id, a missing file, a run folder or file that is a link leading out of
+the campaign folder. Files are not opened here.
+
+Every path is resolved before it is used: a link (or a folder on the way) that leads out of the
+campaign folder is refused, so that ``rim.csv -> /etc/passwd`` is never read into a runs table
+or a report. Links that stay inside the campaign folder are followed. A run's refused files
+count as missing (nothing reads them); a campaign-level file that leaves the folder
+(``campaign.toml``, ``runsheet.csv``, ``weather.csv``, the DBC, the transfer function, the
+channel map) refuses the campaign.
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ from pathlib import Path
 
 from brake_campaign.campaign.config import (
     CampaignConfig,
+    check_channel_map_location,
     did_you_mean,
     id_problem,
     load_campaign_config,
@@ -32,8 +41,15 @@ WEATHER_FILE = "weather.csv"
 DBC_FILE = "can/vehicle.dbc"
 TRANSFER_FILE = "transfer/rim_fz_frf.csv"
 RUNS_DIR = "runs"
-#: Instrument -> file name inside ``runs/<run_id>/``.
+#: Instrument -> file name inside ``runs/<run_id>/`` (the contract's first choice).
 RUN_FILES: dict[str, str] = {"autobox": "autobox.mf4", "rim": "rim.csv", "can": "can.asc"}
+#: Instrument -> the file names it may deliver, of which a run holds exactly one (the Autobox:
+#: MDF 4, or an MDF 3 archive of an older ControlDesk as ``autobox.mdf`` or ``autobox.dat``).
+RUN_FILE_CHOICES: dict[str, tuple[str, ...]] = {
+    "autobox": ("autobox.mf4", "autobox.mdf", "autobox.dat"),
+    "rim": ("rim.csv",),
+    "can": ("can.asc",),
+}
 
 
 def default_dbc_path() -> Path:
@@ -47,11 +63,14 @@ class RunLayout:
 
     run_id: str
     folder: Path
-    missing: tuple[str, ...]  # file names of RUN_FILES that are absent
+    missing: tuple[str, ...]  # file names of RUN_FILES that are absent or refused (links out)
+    #: instrument -> the file name found where it is another of RUN_FILE_CHOICES
+    #: (``{"autobox": "autobox.mdf"}``); RUN_FILES otherwise
+    files: dict[str, str] = field(default_factory=dict)
 
     def path(self, instrument: str) -> Path:
         """Path of an instrument's file (``"autobox"``, ``"rim"``, ``"can"``)."""
-        return self.folder / RUN_FILES[instrument]
+        return self.folder / self.files.get(instrument, RUN_FILES[instrument])
 
     @property
     def autobox_path(self) -> Path:
@@ -94,19 +113,45 @@ class CampaignLayout:
         return [r for r in self.runs if r not in self.problems]
 
 
+def outside_problem(campaign_dir: Path, path: Path) -> str | None:
+    """Why ``path`` may not be read as part of the campaign: it (or a folder on its way) is a
+    link that leads out of the campaign folder, or its links cannot be resolved; ``None`` when
+    it stays inside (links within the campaign folder are fine)."""
+    try:
+        root = campaign_dir.resolve()
+        target = path.resolve()
+    except (OSError, RuntimeError) as err:  # RuntimeError: a loop of links (Python < 3.13)
+        return f"its links cannot be resolved: {err}"
+    if target.is_relative_to(root):
+        return None
+    return (f"it links outside the campaign folder, to {target}; refused (copy the file into "
+            "the campaign folder instead)")
+
+
+def _inside(campaign_dir: Path, path: Path) -> Path:
+    """``path``, or :class:`CampaignLayoutError` if it leads out of the campaign folder."""
+    problem = outside_problem(campaign_dir, path)
+    if problem is not None:
+        raise CampaignLayoutError(describe(problem, file=path))
+    return path
+
+
 def required_file(campaign_dir: Path, name: str) -> Path:
-    """``campaign_dir / name``, or :class:`CampaignLayoutError` if it is not a file."""
+    """``campaign_dir / name``, or :class:`CampaignLayoutError` if it is not a file (or leads
+    out of the campaign folder)."""
     path = campaign_dir / name
     if not path.is_file():
         found = sorted(p.name for p in campaign_dir.iterdir()) if campaign_dir.is_dir() else []
         raise CampaignLayoutError(describe(f"no {name} in the campaign folder"
                                            + did_you_mean(name, found), file=campaign_dir))
-    return path
+    return _inside(campaign_dir, path)
 
 
-def _optional_file(campaign_dir: Path, name: str) -> Path | None:
+def optional_file(campaign_dir: Path, name: str) -> Path | None:
+    """``campaign_dir / name`` if it is a file, else None; :class:`CampaignLayoutError` if it
+    leads out of the campaign folder."""
     path = campaign_dir / name
-    return path if path.is_file() else None
+    return _inside(campaign_dir, path) if path.is_file() else None
 
 
 def config_notes(campaign_dir: Path, config: CampaignConfig) -> list[str]:
@@ -122,7 +167,7 @@ def dbc_location(campaign_dir: Path) -> tuple[Path, bool, list[str]]:
     """The campaign's DBC (or the shipped default), whether it is the default, and notes."""
     own = campaign_dir / DBC_FILE
     if own.is_file():
-        return own, False, []
+        return _inside(campaign_dir, own), False, []
     notes = [describe(f"{p.name} is ignored: only {DBC_FILE} is read; using the default DBC",
                       file=p) for p in sorted((campaign_dir / "can").glob("*.dbc"))]
     default = default_dbc_path()
@@ -136,7 +181,34 @@ def _file_hint(name: str, present: set[str]) -> str:
     by_lower = {p.lower(): p for p in present if p != name}
     if name.lower() in by_lower:
         return f"; found {by_lower[name.lower()]!r} (file names are case-sensitive)"
-    return did_you_mean(name, set(by_lower.values()) - set(RUN_FILES.values()))
+    known = {n for names in RUN_FILE_CHOICES.values() for n in names}
+    return did_you_mean(name, set(by_lower.values()) - known)
+
+
+def run_files(folder: Path, present: set[str], note) -> tuple[tuple[str, ...], dict[str, str]]:
+    """The missing file names and the instrument files found of one run folder.
+
+    An instrument with none of its :data:`RUN_FILE_CHOICES` is missing, one with more than one
+    is a problem naming them (which one is the recording cannot be guessed); ``note(message,
+    path)`` records the problems.
+    """
+    missing: list[str] = []
+    files: dict[str, str] = {}
+    for instrument, choices in RUN_FILE_CHOICES.items():
+        found = [name for name in choices if (folder / name).is_file()]
+        if not found:
+            missing.append(RUN_FILES[instrument])
+            hint = next((h for h in (_file_hint(name, present) for name in choices) if h), "")
+            if not hint and len(choices) > 1:
+                hint = f" (nor {' or '.join(choices[1:])})"
+            note("missing file" + hint, folder / RUN_FILES[instrument])
+        elif len(found) > 1:
+            note(f"{' and '.join(found)} are both present: a run holds one {instrument} file; "
+                 "remove the others", folder / found[0])
+            files[instrument] = found[0]
+        elif found[0] != RUN_FILES[instrument]:
+            files[instrument] = found[0]
+    return tuple(missing), files
 
 
 def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | None
@@ -154,6 +226,7 @@ def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | 
         problems.setdefault(key, []).append(describe(msg, file=path, run_id=key))
 
     folders: dict[str, Path] = {}
+    outside: dict[str, str] = {}
     if runs_dir.is_dir():
         for entry in sorted(runs_dir.iterdir()):
             if entry.name.startswith(".") or not entry.is_dir():
@@ -161,8 +234,11 @@ def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | 
             bad = id_problem(entry.name)
             if bad is not None:
                 note(entry.name, f"run folder name is not a valid run id: {bad}", entry)
-            else:
-                folders[entry.name] = entry
+                continue
+            folders[entry.name] = entry
+            left = outside_problem(campaign_dir, entry)
+            if left is not None:
+                outside[entry.name] = left
     sheet = list(sheet_run_ids) if sheet_run_ids is not None else list(folders)
     on_sheet = set(sheet)
 
@@ -175,11 +251,23 @@ def scan_runs(campaign_dir: str | PathLike[str], sheet_run_ids: Iterable[str] | 
             continue
         if run_id not in on_sheet:
             note(run_id, f"run folder without a row in {RUNSHEET_FILE}", folder)
+        if run_id in outside:  # none of its files is read
+            note(run_id, f"run folder: {outside[run_id]}", folder)
+            runs[run_id] = RunLayout(run_id, folder, tuple(RUN_FILES.values()))
+            continue
         present = {p.name for p in folder.iterdir()}
-        missing = tuple(name for name in RUN_FILES.values() if not (folder / name).is_file())
-        for name in missing:
-            note(run_id, "missing file" + _file_hint(name, present), folder / name)
-        runs[run_id] = RunLayout(run_id, folder, missing)
+        missing, files = run_files(folder, present,
+                                   lambda msg, path, key=run_id: note(key, msg, path))
+        refused = []
+        for instrument, name in RUN_FILES.items():
+            if name in missing:
+                continue
+            path = folder / files.get(instrument, name)
+            left = outside_problem(campaign_dir, path)
+            if left is not None:
+                note(run_id, left, path)
+                refused.append(name)
+        runs[run_id] = RunLayout(run_id, folder, missing + tuple(refused), files)
     return runs, problems
 
 
@@ -210,6 +298,7 @@ def discover_campaign(campaign_dir: str | PathLike[str]) -> CampaignLayout:
     config_path = required_file(campaign_dir, CONFIG_FILE)
     runsheet_path = required_file(campaign_dir, RUNSHEET_FILE)
     config = load_campaign_config(config_path)
+    check_channel_map_location(config.channel_map, campaign_dir, file=config_path)
     runsheet = read_runsheet(runsheet_path, config)
     dbc_path, dbc_is_default, dbc_notes = dbc_location(campaign_dir)
     runs, problems = scan_runs(campaign_dir, runsheet.run_ids)
@@ -220,10 +309,10 @@ def discover_campaign(campaign_dir: str | PathLike[str]) -> CampaignLayout:
         campaign_dir=campaign_dir,
         config_path=config_path,
         runsheet_path=runsheet_path,
-        weather_path=_optional_file(campaign_dir, WEATHER_FILE),
+        weather_path=optional_file(campaign_dir, WEATHER_FILE),
         dbc_path=dbc_path,
         dbc_is_default=dbc_is_default,
-        transfer_frf_path=_optional_file(campaign_dir, TRANSFER_FILE),
+        transfer_frf_path=optional_file(campaign_dir, TRANSFER_FILE),
         config=config,
         runsheet=runsheet,
         runs=runs,

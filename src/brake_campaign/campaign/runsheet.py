@@ -9,9 +9,10 @@ can be said about any run then.
 
 A problem with one row concerns only that run: an unparseable value, a strategy that
 ``campaign.toml`` does not define, ``valid`` outside {0, 1}, a road condition or road type
-outside its set, a row with the wrong number of fields, a duplicated run id. The reader records
-it in :attr:`RunSheet.problems` under the run id and goes on, so the pipeline can quarantine
-that run and process the others.
+outside its set, a row with the wrong number of fields, a duplicated run id, a field of more
+than :data:`MAX_FIELD_CHARS` characters (a remark may be long, but not a megabyte). The
+reader records it in :attr:`RunSheet.problems` under the run id and goes on, so the pipeline
+can quarantine that run and process the others.
 
 * Rows whose run id is valid stay in :attr:`RunSheet.table`, a value that could not be read as
   missing (NaN, NaT, NA); their run id is in ``problems``.
@@ -30,6 +31,8 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
@@ -43,7 +46,8 @@ from brake_campaign.campaign.config import (
     did_you_mean,
     id_problem,
 )
-from brake_campaign.errors import InputFileError, describe
+from brake_campaign.core.encoding import utf16_kind
+from brake_campaign.errors import InputFileError, describe, excerpt, reader_boundary
 
 #: Column -> how its cells are read, in the contract's order.
 COLUMN_KINDS: dict[str, str] = {
@@ -65,6 +69,8 @@ RUNSHEET_COLUMNS: tuple[str, ...] = tuple(COLUMN_KINDS)
 _REQUIRED = {"run_id", "start_utc", "strategy", "road_condition", "road_type", "valid"}
 _DTYPES = {"float": "float64", "flag": "boolean", "time": "datetime64[us, UTC]"}
 _FLAGS = {"1": True, "0": False}
+#: longest field of a row [characters]; a longer one fails its row (not the sheet)
+MAX_FIELD_CHARS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -103,11 +109,17 @@ def read_text_file(path: Path) -> str:
         data = path.read_bytes()
     except OSError as err:
         raise InputFileError(describe(f"cannot read file: {err.strerror}", file=path)) from err
+    utf16 = utf16_kind(data)
+    if utf16:
+        raise InputFileError(describe(f"the file is UTF-16 text ({utf16}); save it as UTF-8",
+                                      file=path))
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as err:
         line = data[: err.start].count(b"\n") + 1
-        raise InputFileError(describe(f"line {line} is not UTF-8 text", file=path)) from err
+        begin = data.rfind(b"\n", 0, err.start) + 1
+        raise InputFileError(describe(f"line {line} is not UTF-8 text", file=path,
+                                      found=excerpt(data[begin:err.end + 8]))) from err
 
 
 def check_header(header: list[str], expected: tuple[str, ...], *, file: Path) -> None:
@@ -117,7 +129,8 @@ def check_header(header: list[str], expected: tuple[str, ...], *, file: Path) ->
     if missing:
         problems.append(f"missing columns {missing}")
     for name in dict.fromkeys(c for c in header if c not in expected):
-        problems.append(f"unknown column {name!r}{did_you_mean(name, missing or expected)}")
+        problems.append(f"unknown column {excerpt(name)}"
+                        f"{did_you_mean(name[:100], missing or expected)}")
     repeated = sorted({c for c in header if header.count(c) > 1})
     if repeated:
         problems.append(f"columns {repeated} appear more than once")
@@ -126,19 +139,33 @@ def check_header(header: list[str], expected: tuple[str, ...], *, file: Path) ->
                                       expected=", ".join(expected)))
 
 
+@contextmanager
+def _field_limit(chars: int) -> Iterator[None]:
+    """Python's csv module refuses fields over ``csv.field_size_limit()`` (131,072 characters)
+    with a message about quoting; within the block it takes any field of the text at hand
+    (sized by the caller), and the limit is put back after, for the rest of the process."""
+    before = csv.field_size_limit()
+    csv.field_size_limit(max(before, chars))
+    try:
+        yield
+    finally:
+        csv.field_size_limit(before)
+
+
 def _records(text: str, path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """Header and ``(first line, cells)`` of every non-blank record."""
     reader = csv.reader(io.StringIO(text, newline=""), strict=True)
-    records = []
+    records: list[tuple[int, list[str]]] = []
     header = None
     start = 1
     try:
-        for row in reader:
-            if header is None:
-                header = [c.strip() for c in row]
-            elif any(c.strip() for c in row):
-                records.append((start, row))
-            start = reader.line_num + 1
+        with _field_limit(len(text) + 1):
+            for row in reader:
+                if header is None:
+                    header = [c.strip() for c in row]
+                elif any(c.strip() for c in row):
+                    records.append((start, row))
+                start = reader.line_num + 1
     except csv.Error as err:
         raise InputFileError(describe(f"broken CSV quoting near line {reader.line_num}: {err}",
                                       file=path)) from err
@@ -162,23 +189,23 @@ def _cell(kind: str, text: str, config: CampaignConfig | None, column: str
         try:
             value = float(text)
         except ValueError:
-            return math.nan, f"is not a number, found {text!r}"
+            return math.nan, f"is not a number, found {excerpt(text)}"
         if not math.isfinite(value):
-            return math.nan, f"is not a finite number, found {text!r}"
+            return math.nan, f"is not a finite number, found {excerpt(text)}"
         return value, None
     if kind == "flag":
         if text not in _FLAGS:
-            return None, f"expected 1 or 0, found {text!r}"
+            return None, f"expected 1 or 0, found {excerpt(text)}"
         return _FLAGS[text], None
     if kind == "category":
         allowed = CATEGORICAL_VALUES[column]
         if text not in allowed:
-            return None, (f"expected one of {list(allowed)}, found {text!r}"
+            return None, (f"expected one of {list(allowed)}, found {excerpt(text)}"
                           + did_you_mean(text, allowed))
         return text, None
     if kind == "strategy" and config is not None and text not in config.strategies:
         return text, (f"strategy not defined in campaign.toml; expected one of "
-                      f"{sorted(config.strategies)}, found {text!r}"
+                      f"{sorted(config.strategies)}, found {excerpt(text)}"
                       + did_you_mean(text, config.strategies))
     return text, None  # id, text, time (parsed for the whole column below)
 
@@ -192,10 +219,18 @@ def _row(run_id: str, cells: list[str], n_columns: int, index: dict[str, int],
                      "(an unquoted comma or line break in a text field?)"]
     problems = []
     for column, kind in COLUMN_KINDS.items():
-        if column != "run_id":
-            row[column], problem = _cell(kind, cells[index[column]], config, column)
-            if problem is not None:
-                problems.append(f", column {column}: {problem}")
+        if column == "run_id":
+            continue
+        text = cells[index[column]]
+        if len(text) > MAX_FIELD_CHARS:
+            row[column] = None
+            problems.append(f", column {column}: a field of {len(text):,} characters, more "
+                            f"than the {MAX_FIELD_CHARS:,} a run sheet cell may hold; the row "
+                            "is not used")
+            continue
+        row[column], problem = _cell(kind, text, config, column)
+        if problem is not None:
+            problems.append(f", column {column}: {problem}")
     return row, problems
 
 
@@ -223,6 +258,11 @@ def read_runsheet(path: str | PathLike[str], config: CampaignConfig | None) -> R
         For problems with the sheet as a whole (see the module docstring).
     """
     path = Path(path)
+    with reader_boundary("run sheet", file=path):
+        return _read(path, config)
+
+
+def _read(path: Path, config: CampaignConfig | None) -> RunSheet:
     header, records = _records(read_text_file(path), path)
     check_header(header, RUNSHEET_COLUMNS, file=path)
     if not records:
@@ -259,7 +299,7 @@ def read_runsheet(path: str | PathLike[str], config: CampaignConfig | None) -> R
     for pos in (times.isna() & table["start_utc"].notna()).to_numpy().nonzero()[0]:
         run_id = table["run_id"].iat[pos]
         note(run_id, f"line {lines[pos]}, column start_utc: not an ISO 8601 time, found "
-                     f"{table['start_utc'].iat[pos]!r}", run_id)
+                     f"{excerpt(table['start_utc'].iat[pos])}", run_id)
     table["start_utc"] = times
     for column, kind in COLUMN_KINDS.items():
         table[column] = table[column].astype(_DTYPES.get(kind, "string"))

@@ -18,7 +18,11 @@ from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
-from brake_campaign.campaign.config import CampaignConfig, load_campaign_config
+from brake_campaign.campaign.config import (
+    CampaignConfig,
+    check_channel_map_location,
+    load_campaign_config,
+)
 from brake_campaign.campaign.layout import (
     CONFIG_FILE,
     RUN_FILES,
@@ -29,10 +33,12 @@ from brake_campaign.campaign.layout import (
     RunLayout,
     config_notes,
     dbc_location,
+    optional_file,
     required_file,
     scan_runs,
 )
 from brake_campaign.campaign.runsheet import RunSheet, read_runsheet
+from brake_campaign.campaign.vehicle import VEHICLE_FILE, load_vehicle_config
 from brake_campaign.campaign.weather import read_weather, uncovered
 from brake_campaign.core.channel_map import ChannelMap, load_channel_map
 from brake_campaign.core.recording import Recording
@@ -40,6 +46,7 @@ from brake_campaign.errors import BrakeCampaignError, describe
 from brake_campaign.ingest.formats import (
     FORMATS,
     INSTRUMENT_FORMATS,
+    detect_format,
     format_by_extension,
     read_head,
 )
@@ -100,12 +107,24 @@ def check_file_start(path: Path, instrument: str, *, run_id: str | None = None
         what = " or ".join(fmt.magic_text for fmt in expected)
         return "error", describe("not the expected format", file=path, run_id=run_id,
                                  expected=what, found=repr(head[:24]))
+    if instrument == "autobox":
+        version = head[8:16].decode("latin-1")
+        if not version.startswith(("3.", "4.")):
+            return "error", describe("not MDF version 3 or 4", file=path, run_id=run_id,
+                                     expected="version 4.x (autobox.mf4) or 3.x (autobox.mdf, "
+                                              "autobox.dat)", found=repr(version))
+        try:  # the extension and the version agree (an MDF 3 archive is no autobox.mf4)
+            fmt = detect_format(path, among=allowed, head=head, strict=True, run_id=run_id,
+                                what="Autobox recording")
+        except BrakeCampaignError as err:
+            return "error", str(err)
+        if fmt.name == "mdf3" and head.startswith(_MDF_UNFINISHED):
+            return "error", describe("MDF 3 file was not finalised by its recorder "
+                                     "('UnFinMF '): its cycle counts cannot be trusted",
+                                     file=path, run_id=run_id)
     if head.startswith(_MDF_UNFINISHED):
         return "warning", describe("MDF file was not finalised by its recorder ('UnFinMF ')",
                                    file=path, run_id=run_id)
-    if instrument == "autobox" and not head[8:16].startswith(b"4."):
-        return "error", describe("not MDF version 4", file=path, run_id=run_id,
-                                 expected="version 4.x", found=repr(head[8:16].decode("latin-1")))
     return None
 
 
@@ -151,10 +170,10 @@ def _runsheet(campaign_dir: Path, config: CampaignConfig | None, out: _Findings
 
 
 def _weather(campaign_dir: Path, sheet: RunSheet | None, out: _Findings) -> None:
-    path = campaign_dir / WEATHER_FILE
-    if not path.is_file():
-        return
     try:
+        path = optional_file(campaign_dir, WEATHER_FILE)
+        if path is None:
+            return
         weather = read_weather(path)
     except BrakeCampaignError as err:
         out.error(err, file=WEATHER_FILE)
@@ -179,6 +198,8 @@ def _campaign_files(campaign_dir: Path, config: CampaignConfig | None, out: _Fin
         for note in config_notes(campaign_dir, config):
             out.add("warning", note, file=CONFIG_FILE)
         try:
+            check_channel_map_location(config.channel_map, campaign_dir,
+                                       file=campaign_dir / CONFIG_FILE)
             cmap = load_channel_map(config.channel_map, base_dir=campaign_dir)
         except BrakeCampaignError as err:
             out.error(err, file=CONFIG_FILE)
@@ -193,12 +214,18 @@ def _campaign_files(campaign_dir: Path, config: CampaignConfig | None, out: _Fin
         if not is_default and dbc_path.stat().st_size == 0:
             out.add("error", describe("DBC file is empty (0 bytes)", file=dbc_path), file=dbc_path)
             dbc_path = None
-    frf = campaign_dir / TRANSFER_FILE
-    if frf.is_file():
-        try:
+    try:
+        frf = optional_file(campaign_dir, TRANSFER_FILE)
+        if frf is not None:
             read_frf_csv(frf)
-        except BrakeCampaignError as err:
-            out.error(err, file=TRANSFER_FILE)
+    except BrakeCampaignError as err:
+        out.error(err, file=TRANSFER_FILE)
+    try:
+        vehicle = optional_file(campaign_dir, VEHICLE_FILE)
+        if vehicle is not None:
+            load_vehicle_config(vehicle)
+    except BrakeCampaignError as err:
+        out.error(err, file=VEHICLE_FILE)
     return cmap, dbc_path
 
 
@@ -216,11 +243,11 @@ def _deep_readers(cmap: ChannelMap, db: Database | None, config: CampaignConfig
                   ) -> dict[str, Callable[[Path, str], Recording]]:
     """Instrument -> ``read(path, run_id)`` through the project's ingestors."""
     from brake_campaign.ingest.can.frames import read_can_log
-    from brake_campaign.ingest.mdf.reader import read_mdf4
+    from brake_campaign.ingest.mdf.reader import read_autobox
     from brake_campaign.ingest.rim_csv.reader import read_rim_csv
 
     readers: dict[str, Callable[[Path, str], Recording]] = {
-        "autobox": lambda p, r: read_mdf4(p, cmap, run_id=r),
+        "autobox": lambda p, r: read_autobox(p, cmap, run_id=r),
         "rim": lambda p, r: read_rim_csv(p, cmap, run_id=r),
     }
     if db is not None:

@@ -9,14 +9,14 @@ imports together and more than ten 20 s runs take to ingest; every ``ingest``, `
 and ``nightly`` worker paid it before its first run (``benchmarks/bench_startup.py``). What
 is used of it fits in a few dozen lines: the design below follows scipy's steps (analog
 prototype, frequency pre-warping, bilinear transform, pairing into sections) operation for
-operation, and the filter kernel is scipy's direct form II transposed loop compiled by numba,
+operation, and the filter kernels are scipy's direct form II transposed loops compiled by numba,
 which the rim export's parse loads anyway (:mod:`brake_campaign.ingest.rim_csv.numbers`).
 The tests compare both with ``scipy.signal`` (which stays a dependency, for the statistics
 and the tests) on random orders, cut-offs and inputs: the sections and the filtered samples
 agree to the last bit on the machines tested, and to 1e-12 in any case.
 
-Only the low-pass Butterworth design is here; anything else (the simulator's transfer
-functions, the tests' references) uses ``scipy.signal`` itself.
+Only the low-pass and band-pass Butterworth designs are here; anything else (the
+simulator's transfer functions, the tests' references) uses ``scipy.signal`` itself.
 """
 
 from __future__ import annotations
@@ -25,49 +25,74 @@ from collections.abc import Callable
 from functools import cache
 
 import numpy as np
+import numpy.typing as npt
 
 
-def butter_lowpass_sos(order: int, cutoff_hz: float, fs_hz: float) -> np.ndarray:
-    """A digital Butterworth low-pass as second-order sections.
+def butter_sos(order: int, cutoff_hz: float | tuple[float, float], fs_hz: float, *,
+               btype: str = "lowpass") -> np.ndarray:
+    """A digital Butterworth low-pass or band-pass as second-order sections.
 
-    ``scipy.signal.butter(order, cutoff_hz, fs=fs_hz, output="sos")``, computed the same way.
+    ``scipy.signal.butter(order, cutoff_hz, btype=btype, fs=fs_hz, output="sos")``, computed
+    the same way.
 
     Parameters
     ----------
     order : int
-        Filter order (at least 1).
-    cutoff_hz : float
-        -3 dB frequency [Hz], below ``fs_hz / 2``.
+        Filter order (at least 1); a band-pass has twice as many poles.
+    cutoff_hz : float or (float, float)
+        -3 dB frequency [Hz] of a low-pass, or the band's low and high edges [Hz], below
+        ``fs_hz / 2``.
     fs_hz : float
         Sample rate [Hz].
+    btype : {"lowpass", "bandpass"}
 
     Returns
     -------
     numpy.ndarray
-        Shape ``(ceil(order / 2), 6)``: ``b0, b1, b2, a0 (= 1), a1, a2`` per section, the
-        gain in the first section, the section whose poles lie closest to the unit circle
-        last.
+        Shape ``(n_sections, 6)``: ``b0, b1, b2, a0 (= 1), a1, a2`` per section, the gain
+        in the first section, the section whose poles lie closest to the unit circle last.
     """
     order = int(order)
     if order < 1:
         raise ValueError(f"filter order must be at least 1, not {order}")
-    wn = float(cutoff_hz) / (float(fs_hz) / 2)
-    if not 0 < wn < 1:
-        raise ValueError(f"the cut-off must lie in (0, fs/2): {cutoff_hz} Hz at fs {fs_hz} Hz")
+    if btype not in ("lowpass", "bandpass"):
+        raise ValueError(f"btype must be 'lowpass' or 'bandpass', not {btype!r}")
+    wn = np.atleast_1d(np.asarray(cutoff_hz, dtype=np.float64)) / (float(fs_hz) / 2)
+    if wn.size != (1 if btype == "lowpass" else 2):
+        wanted = "one cut-off" if btype == "lowpass" else "two band edges"
+        raise ValueError(f"a {btype} takes {wanted}, not {cutoff_hz!r}")
+    if np.any(wn <= 0) or np.any(wn >= 1) or (wn.size == 2 and not wn[0] < wn[1]):
+        raise ValueError(f"the cut-off must lie in (0, fs/2), a band's edges in order: "
+                         f"{cutoff_hz} Hz at fs {fs_hz} Hz")
     # analog prototype (scipy.signal.buttap): no zeros, poles on the unit circle, gain 1
     m = np.arange(-order + 1, order, 2, dtype=np.float64)
     poles = -np.exp(1j * np.pi * m / (2 * order))
-    # pre-warp on a normalised rate of 2, move the cut-off there (lp2lp_zpk)
+    zeros = np.zeros(0)
+    gain = 1.0
+    # pre-warp on a normalised rate of 2, then move the prototype there
     fs = 2.0
     warped = 2 * fs * np.tan(np.pi * wn / fs)
-    poles = warped * poles
-    gain = 1.0 * warped**order
+    if btype == "lowpass":  # lp2lp_zpk
+        wo = float(warped[0])
+        degree = len(poles) - len(zeros)
+        zeros, poles, gain = wo * zeros, wo * poles, gain * wo**degree
+    else:  # lp2bp_zpk
+        bw, wo = float(warped[1] - warped[0]), float(np.sqrt(warped[0] * warped[1]))
+        degree = len(poles) - len(zeros)
+        z_lp = (zeros * bw / 2).astype(np.complex128)
+        p_lp = (poles * bw / 2).astype(np.complex128)
+        zeros = np.concatenate((z_lp + np.sqrt(z_lp**2 - wo**2),
+                                z_lp - np.sqrt(z_lp**2 - wo**2), np.zeros(degree)))
+        poles = np.concatenate((p_lp + np.sqrt(p_lp**2 - wo**2),
+                                p_lp - np.sqrt(p_lp**2 - wo**2)))
+        gain = gain * bw**degree
     # bilinear transform (bilinear_zpk): every zero at infinity moves to Nyquist
     fs2 = 2.0 * fs
+    degree = len(poles) - len(zeros)
+    z_zeros = np.concatenate(((fs2 + zeros) / (fs2 - zeros), -np.ones(degree)))
     z_poles = (fs2 + poles) / (fs2 - poles)
-    z_zeros = -np.ones(order)
-    z_gain = gain * np.real(np.prod(fs2 - np.zeros(0)) / np.prod(fs2 - poles))
-    return _zpk2sos_nearest(z_zeros, z_poles, z_gain)
+    z_gain = gain * np.real(np.prod(fs2 - zeros) / np.prod(fs2 - poles))
+    return _zpk2sos_nearest(z_zeros, z_poles, float(z_gain))
 
 
 def _zpk2sos_nearest(z: np.ndarray, p: np.ndarray, k: float) -> np.ndarray:
@@ -311,7 +336,69 @@ def _sosfilt_kernel(sos: np.ndarray, x: np.ndarray, zi: np.ndarray, floor: np.nd
                             z[s, m] = 0.0
 
 
-def sosfiltfilt(sos: np.ndarray, x: np.ndarray, *, padlen: int) -> np.ndarray:
+def lfilter(b: npt.ArrayLike, a: npt.ArrayLike, x: npt.ArrayLike, zi: npt.ArrayLike
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """A transfer function ``b / a`` applied to a signal from given states:
+    ``scipy.signal.lfilter(b, a, x, zi=zi)`` of one float64 signal.
+
+    scipy's loop (direct form II transposed, the coefficients divided by ``a[0]``, the shorter
+    of ``b`` and ``a`` padded with zeros), compiled, in the same order of operations.
+
+    Parameters
+    ----------
+    b, a : array_like
+        Numerator and denominator coefficients: ``a`` of two at least (a recursive filter;
+        scipy convolves an FIR filter instead), ``a[0]`` not zero.
+    x : array_like
+        The signal (1-D).
+    zi : array_like
+        Initial states, ``max(len(a), len(b)) - 1`` of them.
+
+    Returns
+    -------
+    y : numpy.ndarray
+        The filtered signal, float64.
+    zf : numpy.ndarray
+        The final states.
+    """
+    b = np.atleast_1d(np.asarray(b, dtype=np.float64)).copy()
+    a = np.atleast_1d(np.asarray(a, dtype=np.float64)).copy()
+    n = max(b.size, a.size)
+    if b.ndim != 1 or a.ndim != 1 or a.size < 2 or a[0] == 0.0:
+        raise ValueError("lfilter needs 1-D coefficients, a of two at least, a[0] != 0")
+    b = np.concatenate((b, np.zeros(n - b.size)))
+    a = np.concatenate((a, np.zeros(n - a.size)))
+    b, a = b / a[0], a / a[0]
+    y = np.array(x, dtype=np.float64, order="C")
+    if y.ndim != 1:
+        raise ValueError("lfilter filters one signal (1-D)")
+    z = np.array(zi, dtype=np.float64, order="C").reshape(-1)
+    if z.size != n - 1:
+        raise ValueError(f"{n - 1} initial states expected, not {z.size}")
+    _compiled_lfilter()(b, a, y, z)
+    return y, z
+
+
+@cache
+def _compiled_lfilter() -> Callable[..., None]:
+    """:func:`_lfilter_kernel` compiled by numba (see :func:`_compiled_kernel`)."""
+    from numba import njit
+
+    return njit(cache=True, nogil=True)(_lfilter_kernel)
+
+
+def _lfilter_kernel(b: np.ndarray, a: np.ndarray, x: np.ndarray, z: np.ndarray) -> None:
+    m = b.size
+    for k in range(x.size):
+        xn = x[k]
+        yn = z[0] + b[0] * xn
+        for i in range(m - 2):
+            z[i] = z[i + 1] + xn * b[i + 1] - yn * a[i + 1]
+        z[m - 2] = xn * b[m - 1] - yn * a[m - 1]
+        x[k] = yn
+
+
+def sosfiltfilt(sos: np.ndarray, x: np.ndarray, *, padlen: int | None = None) -> np.ndarray:
     """Zero-phase filter along the last axis: ``scipy.signal.sosfiltfilt(sos, x,
     padtype="odd", padlen=padlen)``.
 
@@ -321,8 +408,9 @@ def sosfiltfilt(sos: np.ndarray, x: np.ndarray, *, padlen: int) -> np.ndarray:
         Second-order sections, shape ``(n_sections, 6)``.
     x : numpy.ndarray
         One signal (1-D) or several (2-D, samples along the last axis).
-    padlen : int
-        Samples of odd extension at either end, fewer than the signal's length.
+    padlen : int, optional
+        Samples of odd extension at either end, fewer than the signal's length; by default
+        scipy's: three times the filter's taps.
 
     Returns
     -------
@@ -331,6 +419,11 @@ def sosfiltfilt(sos: np.ndarray, x: np.ndarray, *, padlen: int) -> np.ndarray:
     """
     x = np.asarray(x)
     n = x.shape[-1]
+    if padlen is None:
+        sos = np.asarray(sos)
+        ntaps = 2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()),
+                                           int((sos[:, 5] == 0).sum()))
+        padlen = 3 * ntaps
     if not 0 <= padlen < n:
         raise ValueError(f"the signal ({n} samples) must be longer than padlen ({padlen})")
     rows = np.atleast_2d(x)

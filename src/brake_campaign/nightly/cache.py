@@ -5,7 +5,8 @@ A run's key is the SHA-256 over
 * the content hashes of its three raw files,
 * its run-sheet row and any problems the campaign layout found with it,
 * the campaign's inputs: ``campaign.toml``, the DBC, the measured rim transfer function, the
-  weather log and a channel map kept in the campaign folder (content hashes),
+  weather log, ``vehicle.toml`` and a channel map kept in the campaign folder (content
+  hashes),
 * for each per-run step that runs (ingest, process): the step's code version and its options.
 
 A step's *code version* (:func:`brake_campaign.nightly.code.code_version`) is the SHA-256
@@ -27,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from brake_campaign.campaign.layout import RUN_FILES, CampaignLayout
+from brake_campaign.campaign.vehicle import VEHICLE_FILE
 from brake_campaign.core.hashing import sha256_file
 from brake_campaign.core.resources import resource_dir
 from brake_campaign.nightly.code import KEY_FORMAT
@@ -102,6 +104,7 @@ def campaign_inputs(layout: CampaignLayout, memo: FileMemo) -> dict[str, str]:
         out["dbc"] = memo.sha256(root, str(layout.dbc_path.relative_to(root)))
     for name, path in (("transfer", layout.transfer_frf_path), ("weather", layout.weather_path)):
         out[name] = memo.sha256(root, str(path.relative_to(root))) if path else ""
+    out["vehicle"] = memo.sha256(root, VEHICLE_FILE)  # "" without one: the default vehicle
     rel = _channel_map_rel(layout)
     out["channel_map"] = memo.sha256(root, rel) if rel else f"shipped {layout.config.channel_map}"
     return out

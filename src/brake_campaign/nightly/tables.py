@@ -12,12 +12,14 @@ from pathlib import Path
 
 import pandas as pd
 
+from brake_campaign.core.atomic import remove_file
 from brake_campaign.nightly.codec import dumps_record, dumps_records, loads_record, loads_records
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.nightly.state import RunState
 from brake_campaign.nightly.worker import RunReport
 from brake_campaign.pipeline.campaign import RunOutcome, assemble_runs, runsheet_fields
 from brake_campaign.pipeline.context import CampaignContext
+from brake_campaign.pipeline.origin import write_origin
 from brake_campaign.warehouse import WarehouseWriter, check_id
 
 
@@ -50,7 +52,8 @@ def write_tables(writer: WarehouseWriter, ctx: CampaignContext, outcomes: list[R
     failpoint("campaign-tables")
     events = pd.DataFrame([e for o in outcomes for e in o.events])
     if events.empty:
-        table_path(writer.root, "events", cid).unlink(missing_ok=True)
+        remove_file(table_path(writer.root, "events", cid))
     else:
         writer.write_table("events", cid, events)
+    write_origin(writer.root, ctx.layout)
     return path

@@ -16,11 +16,12 @@ import os
 import socket
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
-from brake_campaign.errors import BrakeCampaignError, WorkerMismatchError
+from brake_campaign.core.atomic import remove_file
+from brake_campaign.errors import BrakeCampaignError, WarehouseWriteError, WorkerMismatchError
 from brake_campaign.nightly.code import code_version
 from brake_campaign.nightly.failpoints import failpoint
 from brake_campaign.pipeline.campaign import RunOutcome, do_run
@@ -98,7 +99,7 @@ def warm_up() -> None:
 
     numbers.parse_block(b"0,0;1,5\n0,0004;-2,5\n", 0,
                         {0: np.dtype(np.float64), 1: np.dtype(np.float32)}, 2)
-    sos = iir.butter_lowpass_sos(2, 10.0, 100.0)
+    sos = iir.butter_sos(2, 10.0, 100.0)
     iir.sosfiltfilt(sos, np.zeros(40), padlen=9)
 
 
@@ -140,7 +141,10 @@ def run_task(task: RunTask) -> RunReport:
     except BrakeCampaignError as err:
         return error_report(task, str(err), time.perf_counter() - t0)
     if not task.process:  # processed channels of an earlier night would be stale now
-        writer.derived_path(task.campaign_id, task.run_id).unlink(missing_ok=True)
+        try:
+            remove_file(writer.derived_path(task.campaign_id, task.run_id))
+        except WarehouseWriteError as err:
+            return error_report(task, str(err), time.perf_counter() - t0)
     options = None
     if task.process_options:
         from brake_campaign.process.options import ProcessOptions
@@ -149,6 +153,9 @@ def run_task(task: RunTask) -> RunReport:
     try:
         outcome = do_run(ctx, task.run_id, writer, process=task.process,
                          process_options=options, low_memory=task.low_memory)
+    except WarehouseWriteError as err:  # the warehouse refused a write: not the run's data
+        return error_report(task, f"{err}; retried next night", time.perf_counter() - t0,
+                            step="store")
     except BrakeCampaignError as err:  # bad data found outside do_run's own recording
         outcome = RunOutcome(task.run_id, "failed",
                              {"ingest_status": "failed", "ingest_error": str(err)})
@@ -161,6 +168,9 @@ def run_task(task: RunTask) -> RunReport:
         return error_report(task, message, time.perf_counter() - t0, step="process")
     failpoint(f"worker:{task.run_id}")
     seconds = time.perf_counter() - t0
+    if outcome.defect:  # not the run's data (do_run recorded it): retried next night
+        step, _, file = _failure_of(outcome)
+        return replace(error_report(task, outcome.defect, seconds, step=step), file=file)
     if outcome.status == "ok" and outcome.fields.get("qc_status") == "fail":
         return RunReport(task.campaign_id, task.run_id, task.cache_key, "quarantined", outcome,
                          seconds, step="qc", error=qc_failure(outcome), file="")

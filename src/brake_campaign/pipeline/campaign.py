@@ -4,7 +4,14 @@ Each run is done by :func:`do_run`, a function of the campaign folder, the run i
 warehouse root alone, so a process pool or a Dask worker can run it; it writes that run's
 signal tables and returns the run's row, events and log rows. :func:`run_campaign` gathers
 the rows and writes the campaign's runs, events and log tables. A failing run is recorded with
-its reason and the others go on; raw files are only ever read.
+its reason and the others go on; raw files are only ever read. That holds for any exception: a
+file that cannot be read fails its run naming the file, and an exception that is a defect of
+brake_campaign (not one of :mod:`brake_campaign.errors`) fails its run too, recorded as such
+(:attr:`RunOutcome.defect`), and never stops the campaign or its tables.
+:func:`run_campaign` holds the warehouse lock
+(:class:`~brake_campaign.nightly.lock.WarehouseLock`, the nightly's) while it writes, and
+refuses a campaign whose id the warehouse holds for another campaign folder
+(:mod:`brake_campaign.pipeline.origin`).
 
 A thread beside the run loop takes the work that releases the GIL: it hashes a run's files
 while the run is parsed, and stores a run's signals (Parquet encoding, zstd, fsync) while the
@@ -36,10 +43,19 @@ import numpy as np
 import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
+from brake_campaign.campaign.layout import CampaignLayout
 from brake_campaign.campaign.weather import run_weather
-from brake_campaign.errors import BrakeCampaignError, RunFailure, WeatherCoverageWarning
+from brake_campaign.errors import (
+    BrakeCampaignError,
+    RunFailure,
+    WarehouseWriteError,
+    WeatherCoverageWarning,
+    defect_message,
+)
+from brake_campaign.nightly.lock import WarehouseLock
 from brake_campaign.pipeline.context import CampaignContext, load_context
 from brake_campaign.pipeline.ingest_run import ingest_run, input_hashes
+from brake_campaign.pipeline.origin import check_origin, write_origin
 from brake_campaign.warehouse import WarehouseWriter
 
 logger = logging.getLogger(__name__)
@@ -59,6 +75,8 @@ class RunOutcome:
     fields: dict[str, object]
     events: list[dict[str, object]] = field(default_factory=list)
     log: list[dict[str, object]] = field(default_factory=list)
+    #: the message when the run failed by a defect of brake_campaign, not by its data
+    defect: str = ""
 
     @property
     def error(self) -> str:
@@ -165,12 +183,15 @@ def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter,
     fields: dict[str, object] = {}
     try:
         sig = ingest_run(ctx, run_id)
-    except RunFailure as err:
+    except Exception as err:  # a RunFailure, or a defect outside any file: the run fails
+        failure = err if isinstance(err, RunFailure) else RunFailure(
+            defect_message(err, doing="ingesting the run"), defect=True)
         writer.remove_run_data(cid, run_id)
-        fields.update(ingest_status="failed", ingest_error=str(err), ingest_warnings="")
+        fields.update(ingest_status="failed", ingest_error=str(failure), ingest_warnings="")
         outcome = RunOutcome(run_id, "failed", fields,
-                             log=[_log_row(run_id, "ingest", "failed",
-                                           time.perf_counter() - t0, str(err), err.file)])
+                             log=[_log_row(run_id, "ingest", "failed", time.perf_counter() - t0,
+                                           str(failure), failure.file)],
+                             defect=str(failure) if failure.defect else "")
         return RunInFlight(cid, outcome, hashes, None, t0)
     stored = helper.submit(_store_signals, writer, cid, run_id, sig.time_s, sig.channels)
     fields.update(sig.fields)
@@ -179,7 +200,17 @@ def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter,
     if process:
         from brake_campaign.pipeline.process_step import process_signals
 
-        process_signals(ctx, run_id, sig, writer, outcome, options=process_options)
+        t_process = time.perf_counter()
+        try:
+            process_signals(ctx, run_id, sig, writer, outcome, options=process_options)
+        except WarehouseWriteError:
+            raise  # the warehouse refuses writes: the command stops (see run_campaign)
+        except Exception as err:  # process_signals records the data's errors; this is ours
+            message = defect_message(err, doing="processing the run")
+            outcome.status, outcome.defect = "failed", message
+            outcome.fields.update(process_status="failed", process_error=message)
+            outcome.log.append(_log_row(run_id, "process", "failed",
+                                        time.perf_counter() - t_process, message))
     return RunInFlight(cid, outcome, hashes, stored, t0)
 
 
@@ -200,19 +231,26 @@ def finish_run(run: RunInFlight, writer: WarehouseWriter) -> RunOutcome:
     try:
         done = run.stored.result()
     except BaseException:
-        if run.stored.done() and run.stored.exception() is not None:
+        failure = run.stored.exception() if run.stored.done() else None
+        if failure is not None and not isinstance(failure, WarehouseWriteError):
             # the store failed: raised as a write in the loop would be, and none of the run's
-            # data is kept (an interrupted wait leaves the store to finish and keeps it)
+            # data is kept (an interrupted wait leaves the store to finish and keeps it; a
+            # warehouse that refuses writes stops the command, and what the tables written
+            # before describe stays)
             writer.remove_run_data(run.campaign_id, outcome.run_id)
         raise
     outcome.log.insert(0, _log_row(outcome.run_id, "ingest", "ok", done - run.started))
     return outcome
 
 
-def _defect(run_id: str, err: BrakeCampaignError) -> RunOutcome:
-    """A run stopped by an error outside the recording of bad data (a defect of ours)."""
-    return RunOutcome(run_id, "failed", {"ingest_status": "failed", "ingest_error": str(err)},
-                      log=[_log_row(run_id, "ingest", "failed", 0.0, str(err))])
+def _defect(run_id: str, err: Exception) -> RunOutcome:
+    """A run stopped by an error outside the recording of bad data: a store that failed (one of
+    :mod:`brake_campaign.errors`), or any other exception (a defect of brake_campaign)."""
+    message = str(err) if isinstance(err, BrakeCampaignError) else \
+        defect_message(err, doing="ingesting and storing the run")
+    return RunOutcome(run_id, "failed", {"ingest_status": "failed", "ingest_error": message},
+                      log=[_log_row(run_id, "ingest", "failed", 0.0, message)],
+                      defect="" if isinstance(err, BrakeCampaignError) else message)
 
 
 def runsheet_fields(ctx: CampaignContext) -> pd.DataFrame:
@@ -267,8 +305,11 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
     ------
     CampaignLayoutError, ConfigError, InputFileError
         The folder, its ``campaign.toml`` or its ``runsheet.csv`` cannot be used at all.
+    WarehouseLockedError
+        Another command (a nightly, another ``process``) writes into the warehouse.
     WarehouseError
-        The warehouse cannot be written.
+        The warehouse holds the campaign id for another campaign folder (the message names
+        both), or refuses a write.
 
     Examples
     --------
@@ -278,6 +319,18 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
     """
     ctx = load_context(campaign_dir)
     writer = WarehouseWriter(warehouse_root)
+    command = f"{'process' if process else 'ingest'} {ctx.campaign_dir.resolve()}"
+    with WarehouseLock(writer.root, command=command):
+        moved = check_origin(writer.root, ctx.layout)
+        if moved is not None:
+            ctx.notes.append(moved)
+        return _run_locked(ctx, writer, process=process, progress=progress,
+                           low_memory=low_memory)
+
+
+def _run_locked(ctx: CampaignContext, writer: WarehouseWriter, *, process: bool,
+                progress: ProgressCallback | None, low_memory: bool = False) -> CampaignResult:
+    """:func:`run_campaign` once the lock is held and the campaign id checked."""
     sheet = runsheet_fields(ctx)
     run_ids = list(ctx.layout.runs)
     for key in ctx.layout.problems:  # rows whose id was unusable still get reported
@@ -292,14 +345,17 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
         if outcome.status == "ok":
             logger.info("run %s: ok", outcome.run_id)
         else:
-            logger.warning("run %s: %s: %s", outcome.run_id, outcome.status, outcome.error)
+            # INFO, not WARNING: the command names every failed run in its result already
+            logger.info("run %s: %s: %s", outcome.run_id, outcome.status, outcome.error)
         if progress is not None:
             progress(outcome.run_id, outcome.status, len(outcomes), len(run_ids))
 
     def settle(run: RunInFlight) -> None:
         try:
             done(finish_run(run, writer))
-        except BrakeCampaignError as err:  # a store that failed: the run fails, the rest go on
+        except WarehouseWriteError:
+            raise  # the warehouse refuses writes: nothing more can be stored, stop here
+        except Exception as err:  # a store that failed: the run fails, the rest go on
             done(_defect(run.outcome.run_id, err))
 
     pending: RunInFlight | None = None  # the previous run, stored while this one is read
@@ -315,7 +371,9 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
             else:
                 try:
                     run = start_run(ctx, run_id, writer, helper, process=process)
-                except BrakeCampaignError as err:  # a defect of ours must not stop the others
+                except WarehouseWriteError:
+                    raise  # as in settle: the tables written before stay as they were
+                except Exception as err:  # a defect of ours must not stop the others
                     outcome = _defect(run_id, err)
             if pending is not None:
                 settle(pending)
@@ -328,7 +386,7 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
         if pending is not None:
             settle(pending)
     runs = assemble_runs(sheet, outcomes)
-    write_campaign_tables(writer, ctx.campaign_id, runs, outcomes)
+    write_campaign_tables(writer, ctx.campaign_id, runs, outcomes, ctx.layout)
     logger.info("campaign %s: runs, events and log tables written", ctx.campaign_id)
     return CampaignResult(ctx.campaign_id, runs, outcomes, ctx.notes, ctx.config)
 
@@ -346,10 +404,12 @@ def assemble_runs(sheet: pd.DataFrame, outcomes: list[RunOutcome]) -> pd.DataFra
 
 
 def write_campaign_tables(writer: WarehouseWriter, campaign_id: str, runs: pd.DataFrame,
-                          outcomes: list[RunOutcome]) -> None:
-    """Write the campaign's runs and events tables and append its log rows."""
+                          outcomes: list[RunOutcome], layout: CampaignLayout) -> None:
+    """Write the campaign's runs and events tables and append its log rows; record the
+    campaign folder they came from (``layout``) in the origin file."""
     events = pd.DataFrame([e for o in outcomes for e in o.events])
     writer.write_table("runs", campaign_id, runs)
     if not events.empty:
         writer.write_table("events", campaign_id, events)
     writer.append_log(campaign_id, [row for o in outcomes for row in o.log])
+    write_origin(writer.root, layout)

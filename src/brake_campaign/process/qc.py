@@ -29,16 +29,22 @@ QC_CODES: dict[str, tuple[Severity, str]] = {
     "wheel_speed_missing": ("warn", "CAN wheel speed absent; no slip"),
     "rim_missing": ("warn", "measuring-rim channels absent; no wheel-load estimate"),
     "rim_gaps": ("warn", "measuring-rim channels have gaps inside the recording"),
+    "rim_start_corrected": ("warn", "the rim's start time was off by whole seconds and was "
+                                    "corrected from the brake onset and the wheel vibration"),
     "wheel_accel_missing": ("warn", "vertical wheel acceleration absent; no inertia term"),
     "damper_missing": ("warn", "damper displacement absent; no damper velocity"),
     "damper_can_missing": ("warn", "CAN damper currents and mode absent; strategy unchecked"),
     "damper_fault": ("warn", "damper controller reported a fault"),
     "damper_mode_current_mismatch": ("warn", "damper mode and currents disagree"),
     "strategy_mismatch": ("fail", "the strategy run differs from the run sheet"),
+    "gear_mismatch": ("warn", "the gear engaged on the CAN bus differs from the run sheet"),
     "held_constant_violation": ("warn", "a held-constant parameter outside its window"),
     "held_constant_unknown": ("warn", "a held-constant parameter could not be determined"),
     "weather_missing": ("warn", "no weather values at the run start"),
     "disc_temp_missing": ("warn", "no disc temperature"),
+    "wheel_load_missing": ("warn", "suspension travel absent; no wheel load at that wheel"),
+    "wheel_inertia_gear": ("warn", "no wheel inertia for the run's gear; the neutral one used"),
+    "braking_force_balance": ("warn", "sum of the braking forces off m a + drag beyond 5 %"),
 }
 
 

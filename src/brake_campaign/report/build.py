@@ -10,6 +10,7 @@ the page that lists every report of the night with its headline.
 from __future__ import annotations
 
 import logging
+import math
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -23,7 +24,9 @@ import pandas as pd
 from brake_campaign import __version__
 from brake_campaign.errors import WarehouseError, describe, did_you_mean
 from brake_campaign.report.analysis import analyse, config_value
+from brake_campaign.report.codec import DEFAULT_ENCODING
 from brake_campaign.report.downsample import RUN_TRACE_POINTS
+from brake_campaign.report.levers import add_levers
 from brake_campaign.report.report import Report, render_template, static_text, write_text_atomic
 from brake_campaign.report.run_figures import (
     DERIVED_PATTERNS,
@@ -92,14 +95,25 @@ class ReportInfo:
     generated_utc: str = ""
 
 
-def _campaign_frame(frame: pd.DataFrame, campaign_id: str) -> pd.DataFrame:
-    if "campaign_id" not in frame.columns:
-        return frame.iloc[0:0]
-    return frame[frame["campaign_id"] == campaign_id].reset_index(drop=True)
+def fitted_curves(row: Mapping[str, Any]) -> dict[str, tuple[float, float, float]]:
+    """The run's μ-slip curves per wheel: Burckhardt (c1, c2, c3) from its runs-table row."""
+    def number(value: Any) -> float:
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            return math.nan
+
+    out = {}
+    for w in WHEELS:
+        c = [number(row.get(f"mu_slip_c{i}_{w}")) for i in (1, 2, 3)]
+        if all(math.isfinite(x) for x in c):
+            out[w] = (c[0], c[1], c[2])
+    return out
 
 
 def _read_run(wh: Warehouse, campaign_id: str, run_id: str, events: pd.DataFrame,
-              n_points: int) -> tuple[RunFigure | None, list[str]]:
+              n_points: int, curves: dict[str, tuple[float, float, float]]
+              ) -> tuple[RunFigure | None, list[str]]:
     """The run's figure from its signals and derived channels; what is missing and why."""
     missing: list[str] = []
     frames: dict[str, pd.DataFrame | None] = {"signals": None, "derived": None}
@@ -116,10 +130,13 @@ def _read_run(wh: Warehouse, campaign_id: str, run_id: str, events: pd.DataFrame
                              for w in (WHEELS if "{w}" in DERIVED_PATTERNS[key] else (None,))
                              if (c := find_derived(columns, key, w)) is not None})
         reader = wh.signals if table == "signals" else wh.derived
-        frames[table] = reader(run_id, wanted, campaign_id=campaign_id)
+        try:
+            frames[table] = reader(run_id, wanted, campaign_id=campaign_id)
+        except WarehouseError as err:  # a footer that reads and pages that do not
+            missing.append(f"{table} not available: {err}")
     run_events = events[events["run_id"].astype(str) == run_id] if "run_id" in events else None
     figure = run_figure_spec(frames["signals"], frames["derived"], run_events,
-                             n_points=n_points)
+                             n_points=n_points, curves=curves)
     return figure, missing
 
 
@@ -134,9 +151,15 @@ def build_campaign_report(
     responses: Sequence[str] = DEFAULT_RESPONSES,
     run_points: int = RUN_TRACE_POINTS,
     n_resamples: int = 999,
+    compress: bool = True,
+    encoding: str = DEFAULT_ENCODING,
+    plotly_bundle: str = "auto",
     progress: Callable[[str], None] | None = None,
 ) -> ReportInfo:
     """Write the self-contained HTML report of one campaign.
+
+    A part file of the campaign's events or ingest log that cannot be read is left out and
+    named in the report; so is a run's unreadable signals or derived file.
 
     Parameters
     ----------
@@ -158,6 +181,17 @@ def build_campaign_report(
         Points per trace of the per-run figures (MinMaxLTTB).
     n_resamples : int
         Bootstrap resamples and permutations of the robustness table.
+    compress : bool
+        Carry plotly.js and the figures' data deflated, inflated by the browser (the default:
+        about a third of the size); False writes them as plain text, for browsers without
+        ``DecompressionStream`` (see :mod:`brake_campaign.report.report`).
+    encoding : str
+        How the compressed blocks are written as text: ``"base85"`` (the default, 6 % smaller)
+        or ``"base64"`` (:mod:`brake_campaign.report.payload`).
+    plotly_bundle : str
+        ``"auto"``: plotly.js's cartesian partial bundle where it draws every figure of the
+        page (a third of the full one's size and start-up), else the full one; ``"full"``:
+        always the full one.
     progress : callable, optional
         Called with a short message as each part is done.
 
@@ -182,25 +216,35 @@ def build_campaign_report(
         raise WarehouseError(describe(
             f"campaign {campaign_id!r} has no runs table{did_you_mean(campaign_id, known)}",
             file=warehouse_root, expected=f"one of {known}", found=repr(campaign_id)))
-    events = _campaign_frame(wh.events, campaign_id)
-    log = _campaign_frame(wh.ingest_log, campaign_id)
+    # the campaign's own parts only; one that cannot be read is named in the report, not
+    # fatal (another campaign's broken part never concerns this report)
+    events, bad_events = wh.read_parts("events", campaign_id)
+    log, bad_log = wh.read_parts("ingest_log", campaign_id)
     say(f"{len(runs)} runs read")
     analysis = analyse(runs, config=config, comparison=comparison, responses=responses,
                        n_resamples=n_resamples)
     say("statistics done")
     site = config_value(config, "site")
     report = Report(title=f"Braking campaign {campaign_id}" + (f" · {site}" if site else ""),
-                    campaign_id=campaign_id)
+                    campaign_id=campaign_id, compress=compress, encoding=encoding,
+                    plotly_bundle=plotly_bundle)
     colors = colors_for(runs, analysis)
     counts = count_runs(runs, analysis)
     add_overview(report, runs, analysis, config, counts)
     add_comparison(report, runs, analysis, colors)
+    add_levers(report, runs, analysis, colors)
     add_nuisance(report, runs, analysis, colors)
     add_qc(report, runs, analysis, colors, ingest_log=log, failures=failures)
+    for title, unreadable in (("Events", bad_events), ("Ingest log", bad_log)):
+        for reason in unreadable:
+            logger.warning("report %s: %s", campaign_id, reason)
+            report.add_unavailable(section="qc", title=f"{title} (a part file)",
+                                   reason=f"{reason}; left out of this report")
     add_diagnostics(report, analysis, colors)
     for _, row in driving_order(runs).iterrows():
         run_id = str(row.get("run_id", ""))
-        figure, missing = _read_run(wh, campaign_id, run_id, events, run_points)
+        figure, missing = _read_run(wh, campaign_id, run_id, events, run_points,
+                                    fitted_curves(row))
         add_run_detail(report, row, figure, missing=missing)
     say("per-run figures done")
     path = report.save(out_path)

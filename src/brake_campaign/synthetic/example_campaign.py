@@ -28,7 +28,7 @@ from brake_campaign.synthetic.writers.campaign_files import (
     write_weather,
 )
 from brake_campaign.synthetic.writers.can_asc import frames_from_canonical, write_asc
-from brake_campaign.synthetic.writers.mdf4 import write_autobox_mdf4
+from brake_campaign.synthetic.writers.mdf4 import autobox_file_name, write_autobox_mdf4
 from brake_campaign.synthetic.writers.rim_csv import write_rim_from_canonical
 
 WHEELS = ("fl", "fr", "rl", "rr")
@@ -123,7 +123,8 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
                            duration_s: float = 12.0, seed: int = 0,
                            campaign_id: str = "example_campaign",
                            strategies: tuple[str, ...] = ("hard", "soft"),
-                           sensor_noise: bool = False) -> tuple[Path, list[ExampleRun]]:
+                           sensor_noise: bool = False, mdf_version: str = "4.10"
+                           ) -> tuple[Path, list[ExampleRun]]:
     """Write an analytic example campaign folder; return its path and the per-run truth.
 
     Parameters
@@ -143,6 +144,9 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
         Strategy names; the first is the baseline.
     sensor_noise : bool
         Add measured-looking noise (see below).
+    mdf_version : str
+        ``"4.10"`` (``autobox.mf4``) or ``"3.30"``: each Autobox recording as the MDF 3
+        archive ``autobox.mdf``, with the same channels and samples.
 
     Returns
     -------
@@ -195,7 +199,8 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
         sig = autobox_signals(run, t, rng, config.reflector_gap_m)
         if sensor_noise:
             sig["t_disc_fl_degc"] = sig["t_disc_fl_degc"] + noise_rng.normal(0, 0.3, t.size)
-        write_autobox_mdf4(folder / "autobox.mf4", t, sig, cmap, start_time_utc=start)
+        write_autobox_mdf4(folder / autobox_file_name(mdf_version), t, sig, cmap,
+                           start_time_utc=start, version=mdf_version)
         # the rim: its own clock, started run.rim_offset_s after the Autobox, drifting
         fs_rim = 2500.0
         t_rim = np.arange(int((duration_s - 0.1) * fs_rim)) / fs_rim
@@ -230,6 +235,15 @@ def write_example_campaign(out_dir: str | PathLike[str], *, n_runs: int = 3,
             can.update({f"i_damper_{w}_a": np.clip(current + noise_rng.normal(0, 0.005, t.size),
                                                     0.0, None) for w in WHEELS})
         can["damper_mode"] = np.full(t.size, 0 if run.strategy == "hard" else 1)
+        # the optional driver messages: the wheel held straight, the clutch pressed at brake
+        # onset, in neutral (as the run sheet says)
+        can["steering_wheel_angle_rad"] = np.zeros(t.size)
+        can["steering_wheel_speed_radps"] = np.zeros(t.size)
+        can["clutch_pressed"] = (t >= run.t_trigger_s + run.delay_s).astype(np.uint8)
+        can["gear_engaged"] = np.zeros(t.size, np.int16)
+        if sensor_noise:  # the sensor's resolution noise, about 0.05 deg
+            can["steering_wheel_angle_rad"] = noise_rng.normal(0, np.deg2rad(0.05), t.size)
+            can["steering_wheel_speed_radps"] = noise_rng.normal(0, np.deg2rad(1.0), t.size)
         frames = frames_from_canonical(db, cmap, t, can)
         write_asc(folder / "can.asc", frames, start_time_utc=start)
         sheet.append({

@@ -9,6 +9,8 @@ campaign-folder contract::
     <out_dir>/<campaign_id>/campaign.toml, runsheet.csv, weather.csv, can/vehicle.dbc,
                             transfer/rim_fz_frf.csv, runs/<run_id>/{autobox.mf4, rim.csv, can.asc}
 
+(``mdf_version="3.30"``: ``autobox.mdf``, the same channels as an MDF 3 archive)
+
 and the ground truth outside it, where no pipeline code looks::
 
     <out_dir>/_truth/<campaign_id>/runs.parquet             one row per run
@@ -23,10 +25,15 @@ positions, energy terms), the sensor truths (``correvit_scale``, ``rim_clock_off
 Autobox time of the rim's t = 0, ``rim_clock_drift_ppm``: positive when the rim clock runs
 fast, ``rim_start_error_s`` of its header time, the light-barrier levels), whether a
 held-constant window was violated (``violated_keys``) and whether and how the run was spoiled
-(``bad_kind``, ``bad_detail``). ``strategy`` is the strategy the physics ran; ``strategy_sheet``
-what the run sheet says. The signals files hold ``time_s``, ``x_m`` (rear bumper from the
-record start), ``speed_mps``, ``a_x_mps2``, ``fz_contact_fl_n``, ``fx_contact_fl_n`` (the
-braking force at FL, positive while braking) and ``slip_fl`` ... ``slip_rr``.
+(``bad_kind``, ``bad_detail``), and the driver's inputs
+(:mod:`brake_campaign.synthetic.physical.driver`): ``steering_angle_mean_deg``,
+``steering_angle_rms_deg``, ``steering_angle_max_dev_deg`` between the trigger and standstill,
+``t_clutch_s`` and ``clutch_time_s`` (relative to the true brake onset ``t_brake_onset_s``) and
+``gear_can``, the gear sent on the bus. ``strategy`` is the strategy the physics ran;
+``strategy_sheet`` what the run sheet says. The signals files hold ``time_s``, ``x_m`` (rear
+bumper from the record start), ``speed_mps``, ``a_x_mps2``, ``fz_contact_fl_n``,
+``fx_contact_fl_n`` (the braking force at FL, positive while braking) and ``slip_fl`` ...
+``slip_rr``.
 
 The measuring rim's true dynamics are drawn once per campaign
 (:func:`brake_campaign.synthetic.physical.rim_dynamics.draw_rim_dynamics`, deliberately not the
@@ -66,6 +73,7 @@ from brake_campaign.core.resources import resource_dir
 from brake_campaign.errors import ConfigError, describe
 from brake_campaign.process.rim_transfer import write_frf_csv
 from brake_campaign.synthetic.physical import sensors
+from brake_campaign.synthetic.physical.driver import driver_inputs, driver_truth
 from brake_campaign.synthetic.physical.nuisance import (
     CampaignDraws,
     NuisanceConfig,
@@ -74,13 +82,14 @@ from brake_campaign.synthetic.physical.nuisance import (
 )
 from brake_campaign.synthetic.physical.physics import PhysicsRun, RunConditions, simulate_run
 from brake_campaign.synthetic.physical.rim_dynamics import draw_rim_dynamics, rig_measurement
+from brake_campaign.synthetic.physical.tire_truth import tire_truth
 from brake_campaign.synthetic.writers.campaign_files import (
     write_campaign_toml,
     write_runsheet,
     write_weather,
 )
 from brake_campaign.synthetic.writers.can_asc import frames_from_canonical, write_asc
-from brake_campaign.synthetic.writers.mdf4 import write_autobox_mdf4
+from brake_campaign.synthetic.writers.mdf4 import autobox_file_name, write_autobox_mdf4
 from brake_campaign.synthetic.writers.rim_csv import write_rim_from_canonical
 
 if TYPE_CHECKING:
@@ -89,6 +98,8 @@ if TYPE_CHECKING:
 SAMPLE_RATE_HZ = 2000.0
 RIM_SAMPLE_RATE_HZ = 2500.0
 CAN_PERIOD_S = 0.010
+#: send periods of the messages that are not sent every CAN_PERIOD_S (campaign-folder spec)
+CAN_PERIODS_S = {"PT_ClutchGear": 0.020}
 TRUTH_FOLDER = "_truth"
 SITE = "Standard Road, Griesheim airfield"
 VEHICLE = "Opel Astra H 2.0T IDS-plus"
@@ -111,6 +122,10 @@ BENIGN_REMARKS = (
     "sun low, Correvit lens cleaned",
 )
 PROGRESS = Callable[[int, int, str], None]
+#: per-wheel true signals written beside FL's (name, unit suffix): wheel load and braking force
+#: at the contact patch, the friction used, the true damper velocity (at the damper)
+PER_WHEEL_TRUTH: tuple[tuple[str, str], ...] = (
+    ("fz_contact", "_n"), ("fx_contact", "_n"), ("mu_used", ""), ("damper_velocity", "_mps"))
 
 
 @dataclass(frozen=True)
@@ -177,15 +192,16 @@ def _write_parquet(path: Path, df: pd.DataFrame, units: dict[str, str]) -> None:
         pq.write_table(table, tmp)
 
 
-def _spoil(kind: str, run_dir: Path, rng: np.random.Generator) -> str:
+def _spoil(kind: str, run_dir: Path, rng: np.random.Generator,
+           autobox_name: str = "autobox.mf4") -> str:
     """Damage a written run's files for ``kind``; return how (for the truth table)."""
     if kind == "truncated_mdf4":
-        path = run_dir / "autobox.mf4"
+        path = run_dir / autobox_name
         data = path.read_bytes()
         keep = int(len(data) * rng.uniform(0.3, 0.8))
         with atomic_path(path) as tmp:
             tmp.write_bytes(data[:keep])
-        return f"autobox.mf4 cut to {keep} of {len(data)} bytes"
+        return f"{autobox_name} cut to {keep} of {len(data)} bytes"
     if kind == "garbage_rim_csv":
         path = run_dir / "rim.csv"
         head = b"".join(path.read_bytes().splitlines(keepends=True)[:2])
@@ -217,7 +233,8 @@ def _reflector_passes(phys: PhysicsRun, widths_m: np.ndarray, skip_first: bool
 
 def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: Path,
                   rng: np.random.Generator, cmap: ChannelMap, db: Database,
-                  timings: dict[str, float], rim_model: sensors.RimModel
+                  timings: dict[str, float], rim_model: sensors.RimModel,
+                  mdf_version: str = "4.10", driver_rng: np.random.Generator | None = None
                   ) -> tuple[dict[str, object], pd.DataFrame]:
     """Simulate, instrument and write one run; return its truth row and true signals."""
     t0 = time.perf_counter()
@@ -248,20 +265,26 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
                                       rng, model=rim_model)
     can = sensors.can_channels(sig, rng)
     can_phase_s = float(np.round(rng.uniform(0.0, CAN_PERIOD_S), 4))
+    # the driver's own draws (steering, clutch): the other draws of the run stay as they were
+    hands = driver_inputs(t, float(truth["t_brake_onset_s"]), str(row["gear"]),
+                          driver_rng if driver_rng is not None else np.random.default_rng(0))
+    can.update(hands.can_channels())
     t2 = time.perf_counter()
 
     start = row["start_utc"].to_pydatetime()
     rim_start = (row["start_utc"] + pd.Timedelta(seconds=clock.offset_s + clock.start_error_s)
                  ).round("ms").to_pydatetime()
     run_dir.mkdir(parents=True, exist_ok=True)
-    write_autobox_mdf4(run_dir / "autobox.mf4", t, autobox, cmap, start_time_utc=start)
+    autobox_name = autobox_file_name(mdf_version)
+    write_autobox_mdf4(run_dir / autobox_name, t, autobox, cmap, start_time_utc=start,
+                       version=mdf_version)
     write_rim_from_canonical(run_dir / "rim.csv", t_rim, rim, cmap, start_time_utc=rim_start,
                              sample_rate_hz=RIM_SAMPLE_RATE_HZ)
     can_sel = t >= can_phase_s
     frames = frames_from_canonical(db, cmap, t[can_sel], {k: v[can_sel] for k, v in can.items()},
-                                   period_s=CAN_PERIOD_S)
+                                   period_s=CAN_PERIOD_S, message_periods_s=CAN_PERIODS_S)
     write_asc(run_dir / "can.asc", frames, start_time_utc=start)
-    bad_detail = _spoil(bad_kind, run_dir, rng) if bad_kind else ""
+    bad_detail = _spoil(bad_kind, run_dir, rng, autobox_name) if bad_kind else ""
     t3 = time.perf_counter()
     timings["physics"] += t1 - t0
     timings["sensors"] += t2 - t1
@@ -292,6 +315,9 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
         "rim_start_utc": pd.Timestamp(rim_start),
         "rim_n_samples": n_rim,
         "can_first_frame_s": can_phase_s,
+        **driver_truth(t, hands, t_trigger_s=float(truth["t_trigger_s"]),
+                       t_standstill_s=float(truth["t_standstill_s"]),
+                       t_brake_onset_s=float(truth["t_brake_onset_s"])),
         "autobox_start_utc": row["start_utc"],
         "duration_s": float(t[-1] - t[0]),
         "n_samples": int(t.size),
@@ -305,7 +331,11 @@ def _simulate_run(row: pd.Series, bad_kind: str, correvit_base: float, run_dir: 
         "fz_contact_fl_n": np.asarray(sig["fz_contact_fl_n"], dtype=np.float64),
         "fx_contact_fl_n": np.asarray(sig["fx_contact_fl_n"], dtype=np.float64),
         **{f"slip_{w}": np.asarray(sig[f"slip_{w}"], dtype=np.float64) for w in sensors.WHEELS},
+        **{f"{name}_{w}{unit}": np.asarray(sig[f"{name}_{w}{unit}"], dtype=np.float64)
+           for name, unit in PER_WHEEL_TRUTH for w in sensors.WHEELS
+           if f"{name}_{w}{unit}" not in ("fz_contact_fl_n", "fx_contact_fl_n")},
     })
+    truth_row.update(tire_truth(cond, sig, t, truth))
     return truth_row, true_signals
 
 
@@ -376,6 +406,7 @@ def simulate_campaign(
     campaign_id: str | None = None,
     violation_share: float = 0.05,
     write_frf: bool = True,
+    mdf_version: str = "4.10",
     overwrite: bool = False,
     progress: PROGRESS | None = None,
 ) -> CampaignTruth:
@@ -409,6 +440,10 @@ def simulate_campaign(
     write_frf : bool
         Write ``transfer/rim_fz_frf.csv``, the 4-post rig's measurement of the rim's true
         dynamics (else the folder has none and the processing falls back to its default).
+    mdf_version : str
+        ``"4.10"`` (``autobox.mf4``) or an MDF 3 version such as ``"3.30"`` (``autobox.mdf``,
+        the archive format of older ControlDesk versions): the same channels, samples and
+        start time either way, so that the same seed gives twin campaigns.
     overwrite : bool
         Replace an existing campaign folder and truth of the same id (else it is an error).
     progress : callable, optional
@@ -424,8 +459,10 @@ def simulate_campaign(
         raise ConfigError(describe("unknown strategy", expected=", ".join(STRATEGY_DESCRIPTIONS),
                                    found=", ".join(unknown)))
     strategies = tuple(strategies)
+    autobox_file_name(mdf_version)  # an unknown version fails before anything is written
     seq = np.random.SeedSequence(seed)
-    plan_seq, nuisance_seq, runs_seq, rim_seq = seq.spawn(4)
+    # the first four children are those of spawn(4): the driver's draws came later
+    plan_seq, nuisance_seq, runs_seq, rim_seq, driver_seq = seq.spawn(5)
     plan_rng = np.random.default_rng(plan_seq)
     bad = _plan_bad_runs(n_runs, bad_run_share, plan_rng)
     config = NuisanceConfig(
@@ -481,6 +518,7 @@ def simulate_campaign(
     correvit_base = float(plan_rng.uniform(0.97, 1.03))
     timings = {"physics": 0.0, "sensors": 0.0, "writing": 0.0}
     run_seqs = runs_seq.spawn(n_runs)
+    driver_seqs = driver_seq.spawn(n_runs)
     rows = []
     for i, row in draws.runs.iterrows():
         rid = str(row["run_id"])
@@ -488,7 +526,8 @@ def simulate_campaign(
         truth_row, true_signals = _simulate_run(row, kind, correvit_base,
                                                 campaign_dir / "runs" / rid,
                                                 np.random.default_rng(run_seqs[int(i)]),
-                                                cmap, db, timings, rim_model)
+                                                cmap, db, timings, rim_model, mdf_version,
+                                                np.random.default_rng(driver_seqs[int(i)]))
         t0 = time.perf_counter()
         _write_parquet(truth_dir / "signals" / f"{rid}.parquet", true_signals, _TRUTH_UNITS)
         timings["writing"] += time.perf_counter() - t0
