@@ -2,9 +2,10 @@
 
 The per-run code (:mod:`brake_campaign.nightly.worker`, which imports the ingest and process
 path) and its first-use costs: numba's start and the compiled kernels of the rim export's
-parse and of the section filter, loaded from numba's on-disk cache (or compiled, on the first
-night after an install). Every worker forked afterwards starts with them, so they are paid
-once per night, not once per worker, and while the driver prepares the campaigns.
+parse and of the filters, loaded from numba's on-disk cache (or compiled, on the first night
+after an install), and scipy.optimize for the mu-slip fit. Every worker forked afterwards
+starts with them, so they are paid once per night, not once per worker, and while the driver
+prepares the campaigns.
 """
 
 from __future__ import annotations

@@ -90,9 +90,11 @@ def _check_code(task: RunTask) -> None:
 
 def warm_up() -> None:
     """Pay the per-run path's first-use costs now, on inputs of a few bytes: numba and its
-    compiled kernels (the rim parse, the section filter). The fork server calls it
+    compiled kernels (the rim parse, the section and transfer-function filters) and
+    scipy.optimize (the mu-slip fit of the process step). The fork server calls it
     (:mod:`brake_campaign.nightly.preload`) so that every worker starts warm."""
     import numpy as np
+    import scipy.optimize  # noqa: F401
 
     from brake_campaign.core import iir
     from brake_campaign.ingest.rim_csv import numbers
@@ -101,6 +103,7 @@ def warm_up() -> None:
                         {0: np.dtype(np.float64), 1: np.dtype(np.float32)}, 2)
     sos = iir.butter_sos(2, 10.0, 100.0)
     iir.sosfiltfilt(sos, np.zeros(40), padlen=9)
+    iir.lfilter([0.5], [1.0, -0.5], np.zeros(4), [0.0])
 
 
 def _failure_of(outcome: RunOutcome) -> tuple[str, str, str]:
