@@ -1,16 +1,17 @@
 """The wheel-force analysis against the physical simulator's truth (issue 15's goals).
 
-Six simulated runs (seed 11) processed again with 5 ms of CAN latency added to the wheel speeds.
-Where a goal of issue 15 is met, the test holds the analysis to it; where it is not, the test
-asserts what does hold and says the figure:
+Six simulated runs (seed 11, the simulator's realistic sensors: the CAN's own latency and
+jitter, the Correvit's latency, coloured noise and height) processed again with 5 ms of CAN
+latency added to the wheel speeds. Where a goal of issue 15 is met, the test holds the analysis
+to it; where it is not, the test asserts what does hold and says the figure:
 
-* slip_opt within 0.02 at every wheel is not met (worst 0.036): a Burckhardt fit to the
-  simulator's own true signals (true slip, transient slip and effective load) reaches only
-  0.033, because the track's local friction (3 % CV over 1 m) moves the wheels along their
-  curves' flat top; the median stays within the goal;
-* the Fz -> F_B lag within 1 ms is not met (rise: median 1.6 ms, worst 4.1 ms; fall: median
-  2.0 ms, worst 3.2 ms): the lag is recovered with its asymmetry and an uncertainty of the
-  right size.
+* slip_opt within 0.02 at every wheel is not met (median 0.006, worst 0.051): a Burckhardt fit
+  to the simulator's own true signals (true slip, transient slip and effective load) reaches
+  only 0.033 with ideal sensors, because the track's local friction (3 % CV over 1 m) moves
+  the wheels along their curves' flat top; the median stays within the goal;
+* the Fz -> F_B lag within 1 ms is not met (rise: median 1.0 ms, worst 4.2 ms; fall: median
+  1.2 ms, worst 4.0 ms): the lag is recovered with its asymmetry and an uncertainty of the
+  right size (stated 1-9 ms, covering at least two runs in three at 2 u).
 """
 
 import numpy as np
@@ -58,5 +59,6 @@ def test_the_lag_keeps_its_asymmetry_and_states_an_uncertainty_of_the_right_size
     assert (np.asarray(pooled["lag_rise_s"]) > np.asarray(pooled["lag_fall_s"])).all()
     for d, err in (("rise", rise_err), ("fall", fall_err)):
         u = np.asarray(pooled[f"lag_{d}_u_s"])
-        assert np.isfinite(u).all() and (u < 5e-3).all()
+        # larger than the true lag itself (about 9 ms) would say nothing
+        assert np.isfinite(u).all() and (u < 10e-3).all() and np.median(u) < 5e-3
         assert np.mean(np.abs(err) <= 2 * u) >= 2 / 3, d

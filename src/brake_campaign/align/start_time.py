@@ -44,8 +44,8 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
+from brake_campaign.core import iir
 from brake_campaign.core.masks import runs_of
 
 #: Largest whole-second error of the rim's start time that is looked for [s].
@@ -206,7 +206,8 @@ def brake_onset_evidence(autobox_time_s: npt.ArrayLike, p_bmc_bar: npt.ArrayLike
 
 @lru_cache(maxsize=8)
 def _band_filter(rate_hz: float) -> np.ndarray:
-    return signal.butter(4, VIBRATION_BAND_HZ, btype="bandpass", fs=rate_hz, output="sos")
+    # scipy.signal.butter's design, by core.iir (no scipy.signal on the ingest path)
+    return iir.butter_sos(4, VIBRATION_BAND_HZ, rate_hz, btype="bandpass")
 
 
 def _band(time_s: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -218,7 +219,7 @@ def _band(time_s: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarra
     if not rate_hz > 2.5 * VIBRATION_BAND_HZ[1]:
         return None
     x = np.interp(time_s, time_s[finite], values[finite])
-    return signal.sosfiltfilt(_band_filter(rate_hz), x - x.mean()), finite
+    return iir.sosfiltfilt(_band_filter(rate_hz), x - x.mean()), finite
 
 
 def vibration_evidence(autobox_time_s: npt.ArrayLike, a_z_wheel_mps2: npt.ArrayLike | None,

@@ -42,6 +42,7 @@ class RunTask:
     process: bool
     process_options: dict[str, Any] | None = None
     code_versions: tuple[tuple[str, str], ...] = ()
+    low_memory: bool = False
 
 
 @dataclass
@@ -85,6 +86,24 @@ def _check_code(task: RunTask) -> None:
                 f"worker {socket.gethostname()} runs other code for the {step} step than the "
                 f"nightly that sent the run (version {mine[:12]} vs {expected[:12]}): install "
                 "the same brake_campaign on every worker")
+
+
+def warm_up() -> None:
+    """Pay the per-run path's first-use costs now, on inputs of a few bytes: numba and its
+    compiled kernels (the rim parse, the section and transfer-function filters) and
+    scipy.optimize (the mu-slip fit of the process step). The fork server calls it
+    (:mod:`brake_campaign.nightly.preload`) so that every worker starts warm."""
+    import numpy as np
+    import scipy.optimize  # noqa: F401
+
+    from brake_campaign.core import iir
+    from brake_campaign.ingest.rim_csv import numbers
+
+    numbers.parse_block(b"0,0;1,5\n0,0004;-2,5\n", 0,
+                        {0: np.dtype(np.float64), 1: np.dtype(np.float32)}, 2)
+    sos = iir.butter_sos(2, 10.0, 100.0)
+    iir.sosfiltfilt(sos, np.zeros(40), padlen=9)
+    iir.lfilter([0.5], [1.0, -0.5], np.zeros(4), [0.0])
 
 
 def _failure_of(outcome: RunOutcome) -> tuple[str, str, str]:
@@ -136,7 +155,7 @@ def run_task(task: RunTask) -> RunReport:
         options = ProcessOptions(**task.process_options)
     try:
         outcome = do_run(ctx, task.run_id, writer, process=task.process,
-                         process_options=options)
+                         process_options=options, low_memory=task.low_memory)
     except WarehouseWriteError as err:  # the warehouse refused a write: not the run's data
         return error_report(task, f"{err}; retried next night", time.perf_counter() - t0,
                             step="store")

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from brake_campaign.core import iir
+
 
 @dataclass(frozen=True)
 class FzFbLag:
@@ -85,11 +87,8 @@ def transient_slip(slip: np.ndarray, speed_mps: np.ndarray, dt_s: float, sigma_m
         return s.copy()
     v = np.maximum(np.asarray(speed_mps, dtype=np.float64), 0.5)
     a = -np.expm1(-v * dt_s / sigma_m)
-    from scipy import signal
-
-    if np.ptp(a) < 1e-12:
-        out, _ = signal.lfilter([a[0]], [1.0, a[0] - 1.0], s, zi=[s[0] * (1.0 - a[0])])
-        return np.asarray(out)
+    if np.ptp(a) < 1e-12:  # scipy.signal.lfilter's loop, by core.iir (no scipy import)
+        return iir.lfilter([a[0]], [1.0, a[0] - 1.0], s, zi=[s[0] * (1.0 - a[0])])[0]
     out = [0.0] * s.size
     x = float(s[0])
     for i, (si, ai) in enumerate(zip(s.tolist(), a.tolist(), strict=True)):

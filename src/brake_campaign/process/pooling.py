@@ -46,7 +46,7 @@ import math
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy.special import gammaincc  # chi2.sf without importing scipy.stats (0.3 s)
 
 from brake_campaign.errors import ProcessingError
 from brake_campaign.process import qc
@@ -147,7 +147,7 @@ def _day_factors(k: np.ndarray, u: np.ndarray, usable: np.ndarray
     w = 1.0 / sigma[keep] ** 2
     fixed = float(np.sum(w * k[keep]) / np.sum(w))
     q = float(np.sum(w * (k[keep] - fixed) ** 2))
-    if stats.chi2.sf(q, keep.size - 1) < HOMOGENEITY_P:
+    if gammaincc((keep.size - 1) / 2, q / 2) < HOMOGENEITY_P:  # chi2.sf(q, keep.size - 1)
         return math.nan, math.nan, deviation    # the runs disagree: the scale is not the day's
     m, um, tau = random_effects_mean(k[keep], sigma[keep])
     return m, math.hypot(um, tau) / m, deviation

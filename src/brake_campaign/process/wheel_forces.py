@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from brake_campaign.campaign.vehicle import DamperLines
+from brake_campaign.core import iir
 from brake_campaign.process._signal import derivative, lowpass
 
 
@@ -40,11 +41,10 @@ def valve_current(time_s: np.ndarray, current_a: np.ndarray, time_constant_s: fl
     i = np.asarray(current_a, dtype=np.float64)
     if time_constant_s <= 0 or i.size < 2 or np.all(i == i[0]):
         return i.copy()
-    from scipy import signal
-
     dt = float(np.median(np.diff(time_s)))
     a = dt / (time_constant_s + dt)
-    out, _ = signal.lfilter([a], [1.0, a - 1.0], i, zi=[i[0] * (1.0 - a)])
+    # scipy.signal.lfilter's loop, by core.iir (no scipy import on the process path)
+    out, _ = iir.lfilter([a], [1.0, a - 1.0], i, zi=[i[0] * (1.0 - a)])
     return np.asarray(out)
 
 

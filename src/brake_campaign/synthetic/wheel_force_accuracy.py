@@ -1,11 +1,12 @@
 """The wheel-force analysis measured against a simulated campaign's ground truth (issue 15).
 
 :func:`wheel_force_errors` processes every run of a simulated campaign again from its warehouse
-signals, with a known CAN latency added to the wheel speeds (the simulator's CAN has none), and
-lines the results up with the simulator's truth: per wheel the true contact-patch wheel load
-and the tire's μ-slip curve, per run the relaxation length over the speed. Used by the slow
-accuracy tests and ``benchmarks/accuracy_wheel_load.py``. The figures, with the goals of
-:data:`GOALS` (absolute values; fractions, or seconds for the lags and the latency):
+signals, with a known CAN latency added to the wheel speeds (to the simulated CAN's own, which
+the truth table states when the sensors are realistic), and lines the results up with the
+simulator's truth: per wheel the true contact-patch wheel load and the tire's μ-slip curve, per
+run the relaxation length over the speed. Used by the slow accuracy tests and
+``benchmarks/accuracy_wheel_load.py``. The figures, with the goals of :data:`GOALS` (absolute
+values; fractions, or seconds for the lags and the latency):
 
 * ``fz_dyn_rel``: RMS error of the 0.5-20 Hz part of each wheel's load over the RMS of that
   part, MFDD window;
@@ -15,7 +16,7 @@ accuracy tests and ``benchmarks/accuracy_wheel_load.py``. The figures, with the 
   with the estimates ``lag_rise_s`` / ``lag_fall_s`` and the uncertainties the processing
   states, ``lag_rise_u_s`` / ``lag_fall_u_s``;
 * ``force_balance_rel``: the sum of the braking forces against m a + drag;
-* ``can_latency_err_s``: the latency estimate against the one added.
+* ``can_latency_err_s``: the latency estimate against the true one (:func:`true_can_latency_s`).
 """
 
 from __future__ import annotations
@@ -38,6 +39,16 @@ GOALS: dict[str, float] = {
     "lag_rise_err_s": 1e-3, "lag_fall_err_s": 1e-3, "force_balance_rel": 0.05,
     "can_latency_err_s": 1e-3,
 }
+
+
+def true_can_latency_s(truth: pd.Series, added_s: float) -> float:
+    """The wheel speeds' true latency [s]: the one added here plus the simulated world's own
+    (the realistic CAN's fixed latency and the mean of its uniform jitter; none when the
+    sensors are ideal)."""
+    own = float(truth.get("sensor_can_latency_s", 0.0))
+    jitter = float(truth.get("sensor_can_jitter_s", 0.0))
+    return added_s + (own if np.isfinite(own) else 0.0) \
+        + (jitter / 2 if np.isfinite(jitter) else 0.0)
 
 
 def run_errors(frame: pd.DataFrame, truth: pd.Series, true_signals: pd.DataFrame,
@@ -77,7 +88,7 @@ def run_errors(frame: pd.DataFrame, truth: pd.Series, true_signals: pd.DataFrame
     out["lag_fall_s"] = [m["fz_to_fb_lag_fall_s"]]
     out["lag_rise_u_s"] = [m["fz_to_fb_lag_rise_u_s"]]
     out["lag_fall_u_s"] = [m["fz_to_fb_lag_fall_u_s"]]
-    out["can_latency_err_s"] = [m["can_latency_s"] - latency_s]
+    out["can_latency_err_s"] = [m["can_latency_s"] - true_can_latency_s(truth, latency_s)]
     return out
 
 
