@@ -41,3 +41,14 @@ def test_derived_channels_and_events_are_stored(processed):
     assert any(u == "m/s" for u in units.values())
     events = wh.events
     assert set(events["run_id"]) == {r.run_id for r in truth}
+
+
+def test_every_runs_column_the_pipeline_writes_is_documented_in_tables_toml(processed):
+    from brake_campaign.core.schema import table_columns
+
+    wh, _, _ = processed
+    documented = table_columns("runs")
+    # campaign_id is the partition column, not stored inside the files (tables.toml's header)
+    undocumented = sorted(set(wh.runs.columns) - set(documented) - {"campaign_id"})
+    assert undocumented == []
+    assert all(documented[c].description for c in wh.runs.columns if c in documented)
