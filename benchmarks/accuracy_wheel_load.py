@@ -51,6 +51,10 @@ def main() -> int:
         u = np.asarray(pooled[f"lag_{d}_u_s"]) * 1e3
         print(f"lag {d} error [ms] {np.round(err, 1).tolist()}, stated u [ms] "
               f"{np.round(u, 1).tolist()}: |error| <= 2 u in {np.mean(np.abs(err) <= 2 * u):.0%}")
+    true, err = np.asarray(pooled["dlc_steady_true"]), np.abs(pooled["dlc_steady_abs"])
+    print(f"steady-driving DLC (0.5-20 Hz std / static load, {true.size} wheels): true "
+          f"{true.min():.3f}-{true.max():.3f}, estimate off by median {np.median(err):.4f}, "
+          f"worst {err.max():.4f}")
     return 0
 
 

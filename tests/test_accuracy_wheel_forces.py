@@ -62,3 +62,11 @@ def test_the_lag_keeps_its_asymmetry_and_states_an_uncertainty_of_the_right_size
         # larger than the true lag itself (about 9 ms) would say nothing
         assert np.isfinite(u).all() and (u < 10e-3).all() and np.median(u) < 5e-3
         assert np.mean(np.abs(err) <= 2 * u) >= 2 / 3, d
+
+
+def test_the_steady_driving_load_coefficient_is_a_quarter_cars_and_measured_so(pooled):
+    # a class B road at 100 km/h: about 0.1, not the 0.25 once reported (that is the std over
+    # the whole moving record, the braking's load transfer in it)
+    true = np.asarray(pooled["dlc_steady_true"])
+    assert true.size == 24 and ((true > 0.05) & (true < 0.2)).all()
+    assert _abs(pooled, "dlc_steady_abs").max() <= 0.01

@@ -16,6 +16,9 @@ values; fractions, or seconds for the lags and the latency):
   with the estimates ``lag_rise_s`` / ``lag_fall_s`` and the uncertainties the processing
   states, ``lag_rise_u_s`` / ``lag_fall_u_s``;
 * ``force_balance_rel``: the sum of the braking forces against m a + drag;
+* ``dlc_steady_abs``: each wheel's dynamic load coefficient in steady driving (the 0.5-20 Hz
+  standard deviation over the static load, ``steady_window_s`` before the trigger) against the
+  same of the true contact-patch load, ``dlc_steady_true`` (no goal in issue 15);
 * ``can_latency_err_s``: the latency estimate against the true one (:func:`true_can_latency_s`).
 """
 
@@ -28,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from brake_campaign.process import ProcessOptions, process_run
-from brake_campaign.process.load_dynamics import band_std
+from brake_campaign.process.load_dynamics import band_std, load_dynamics_rows
 from brake_campaign.synthetic.physical.campaign import read_true_signals, read_truth
 from brake_campaign.warehouse import open_warehouse
 
@@ -80,6 +83,15 @@ def run_errors(frame: pd.DataFrame, truth: pd.Series, true_signals: pd.DataFrame
         out["fz_dyn_rel"].append(band_std(est - ref, fs, 0.5, 20) / band_std(ref, fs, 0.5, 20))
         out["mu_max_rel"].append(m[f"mu_max_{w}"] / truth[f"mu_max_{w}"] - 1)
         out["slip_opt_abs"].append(m[f"slip_opt_{w}"] - truth[f"slip_opt_{w}"])
+    # the steady-driving DLC (0.5-20 Hz std over the static load) before the true trigger
+    o = options or ProcessOptions()
+    steady = (t >= truth["t_trigger_s"] - o.steady_window_s) & (t < truth["t_trigger_s"])
+    true_steady = np.vstack([true_signals[f"fz_contact_{w}_n"].to_numpy()[steady]
+                             for w in WHEELS])
+    rows = load_dynamics_rows(true_steady, fs, true_steady.mean(axis=1))
+    out["dlc_steady_true"] = [d.dlc for d in rows]
+    out["dlc_steady_abs"] = [m[f"fz_{w}_dlc_steady"] - d.dlc
+                             for w, d in zip(WHEELS, rows, strict=True)]
     out["steady_sum_rel"] = [m["fz_sum_steady_rel"]]
     out["force_balance_rel"] = [m["braking_force_balance_rel"]]
     out["lag_rise_err_s"] = [m["fz_to_fb_lag_rise_s"] - truth["fz_to_fb_lag_rise_true_s"]]
