@@ -212,6 +212,15 @@ def test_fz_fb_lag_recovers_a_known_asymmetric_lag(sigma_rise, sigma_fall):
     assert abs(noisy.rise_s - sigma_rise / v.mean()) <= 3 * noisy.rise_u_s
 
 
+def test_a_lag_at_its_bound_is_not_stated_exact():
+    # no lag for a falling load: every leave-one-out fit lands on the bound 0
+    fb, fz, shape, v, dt, rate = _lagged_force(0.15, 0.0, noise_n=0.0)
+    lag = fz_fb_lag(fb, fz, shape, v, dt, slip_rate_ps=rate)
+    assert lag.fall_s == 0.0
+    assert lag.fall_u_s == pytest.approx(0.02 / math.sqrt(12) / v.mean(), rel=1e-12)
+    assert lag.rise_u_s >= 0.01 / math.sqrt(12) / v.mean()
+
+
 def test_the_block_sums_give_the_least_squares_residual():
     from brake_campaign.process.fz_fb_lag import _block_sums, _ssr
 

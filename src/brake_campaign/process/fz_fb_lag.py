@@ -20,7 +20,9 @@ refined by a parabola per direction. The lags reported are ``σ / v̄`` over the
 speed. Their uncertainty is the jackknife's: the window cut into blocks of a quarter second,
 the fit repeated leaving out one block at a time (from the blocks' sums, no new effective
 loads), ``u² = (k − 1)/k Σ (σ_i − σ̄)² / v̄²``: it reflects the residual's real, coloured
-structure, which a white-noise curvature estimate understates.
+structure, which a white-noise curvature estimate understates. It is never taken below the
+fine grid's resolution, ``step / √12 / v̄`` (a lag at its bound 0, where every leave-one-out
+fit lands on the same grid point, would otherwise be stated exact).
 """
 
 from __future__ import annotations
@@ -168,7 +170,11 @@ def fz_fb_lag(fb_n: np.ndarray, fz_n: np.ndarray, mu_shape: np.ndarray, speed_mp
             est.append((_refine(rise, ssr_b[:, jb], ib)[0], _refine(fall, ssr_b[ib, :], jb)[0]))
         e = np.asarray(est)
         spread = np.sqrt((k - 1) / k * ((e - e.mean(axis=0)) ** 2).sum(axis=0))
-        u_rise, u_fall = (float(x) / v_mean for x in spread)
+        # never below the fine grid's resolution: every leave-one-out estimate held at the
+        # same grid point (a lag at its bound 0, where no parabola refines it) says the
+        # length is known to a grid step, not exactly
+        floor = np.array([rise_step_m, fall_step_m]) / math.sqrt(12.0)
+        u_rise, u_fall = (float(x) / v_mean for x in np.maximum(spread, floor))
     return FzFbLag(rise_s=s_rise / v_mean, fall_s=s_fall / v_mean, rise_u_s=u_rise,
                    fall_u_s=u_fall, sigma_rise_m=s_rise, sigma_fall_m=s_fall,
                    speed_mps=v_mean)
