@@ -590,7 +590,7 @@ def main() -> None:
         if not args.skip_throughput:
             throughput(work, args.runs, args.source, args.repeat, args.baseline_rev,
                        args.campaigns)
-        if not args.skip_noop:
+        if not args.skip_noop and args.noop_runs > 0:   # --noop-runs 0 skips it too
             noop(work, args.noop_runs)
 
 
