@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from collections.abc import Iterable
 from os import PathLike
 from pathlib import Path
@@ -33,6 +32,7 @@ from pydantic_core import PydanticCustomError
 
 from brake_campaign.core import schema
 from brake_campaign.core.resources import resource_dir
+from brake_campaign.core.toml_file import read_toml
 from brake_campaign.errors import ConfigError, describe, did_you_mean, excerpt
 
 #: A campaign id, run id or strategy name: what may name a folder of the campaign.
@@ -290,15 +290,7 @@ def load_campaign_config(path: str | PathLike[str]) -> CampaignConfig:
         line, with the key path and a "did you mean ...?" hint for misspelled keys.
     """
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as err:
-        raise ConfigError(describe(f"cannot read campaign config: {err.strerror}",
-                                   file=path)) from err
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ConfigError(describe(f"not valid TOML: {err}", file=path)) from err
-    return parse_campaign_config(data, file=path)
+    return parse_campaign_config(read_toml(path, "campaign config"), file=path)
 
 
 def check_channel_map_location(channel_map: str, campaign_dir: str | PathLike[str], *,

@@ -22,6 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from pydantic_core import PydanticCustomError
 
 from brake_campaign.core.resources import resource_dir
+from brake_campaign.core.toml_file import read_toml
 from brake_campaign.errors import ConfigError, describe, did_you_mean
 
 VEHICLE_FILE = "vehicle.toml"
@@ -246,12 +247,4 @@ def load_vehicle_config(path: str | PathLike[str] | None) -> VehicleConfig:
     if path is None:
         return default_vehicle()
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as err:
-        raise ConfigError(describe(f"cannot read vehicle config: {err.strerror}",
-                                   file=path)) from err
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ConfigError(describe(f"not valid TOML: {err}", file=path)) from err
-    return parse_vehicle_config(data, file=path)
+    return parse_vehicle_config(read_toml(path, "vehicle config"), file=path)

@@ -26,7 +26,6 @@ changed option redoes exactly what depends on that step.
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -39,6 +38,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 from pydantic_core import PydanticCustomError
 
 from brake_campaign.core.resources import resource_dir
+from brake_campaign.core.toml_file import read_toml
 from brake_campaign.errors import ConfigError, describe, did_you_mean
 
 #: Every step the nightly knows, in the order it runs them.
@@ -172,17 +172,6 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
-    try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except OSError as err:
-        raise ConfigError(describe(f"cannot read the pipeline file: {err.strerror}",
-                                   file=path)) from err
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ConfigError(describe(f"not valid TOML: {err}", file=path)) from err
-
-
 def _check_keys(data: Mapping[str, Any], *, file: Path) -> list[str]:
     """Problems with the top-level keys, the step names and the step tables' types."""
     problems = []
@@ -310,7 +299,7 @@ def load_pipeline(path: str | PathLike[str] | None = None) -> PipelineConfig:
         "did you mean" hint), a step without the step it needs, or an option of the wrong type.
     """
     file = Path(path) if path is not None else shipped_pipeline()
-    data = _read_toml(file)
+    data = read_toml(file, "the pipeline file")
     problems = _check_keys(data, file=file)
     if problems:
         raise ConfigError("\n".join(problems))
@@ -330,7 +319,7 @@ def campaign_pipeline(base: PipelineConfig, campaign_dir: str | PathLike[str]
     file = Path(campaign_dir) / OVERRIDE_FILE
     if not file.is_file():
         return base
-    data = _read_toml(file)
+    data = read_toml(file, "the pipeline file")
     problems = _check_keys(data, file=file)
     for step in STEP_NAMES:
         if isinstance(data.get(step), dict):
