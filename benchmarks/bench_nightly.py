@@ -51,7 +51,6 @@ import resource
 import statistics
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 import warnings
@@ -60,7 +59,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-REPO = Path(__file__).resolve().parents[1]
+from baseline_rev import extract_baseline  # benchmarks/, beside this script
+
 PR_SET_CHILD_SUBREAPER = 36
 
 #: one night in a fresh process: marks of its phases and the driver's CPU time, as JSON
@@ -281,16 +281,11 @@ def _fresh_night(root: Path, warehouse: Path, jobs: int, env: dict[str, str], *,
 
 def _baseline_env(rev: str, where: Path) -> dict[str, str] | None:
     """The environment that runs ``rev``'s code (extracted with ``git archive``)."""
-    if rev == "none":
+    src = extract_baseline(rev, where)
+    if src is None:
         return None
-    archive = where / "baseline.tar"
-    with archive.open("wb") as f:
-        subprocess.run(["git", "-C", str(REPO), "archive", rev, "src", "data_schema",
-                        "pipelines", "reports"], check=True, stdout=f)
-    with tarfile.open(archive) as tar:
-        tar.extractall(where / "baseline", filter="data")
-    src = str(where / "baseline" / "src")
-    return {**os.environ, "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+    return {**os.environ,
+            "PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")])}
 
 
 def _simulated(out: Path, runs: int, index: int = 0) -> tuple[Path, str]:

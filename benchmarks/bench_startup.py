@@ -41,12 +41,11 @@ import shutil
 import statistics
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from baseline_rev import extract_baseline  # benchmarks/, beside this script
 
 #: the command, as the console script runs it, with a log handler that notes when the run
 #: loop starts and the first run is done (``-v`` lets the INFO lines through)
@@ -115,19 +114,6 @@ def _timed(cmd: list[str], env: dict[str, str]) -> dict[str, float]:
     return out
 
 
-def _baseline_tree(rev: str, where: Path) -> Path | None:
-    """``src`` and the shipped data of ``rev``, extracted with ``git archive``; its src."""
-    if rev == "none":
-        return None
-    archive = where / "baseline.tar"
-    with archive.open("wb") as f:
-        subprocess.run(["git", "-C", str(REPO), "archive", rev, "src", "data_schema",
-                        "pipelines", "reports"], check=True, stdout=f)
-    with tarfile.open(archive) as tar:
-        tar.extractall(where / "baseline", filter="data")
-    return where / "baseline" / "src"
-
-
 def _campaign(workdir: Path, runs: int, duration: float, campaign_id: str) -> Path:
     from brake_campaign.synthetic.example_campaign import write_example_campaign
 
@@ -176,7 +162,7 @@ def main() -> None:
           f"{os.getloadavg()[0]:.1f}")
     work = Path(tempfile.mkdtemp(prefix="bench_startup_"))
     try:
-        base_src = _baseline_tree(args.baseline_rev, work)
+        base_src = extract_baseline(args.baseline_rev, work)
         trees = {"this tree": dict(os.environ)}
         if base_src is not None:
             trees[f"baseline {args.baseline_rev}"] = {
