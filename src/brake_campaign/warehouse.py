@@ -68,6 +68,15 @@ def check_id(value: str, what: str) -> str:
     return value
 
 
+def partition_dir(root: str | PathLike[str], table: str, campaign_id: str,
+                  run_id: str | None = None) -> Path:
+    """A table's Hive partition folder below the warehouse ``root``:
+    ``<table>/campaign_id=<id>`` (and ``/run_id=<id>`` for a per-run table), the ids checked
+    (:func:`check_id`)."""
+    path = Path(root) / table / f"campaign_id={check_id(campaign_id, 'campaign id')}"
+    return path if run_id is None else path / f"run_id={check_id(run_id, 'run id')}"
+
+
 def atomic_write_parquet(table: pa.Table, path: str | PathLike[str], **options) -> Path:
     """Write ``table`` to ``path`` atomically (see :mod:`brake_campaign.core.atomic`)."""
     path = Path(path)
@@ -192,8 +201,7 @@ class WarehouseWriter:
         Path
             Below :attr:`root`; the file need not exist.
         """
-        return (self.root / "signals" / f"campaign_id={check_id(campaign_id, 'campaign id')}"
-                / f"run_id={check_id(run_id, 'run id')}" / "part-0.parquet")
+        return partition_dir(self.root, "signals", campaign_id, run_id) / "part-0.parquet"
 
     def write_signals(self, campaign_id: str, run_id: str, time_s: np.ndarray,
                       channels: Mapping[str, np.ndarray]) -> Path:
@@ -235,8 +243,7 @@ class WarehouseWriter:
         Path
             Below :attr:`root`; the file need not exist.
         """
-        return (self.root / "derived" / f"campaign_id={check_id(campaign_id, 'campaign id')}"
-                / f"run_id={check_id(run_id, 'run id')}" / "part-0.parquet")
+        return partition_dir(self.root, "derived", campaign_id, run_id) / "part-0.parquet"
 
     def write_derived(self, campaign_id: str, run_id: str, frame: pd.DataFrame,
                       units: Mapping[str, str] | None = None) -> Path:
@@ -311,8 +318,7 @@ class WarehouseWriter:
         if table not in ("runs", "events"):
             raise WarehouseError(f"write_table writes runs or events, not {table!r}")
         arrow = table_from_frame(frame, table) if table == "runs" else _plain_table(frame)
-        path = (self.root / table / f"campaign_id={check_id(campaign_id, 'campaign id')}"
-                / "part-0.parquet")
+        path = partition_dir(self.root, table, campaign_id) / "part-0.parquet"
         return atomic_write_parquet(arrow, path, **parquet_options(arrow.schema))
 
     def append_log(self, campaign_id: str, rows: Iterable[Mapping[str, object]]) -> Path | None:
@@ -338,7 +344,7 @@ class WarehouseWriter:
             return None
         arrow = table_from_frame(frame, "ingest_log")
         stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S%f")
-        path = (self.root / "ingest_log" / f"campaign_id={check_id(campaign_id, 'campaign id')}"
+        path = (partition_dir(self.root, "ingest_log", campaign_id)
                 / f"part-{stamp}-{uuid.uuid4().hex[:8]}.parquet")
         return atomic_write_parquet(arrow, path, **parquet_options(arrow.schema))
 

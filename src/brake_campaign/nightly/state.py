@@ -34,9 +34,9 @@ from brake_campaign.errors import WarehouseError, describe
 from brake_campaign.nightly.cache import FileMemo
 from brake_campaign.warehouse import (
     atomic_write_parquet,
-    check_id,
     parquet_options,
     part_problem,
+    partition_dir,
     read_part,
 )
 
@@ -99,10 +99,6 @@ _LOG_SCHEMA = pa.schema([("run_id", pa.string()), ("nightly_id", pa.string()),
                          ("worker", pa.string())])
 
 
-def partition(root: Path, table: str, campaign_id: str) -> Path:
-    return root / table / f"campaign_id={check_id(campaign_id, 'campaign id')}"
-
-
 def _read(path: Path, columns: list[str] | None = None) -> pa.Table | None:
     """A state table, or None where there is none; one that cannot be read raises
     :class:`WarehouseError` naming it (the plan then treats it as absent and redoes what it
@@ -121,7 +117,7 @@ def read_run_states(root: Path, campaign_id: str, *, full: bool = True
     """The runs the warehouse knows of a campaign; ``full=False`` skips the outcome JSON."""
     names = [f.name for f in fields(RunState)]
     wanted = names if full else [n for n in names if not n.endswith("_json")]
-    table = _read(partition(root, STATE_TABLE, campaign_id) / "part-0.parquet", wanted)
+    table = _read(partition_dir(root, STATE_TABLE, campaign_id) / "part-0.parquet", wanted)
     if table is None:
         return {}
     out = {}
@@ -134,11 +130,11 @@ def read_run_states(root: Path, campaign_id: str, *, full: bool = True
 
 def write_run_states(root: Path, campaign_id: str, states: list[RunState]) -> None:
     table = pa.Table.from_pylist([asdict(s) for s in states], schema=_STATE_SCHEMA)
-    _write(table, partition(root, STATE_TABLE, campaign_id) / "part-0.parquet")
+    _write(table, partition_dir(root, STATE_TABLE, campaign_id) / "part-0.parquet")
 
 
 def read_file_memo(root: Path, campaign_id: str, *, rehash: bool = False) -> FileMemo:
-    table = _read(partition(root, FILES_TABLE, campaign_id) / "part-0.parquet")
+    table = _read(partition_dir(root, FILES_TABLE, campaign_id) / "part-0.parquet")
     memo = FileMemo(rehash=rehash)
     if table is not None:
         cols = table.to_pydict()
@@ -152,12 +148,12 @@ def write_file_memo(root: Path, campaign_id: str, memo: FileMemo) -> None:
     table = pa.table({"path": [k for k, _ in items], "size_bytes": [v[0] for _, v in items],
                       "mtime_ns": [v[1] for _, v in items], "sha256": [v[2] for _, v in items]},
                      schema=_FILES_SCHEMA)
-    _write(table, partition(root, FILES_TABLE, campaign_id) / "part-0.parquet")
+    _write(table, partition_dir(root, FILES_TABLE, campaign_id) / "part-0.parquet")
     memo.changed = False
 
 
 def read_step_states(root: Path, campaign_id: str) -> dict[str, StepState]:
-    table = _read(partition(root, STEPS_TABLE, campaign_id) / "part-0.parquet")
+    table = _read(partition_dir(root, STEPS_TABLE, campaign_id) / "part-0.parquet")
     if table is None:
         return {}
     out = {}
@@ -170,7 +166,7 @@ def read_step_states(root: Path, campaign_id: str) -> dict[str, StepState]:
 def write_step_states(root: Path, campaign_id: str, states: dict[str, StepState]) -> None:
     rows = [asdict(states[k]) for k in sorted(states)]
     table = pa.Table.from_pylist(rows, schema=_STEPS_SCHEMA)
-    _write(table, partition(root, STEPS_TABLE, campaign_id) / "part-0.parquet")
+    _write(table, partition_dir(root, STEPS_TABLE, campaign_id) / "part-0.parquet")
 
 
 def append_log(root: Path, campaign_id: str, nightly_id: str, seq: int,
@@ -179,7 +175,7 @@ def append_log(root: Path, campaign_id: str, nightly_id: str, seq: int,
     if not rows:
         return
     table = pa.Table.from_pylist(rows, schema=_LOG_SCHEMA)
-    path = partition(root, LOG_TABLE, campaign_id) / f"part-{nightly_id}-{seq:04d}.parquet"
+    path = partition_dir(root, LOG_TABLE, campaign_id) / f"part-{nightly_id}-{seq:04d}.parquet"
     _write(table, path)
 
 
@@ -194,7 +190,7 @@ def set_aside_unreadable_logs(root: Path, campaign_id: str) -> list[str]:
     cannot be rebuilt from the raw files, only kept out of the way."""
     notes = []
     for table in ("ingest_log", LOG_TABLE):
-        folder = partition(root, table, campaign_id)
+        folder = partition_dir(root, table, campaign_id)
         for path in sorted(folder.glob("*.parquet")) if folder.is_dir() else []:
             problem = part_problem(path)
             if problem is None:

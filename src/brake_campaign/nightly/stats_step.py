@@ -18,15 +18,14 @@ import pyarrow as pa
 from brake_campaign.core.atomic import remove_file
 from brake_campaign.errors import StatisticsError
 from brake_campaign.nightly.result import StepResult
-from brake_campaign.warehouse import atomic_write_parquet, check_id, parquet_options
+from brake_campaign.warehouse import atomic_write_parquet, parquet_options, partition_dir
 
 COMPARISONS_TABLE = "comparisons"
 
 
 def comparisons_path(root: Path, campaign_id: str) -> Path:
     """Where a campaign's contrasts are kept in the warehouse ``root``."""
-    return (root / COMPARISONS_TABLE / f"campaign_id={check_id(campaign_id, 'campaign id')}"
-            / "part-0.parquet")
+    return partition_dir(root, COMPARISONS_TABLE, campaign_id) / "part-0.parquet"
 
 
 def run_stats(root: Path, campaign_id: str, runs: Any, options: Mapping[str, Any],

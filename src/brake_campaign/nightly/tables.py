@@ -22,7 +22,7 @@ from brake_campaign.nightly.worker import RunReport
 from brake_campaign.pipeline.campaign import RunOutcome, campaign_runs, runsheet_fields
 from brake_campaign.pipeline.context import CampaignContext
 from brake_campaign.pipeline.origin import write_origin
-from brake_campaign.warehouse import WarehouseWriter, check_id
+from brake_campaign.warehouse import WarehouseWriter, partition_dir
 
 
 def state_of(report: RunReport, *, cache_key: str, nightly_id: str) -> RunState:
@@ -42,7 +42,7 @@ def outcome_of(state: RunState) -> RunOutcome:
 
 
 def table_path(root: Path, table: str, campaign_id: str) -> Path:
-    return root / table / f"campaign_id={check_id(campaign_id, 'campaign id')}" / "part-0.parquet"
+    return partition_dir(root, table, campaign_id) / "part-0.parquet"
 
 
 def write_tables(writer: WarehouseWriter, ctx: CampaignContext, outcomes: list[RunOutcome]

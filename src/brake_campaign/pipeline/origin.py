@@ -35,7 +35,7 @@ from brake_campaign.campaign.layout import CampaignLayout
 from brake_campaign.core.atomic import atomic_write_text
 from brake_campaign.core.hashing import sha256_file
 from brake_campaign.errors import WarehouseError, describe
-from brake_campaign.warehouse import check_id, read_part
+from brake_campaign.warehouse import check_id, partition_dir, read_part
 
 ORIGIN_DIR = "_campaigns"
 
@@ -95,8 +95,7 @@ def _run_starts(frame: pd.DataFrame) -> set[tuple[str, str]]:
 def stored_runs(warehouse: Path, campaign_id: str) -> set[tuple[str, str]] | None:
     """The ``(run_id, start_utc)`` pairs of the campaign's runs table; None without one (or
     when it cannot be read: the nightly rebuilds it, and nothing is left to protect)."""
-    path = Path(warehouse) / "runs" / f"campaign_id={check_id(campaign_id, 'campaign id')}" \
-        / "part-0.parquet"
+    path = partition_dir(warehouse, "runs", campaign_id) / "part-0.parquet"
     if not path.is_file():
         return None
     try:
