@@ -57,15 +57,26 @@ _DEFLATE_ZIP_TYPES = {0, 1}  # dz_zip_type deflate, transposition + deflate
 # ---------------------------------------------------------------- opening and checking
 
 
-def read_bytes(path: str | PathLike[str], *, run_id: str | None = None) -> bytes:
-    """The whole file, opened read-only; a missing or unreadable file is an InputFileError."""
+def open_input(path: str | PathLike[str], run_id: str | None = None) -> io.BufferedReader:
+    """The file opened read-only (the caller closes it); a missing or unreadable file is an
+    InputFileError naming it and the run."""
     try:
-        with open(path, "rb") as fh:
-            return fh.read()
+        return open(path, "rb")  # noqa: SIM115  the caller's to close
     except OSError as err:
         raise InputFileError(
             describe(f"cannot read file: {err.strerror or err}", file=path, run_id=run_id)
         ) from err
+
+
+def read_bytes(path: str | PathLike[str], *, run_id: str | None = None) -> bytes:
+    """The whole file, opened read-only; a missing or unreadable file is an InputFileError."""
+    with open_input(path, run_id) as fh:
+        try:
+            return fh.read()
+        except OSError as err:
+            raise InputFileError(
+                describe(f"cannot read file: {err.strerror or err}", file=path, run_id=run_id)
+            ) from err
 
 
 def check_structure(data: bytes | mmap.mmap, *, file: str | PathLike[str],
@@ -282,13 +293,7 @@ def open_mdf4(path: str | PathLike[str], *, run_id: str | None = None,
     copied into memory instead, because asammdf finalises it by writing to it, and a note
     saying so is appended to ``notes``.
     """
-    try:
-        handle = open(path, "rb")  # noqa: SIM115  closed on leaving the block below
-    except OSError as err:
-        raise InputFileError(
-            describe(f"cannot read file: {err.strerror or err}", file=path, run_id=run_id)
-        ) from err
-    with handle:
+    with open_input(path, run_id) as handle:
         stream = _checked_stream(handle, path, run_id, notes)
         try:
             mdf = MDF(stream)

@@ -32,7 +32,7 @@ from os import PathLike
 from asammdf import MDF
 
 from brake_campaign.errors import InputFileError, describe
-from brake_campaign.ingest.mdf.structure import _ASAMMDF_ERRORS
+from brake_campaign.ingest.mdf.structure import _ASAMMDF_ERRORS, open_input
 
 #: the first ten bytes of an MDF 3 file: the file identifier and the major version
 MDF3_MAGIC = (b"MDF     3.", b"UnFinMF 3.")
@@ -214,13 +214,7 @@ def open_mdf3(path: str | PathLike[str], *, run_id: str | None = None,
     signature as :func:`~brake_campaign.ingest.mdf.structure.open_mdf4` (MDF 3 has no
     unfinalised files that asammdf could finalise: they are refused).
     """
-    try:
-        handle = open(path, "rb")  # noqa: SIM115  closed on leaving the block below
-    except OSError as err:
-        raise InputFileError(
-            describe(f"cannot read file: {err.strerror or err}", file=path, run_id=run_id)
-        ) from err
-    with handle:
+    with open_input(path, run_id) as handle:
         try:
             size = os.fstat(handle.fileno()).st_size
             data: bytes | mmap.mmap = (mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ)
