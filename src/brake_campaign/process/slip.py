@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from brake_campaign.process.wheel_forces import friction_coefficient
+
 
 def braking_slip(speed_mps: np.ndarray, wheel_speed_mps: np.ndarray, min_speed_mps: float = 1.0
                  ) -> np.ndarray:
@@ -26,10 +28,8 @@ def braking_slip(speed_mps: np.ndarray, wheel_speed_mps: np.ndarray, min_speed_m
 
 def friction_use(fx_contact_n: np.ndarray, fz_contact_n: np.ndarray,
                  min_wheel_load_n: float = 500.0) -> np.ndarray:
-    """Used friction F_B/F_z [1] with F_B = −F_x (F_x negative while braking)."""
-    fx = np.asarray(fx_contact_n, dtype=np.float64)
-    fz = np.asarray(fz_contact_n, dtype=np.float64)
-    out = np.full(fx.shape, np.nan)
-    ok = fz >= min_wheel_load_n
-    out[ok] = -fx[ok] / fz[ok]
-    return out
+    """Used friction F_B/F_z [1] with F_B = −F_x (F_x negative while braking): the friction
+    coefficient of eq. 2.28 (:func:`~brake_campaign.process.wheel_forces.friction_coefficient`)
+    from the rim's contact-patch force."""
+    return friction_coefficient(-np.asarray(fx_contact_n, dtype=np.float64), fz_contact_n,
+                                min_wheel_load_n)
