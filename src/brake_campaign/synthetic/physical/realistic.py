@@ -50,6 +50,7 @@ from scipy import signal as sps
 from brake_campaign.synthetic.physical.sensors import (
     CorrevitModel,
     Dropout,
+    apply_dropouts,
     draw_dropouts,
 )
 
@@ -246,12 +247,8 @@ def correvit(time_s: np.ndarray, speed_true_mps: np.ndarray, height_change_m: np
     dh = np.interp(seen_at, t, np.asarray(height_change_m, dtype=np.float64))
     out = scale * (1.0 - height_per_m * dh) * v
     out = out + coloured_noise(t.size, sample_rate_hz, noise_sd_mps, noise_tau_s, rng)
-    valid = np.ones(t.size, dtype=np.uint8)
     dropouts = draw_dropouts(t.size, sample_rate_hz, model, rng)
-    for d in dropouts:
-        valid[d.start:d.stop] = 0
-        out[d.start:d.stop] = out[d.start - 1] if (d.hold and d.start > 0) else 0.0
-    return out, valid, dropouts
+    return out, apply_dropouts(out, dropouts), dropouts
 
 
 # ---------------------------------------------------------------------------------------------

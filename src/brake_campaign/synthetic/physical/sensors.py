@@ -98,6 +98,16 @@ def draw_dropouts(n_samples: int, sample_rate_hz: float, model: CorrevitModel,
     return out
 
 
+
+def apply_dropouts(speed_mps: np.ndarray, dropouts: list[Dropout]) -> np.ndarray:
+    """Drop the Correvit's signal out in place (held at the last value, or 0) and return the
+    valid bit (uint8, 0 inside a dropout)."""
+    valid = np.ones(speed_mps.size, dtype=np.uint8)
+    for d in dropouts:
+        valid[d.start:d.stop] = 0
+        speed_mps[d.start:d.stop] = speed_mps[d.start - 1] if (d.hold and d.start > 0) else 0.0
+    return valid
+
 def correvit(speed_true_mps: np.ndarray, sample_rate_hz: float, rng: np.random.Generator, *,
              scale: float, model: CorrevitModel | None = None
              ) -> tuple[np.ndarray, np.ndarray, list[Dropout]]:
@@ -105,12 +115,8 @@ def correvit(speed_true_mps: np.ndarray, sample_rate_hz: float, rng: np.random.G
     model = model or CorrevitModel()
     v = scale * np.asarray(speed_true_mps, dtype=np.float64)
     v = v + model.noise_sd_mps * rng.standard_normal(v.size)
-    valid = np.ones(v.size, dtype=np.uint8)
     dropouts = draw_dropouts(v.size, sample_rate_hz, model, rng)
-    for d in dropouts:
-        valid[d.start:d.stop] = 0
-        v[d.start:d.stop] = v[d.start - 1] if (d.hold and d.start > 0) else 0.0
-    return v, valid, dropouts
+    return v, apply_dropouts(v, dropouts), dropouts
 
 
 # ---------------------------------------------------------------------------------------------
