@@ -53,6 +53,19 @@ def test_nul_and_binary_bytes_are_escaped_in_messages(tmp_path):
     assert "found 'dr\\x00y'" in problems["r001"][0] and "\x00" not in problems["r001"][0]
 
 
+def test_a_huge_can_fd_line_is_quoted_short(tmp_path):
+    # the FD lines' messages quote the line as the classic ones do: an excerpt, not the line
+    asc = tmp_path / "fd.asc"
+    asc.write_text("date Thu Dec 17 10:00:00.000 am 2026\nbase hex  timestamps absolute\n"
+                   "Begin TriggerBlock\n   0.001000 CANFD   1 Rx  1a0  zz 1 0 8 8 "
+                   + "q" * 200_000 + "\nEnd TriggerBlock\n")
+    with pytest.raises(InputFileError, match=r"fd\.asc: 1 CAN FD frame line\(s\) have fewer "
+                       r"data bytes than their data length, first line 4: '0\.001000 CANFD") \
+            as info:
+        read_asc_frames(asc)
+    assert len(str(info.value)) < 1000
+
+
 def test_excerpt_is_short_escaped_and_quotes_binary_as_bytes():
     assert excerpt("x" * 100) == repr("x" * 40) + "..."
     assert excerpt(b"ok \xc3\xa4") == "'ok ä'"

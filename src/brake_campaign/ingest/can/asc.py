@@ -221,7 +221,8 @@ def _fd_frames(raw: bytes, buf: np.ndarray, tokens: _Tokens, lines: np.ndarray,
     if bad.size:
         line, text = _line_at(raw, int(start[bad[0], 0]))
         raise InputFileError(describe(
-            f"{bad.size} malformed CAN FD frame line(s), first line {line}: {text!r}", file=path,
+            f"{bad.size} malformed CAN FD frame line(s), first line {line}: {excerpt(text)}",
+            file=path,
             run_id=run_id, expected="'<time> CANFD <channel> Rx|Tx <id>[x] [<name>] <brs> <esi> "
                                     "<dlc> <data length> <data bytes>'"))
     data_length = data_length.astype(np.int64)
@@ -233,7 +234,7 @@ def _fd_frames(raw: bytes, buf: np.ndarray, tokens: _Tokens, lines: np.ndarray,
         line, text = _line_at(raw, int(start[k, 0]))
         raise InputFileError(describe(
             f"{short.size} CAN FD frame line(s) have fewer data bytes than their data length, "
-            f"first line {line}: {text!r}", file=path, run_id=run_id,
+            f"first line {line}: {excerpt(text)}", file=path, run_id=run_id,
             expected=f"{int(data_length[k])} bytes", found=f"{int(ntok[k] - col[k] - 4)}"))
     width = payload_width(int(data_length.max()))
     data = np.zeros((lines.size, width), np.uint8)
@@ -251,7 +252,7 @@ def _fd_frames(raw: bytes, buf: np.ndarray, tokens: _Tokens, lines: np.ndarray,
         line, text = _line_at(raw, int(start[bad[0], 0]))
         raise InputFileError(describe(
             f"{bad.size} CAN FD frame line(s) with malformed data bytes, first line {line}: "
-            f"{text!r}", file=path, run_id=run_id, expected="two hex digits per byte"))
+            f"{excerpt(text)}", file=path, run_id=run_id, expected="two hex digits per byte"))
     keep = ~remote
     frames = CanFrames(timestamps[keep], arbitration_id[keep].astype(np.uint32),
                        is_extended[keep], data_length[keep].astype(np.uint8), data[keep],
