@@ -1,0 +1,62 @@
+"""Profile-likelihood intervals of the μ-slip peak (brake_campaign.process.forces
+.peak_profile), on Burckhardt curves sampled as the ABS samples them."""
+
+import numpy as np
+import pytest
+
+from brake_campaign.process.forces.mu_slip import burckhardt, burckhardt_peak
+from brake_campaign.process.forces.peak_profile import (
+    POOLED_GRID,
+    integrated_autocorrelation,
+    peak_profile,
+    pooled_interval,
+)
+
+DRY = (1.2801, 23.99, 0.52)          # peak at 0.170
+
+
+def _abs_pairs(centre, swing, seed, n=750, noise=0.01):
+    """(slip, μ) pairs of an ABS cycling around ``centre`` with coloured noise on μ."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / 500.0
+    slip = centre + swing * np.sin(2 * np.pi * 7 * t) + 0.01 * rng.standard_normal(n)
+    white = rng.standard_normal(n + 40)
+    coloured = np.convolve(white, np.ones(20) / np.sqrt(20), "valid")[:n]
+    return slip, burckhardt(slip, *DRY) + noise * coloured
+
+
+def test_the_autocorrelation_time_counts_the_pairs_per_independent_one():
+    rng = np.random.default_rng(5)
+    assert integrated_autocorrelation(rng.standard_normal(5000)) == pytest.approx(1.0, abs=0.3)
+    smooth = np.convolve(rng.standard_normal(5020), np.ones(20), "valid")
+    assert integrated_autocorrelation(smooth) > 10
+
+
+def test_data_across_the_peak_bracket_it_and_the_interval_holds_the_truth():
+    lam, mu_max = burckhardt_peak(*DRY)
+    covered = covered_mu = 0
+    for seed in range(20):
+        slip, mu = _abs_pairs(0.17, 0.09, seed)
+        prof = peak_profile(slip, mu)
+        assert prof.bracketed
+        covered += prof.slip_lo <= lam <= prof.slip_hi
+        covered_mu += prof.mu_lo < mu_max < prof.mu_hi
+        assert len(prof.dchi2) == len(POOLED_GRID) and min(prof.dchi2) >= 0
+    assert covered >= 17 and covered_mu >= 17      # 95 % intervals: 19 of 20 expected
+
+
+def test_data_below_the_peak_give_a_lower_bound_only():
+    slip, mu = _abs_pairs(0.08, 0.03, 0)
+    prof = peak_profile(slip, mu)
+    assert not prof.bracketed and np.isnan(prof.slip_hi)
+    assert prof.slip_lo < burckhardt_peak(*DRY)[0]
+
+
+def test_pooled_profiles_add_and_narrow_the_interval():
+    rows = [peak_profile(*_abs_pairs(0.17, 0.09, seed)).dchi2 for seed in range(6)]
+    one = pooled_interval(np.array(rows[:1]))
+    six = pooled_interval(np.array(rows))
+    assert six.runs == 6 and one.runs == 1
+    assert six.slip_hi - six.slip_lo < one.slip_hi - one.slip_lo
+    assert six.slip_lo <= 0.17 <= six.slip_hi
+    assert pooled_interval(np.full((3, len(POOLED_GRID)), np.nan)).runs == 0
