@@ -153,6 +153,7 @@ def write_fake_campaign(root: Path, campaign_id: str = "2026-06-03_fake", *, n_r
             "braking_distance_corrected_m": dist, "mfdd_mps2": (100 / 3.6) ** 2 / (2 * dist),
             "velocity_integral_m2ps": 2 * dist * (100 / 3.6) / 3,
             "mean_deceleration_mps2": a_mean, "stopping_time_s": v0 / a_mean,
+            "mean_deceleration_onset_mps2": a_mean,
             "deceleration_centroid_ratio": phi, "deceleration_centroid_s": phi * v0 / a_mean,
             "mu_utilisation": util,
             **{f"mu_utilisation_{w}": util + rng.normal(0, 0.01) for w in WHEELS},

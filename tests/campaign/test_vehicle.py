@@ -22,7 +22,9 @@ def test_every_vehicle_key_is_documented_with_unit_and_default():
     v = default_vehicle().model_dump()
     for key, spec in reg.items():
         assert spec["unit"] and spec["source"] and spec["description"]
-        assert v[key] == spec["default"], key
+        # a calibration input without a source for a default has none: None, and says so
+        assert v[key] == spec.get("default"), key
+        assert "default" in spec or "optional" in spec["source"], key
 
 
 def test_vehicle_toml_unknown_key_is_an_error_with_a_hint(tmp_path):

@@ -138,3 +138,24 @@ def test_the_estimators_of_the_pool():
                                    np.array([2e-4, 2e-4, 2e-4, 2e-4, 1e-4]))
     assert lat == pytest.approx(2e-3) and w[3] == 0 and w[4] == 0   # 9 ms is an outlier
     assert lat_u == pytest.approx(2e-4 / math.sqrt(3))
+
+
+def test_the_levers_hold_the_pooled_distance_on_every_run(campaign):
+    # the pooled factor and latency change the distances and times after each run was
+    # processed; the levers are computed again from them, so that s = phi v^2 / a holds from
+    # the onset (and from the trigger) on every run to 1 mm
+    runs, _ = campaign
+    pooled = pool_runs(runs)
+    for origin, (s, v, t, phi) in {
+            "onset": ("braking_distance_onset_m", "speed_at_onset_mps", "stopping_time_onset_s",
+                      "deceleration_centroid_ratio"),
+            "trigger": ("braking_distance_m", "initial_speed_mps", "stopping_time_s",
+                        "deceleration_centroid_ratio_trigger")}.items():
+        a = pooled[v] / pooled[t]
+        gap = pooled[s] - pooled[phi] * pooled[v] ** 2 / a
+        assert np.isfinite(gap).all() and (gap.abs() < 1e-3).all(), origin
+        # the runs' own levers (before pooling) no longer hold the pooled distance
+        stale = pooled[s] - runs[phi] * pooled[v] ** 2 / a
+        assert (stale.abs() > 1e-3).any(), origin
+    assert not np.allclose(pooled["deceleration_centroid_ratio"],
+                           runs["deceleration_centroid_ratio"], rtol=0, atol=1e-7)

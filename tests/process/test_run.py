@@ -66,7 +66,9 @@ def clean():
 def test_clean_run_recovers_the_analytic_truth(clean):
     df, truth, r = clean
     m = r.metrics
-    assert r.qc_flags == [] and m["qc_status"] == "ok" and m["abort_reason"] == ""
+    # the one note: the default vehicle gives no rear anti-roll rate (Table 3.1 gives none)
+    assert codes(r) == ["anti_roll_unknown"] and "rear" in r.qc_flags[0]
+    assert m["qc_status"] == "ok" and m["abort_reason"] == ""
     assert m["calibration_factor"] == pytest.approx(truth.calibration_factor, rel=1e-8)
     assert m["reflector_edge_1_s"] == pytest.approx(truth.reflector_edge_1_s, abs=1e-6)
     assert m["reflector_edge_2_s"] == pytest.approx(truth.reflector_edge_2_s, abs=1e-6)

@@ -18,7 +18,7 @@ from report_fakes import write_fake_campaign
 
 N = 12
 DISTANCE = "braking_distance_corrected_m"
-RESPONSES = (DISTANCE, "deceleration_centroid_ratio", "mean_deceleration_mps2",
+RESPONSES = (DISTANCE, "deceleration_centroid_ratio", "mean_deceleration_onset_mps2",
              "mu_utilisation", "fz_front_std_abs_n")
 
 
@@ -38,7 +38,7 @@ def _runs(seed: int = 5) -> pd.DataFrame:
                 "run_id": f"{s}{i:02d}", "strategy": s,
                 DISTANCE: 38.0 * moved + rng.normal(0, 0.12),
                 "deceleration_centroid_ratio": 0.5 * (1 + d_phi) + rng.normal(0, 0.0015),
-                "mean_deceleration_mps2": 9.6 * (1 + d_a) + rng.normal(0, 0.05),
+                "mean_deceleration_onset_mps2": 9.6 * (1 + d_a) + rng.normal(0, 0.05),
                 "mu_utilisation": 0.92 + (0.02 if d_a else 0.0) + rng.normal(0, 0.004),
                 "fz_front_std_abs_n": 100.0 * (1.5 if s == "early" else 1.0)
                                       + rng.normal(0, 5.0)})
@@ -81,7 +81,7 @@ def test_a_lever_is_named_exactly_where_the_decision_rule_shows_it():
         for sentence in lever_sentences(decision):
             strategy = sentence.split(" against ")[0]
             named = set(decision.named(strategy)["response"])
-            for response, words in ((PHI, "braking force e"), ("mean_deceleration_mps2",
+            for response, words in ((PHI, "braking force e"), ("mean_deceleration_onset_mps2",
                                                                "time-average")):
                 assert (words in sentence) == (response in named), (seed, sentence)
         t = decision.tests

@@ -43,7 +43,8 @@ def vehicle_registry() -> dict[str, dict[str, Any]]:
 
 
 def _default(key: str) -> Any:
-    return vehicle_registry()[key]["default"]
+    """A key's default; None for the optional keys that have none (a calibration input)."""
+    return vehicle_registry()[key].get("default")
 
 
 class DamperLines(BaseModel):
@@ -161,6 +162,16 @@ class VehicleConfig(BaseModel):
                                                gt=0.0)
     correvit_behind_rear_axle_m: float = Field(default=_default("correvit_behind_rear_axle_m"),
                                                ge=0.0, lt=5.0)
+    pitch_inertia_kgm2: float = Field(default=_default("pitch_inertia_kgm2"), gt=0.0)
+    mass_u_kg: float | None = Field(default=_default("mass_u_kg"), ge=0.0)
+    anti_roll_rate_front_npm: float | None = Field(default=_default("anti_roll_rate_front_npm"),
+                                                   ge=0.0)
+    anti_roll_rate_front_u_npm: float | None = Field(
+        default=_default("anti_roll_rate_front_u_npm"), ge=0.0)
+    anti_roll_rate_rear_npm: float | None = Field(default=_default("anti_roll_rate_rear_npm"),
+                                                  ge=0.0)
+    anti_roll_rate_rear_u_npm: float | None = Field(
+        default=_default("anti_roll_rate_rear_u_npm"), ge=0.0)
 
     @model_validator(mode="after")
     def _cross_checks(self) -> VehicleConfig:
@@ -240,6 +251,28 @@ class VehicleConfig(BaseModel):
                     f"the value for {fallback!r} is used")
             key = fallback
         return self.per_wheel(table[key], self.wheel_inertia_rear_kgm2), note
+
+    def engine_inertia_kgm2(self, gear: str | None) -> tuple[float, str]:
+        """The engine's inertia reflected to the differential in ``gear`` [kg m²], and a note.
+
+        Table 3.1's front wheel inertia in a gear is a wheel's share when both front wheels
+        turn together, ``J_N + J_e / 2``; while the clutch is coupled, ``J_e`` acts on the
+        mean of the two front wheels' speeds (kinetic energy ``J_e (ω_fl + ω_fr)² / 8``), not
+        on each. 0 in neutral; a gear the table does not know gives 0 and a note.
+        """
+        table = self.wheel_inertia_front_kgm2
+        key = str(gear).strip().upper() if gear is not None else ""
+        if "N" not in table:
+            return 0.0, "no neutral front wheel inertia in the table: no engine inertia"
+        if key not in table:
+            return 0.0, (f"no front wheel inertia for gear {gear!r} in {sorted(table)}: "
+                         "no engine inertia is taken")
+        return 2.0 * (table[key] - table["N"]), ""
+
+    def anti_roll_rates_npm(self) -> tuple[float | None, float | None]:
+        """The anti-roll rates at the wheel of the front bar and the rear torsion beam [N/m],
+        None where ``vehicle.toml`` gives none."""
+        return self.anti_roll_rate_front_npm, self.anti_roll_rate_rear_npm
 
     def soft_share(self, current_a: np.ndarray) -> np.ndarray:
         """Where a current lies between the hard (0) and the soft (1) line [1], clipped."""

@@ -75,7 +75,7 @@ class _IngestOptions(BaseModel):
 #: imported here so that the configuration loads without statsmodels)
 DEFAULT_RESPONSES = [
     "braking_distance_corrected_m", "velocity_integral_corrected_m2ps", "mfdd_mps2",
-    "deceleration_centroid_ratio", "mean_deceleration_mps2", "mu_utilisation",
+    "deceleration_centroid_ratio", "mean_deceleration_onset_mps2", "mu_utilisation",
     "fz_front_std_body_n", "fz_front_std_abs_n", "fz_front_std_hop_n",
     "fz_rear_std_body_n", "fz_rear_std_abs_n", "fz_rear_std_hop_n",
 ]

@@ -1,9 +1,10 @@
-"""What a campaign's runs know together: the Correvit's factor per test day, its latency.
+"""What a campaign's runs know together: the Correvit's factor per test day, its latency, the
+tire's peak slip and the lag's symmetry.
 
 Each run is processed alone (:func:`brake_campaign.process.process_run`): its own 5 m factor,
 its own estimate of the Correvit's latency (not applied: one run's estimate scatters by
-milliseconds), and the budgets of :mod:`brake_campaign.process.budget.steps`. Two things belong
-to more than one run and are better known from all of them:
+milliseconds), and the budgets of :mod:`brake_campaign.process.budget.steps`. Some things
+belong to more than one run and are better known from all of them:
 
 * the **calibration factor** belongs to the mounted sensor, one per test day, at a given height
   above the road: the runs share the factor at the travels' zero, ``k (1 − c h_gap)``
@@ -19,6 +20,8 @@ to more than one run and are better known from all of them:
   their uncertainties (the chi-square test of homogeneity at :data:`HOMOGENEITY_P`: the scale
   is not the mounting's alone) keeps each run's own factor, and so does every run of a day with
   fewer than :data:`MIN_POOLED` usable runs (``correvit_calibration`` says ``run`` there);
+* the tire's **peak slip** per wheel and strategy and the **lag's symmetry** belong to the
+  campaign's tire (:mod:`brake_campaign.process.forces.campaign`);
 * the **latency** is fixed for a vehicle set-up: the campaign's estimate is the weighted mean of
   its runs', its uncertainty the mean's, inflated by the Birge ratio where the runs scatter
   more than their uncertainties say; runs more than 4 standard uncertainties (or 4 times the
@@ -30,7 +33,9 @@ to more than one run and are better known from all of them:
 
 The responses are corrected exactly as the processing would have computed them with that factor
 and latency (the speed profile is linear in the factor; a latency ``L`` moves the start of the
-integrals, ``δs = −v0 L``, ``δVI = −v0² L``, ``δt_d = −L``), and their budgets completed with the
+integrals, ``δs = −v0 L``, ``δVI = −v0² L``, ``δt_d = −L``; the levers of
+:mod:`brake_campaign.process.forces.levers` are computed again from the corrected distances,
+speeds and times), and their budgets completed with the
 pooled factor's and latency's uncertainties (:func:`brake_campaign.process.budget.uncertainty
 .pooled_total`).
 
@@ -51,6 +56,8 @@ from scipy.special import gammaincc  # chi2.sf without importing scipy.stats (0.
 from brake_campaign.errors import ProcessingError
 from brake_campaign.process import qc
 from brake_campaign.process.budget.uncertainty import GROUPS, RESPONSES, height_group, pooled_total
+from brake_campaign.process.forces.campaign import lag_symmetry_columns, pooled_peak_columns
+from brake_campaign.process.forces.levers import lever_columns
 
 #: a run's own factor this many standard uncertainties off its day's is flagged
 DEVIATION_LIMIT_U = 3.0
@@ -219,7 +226,8 @@ def pool_runs(runs: pd.DataFrame) -> pd.DataFrame:
     _flag_deviations(out, dev)
     if own.any():
         out.loc[own, kept.columns] = kept
-    return out
+    # the levers again, from the pooled distances and times; the tire's pooled figures
+    return lag_symmetry_columns(pooled_peak_columns(lever_columns(out)))
 
 
 def _correct(out: pd.DataFrame, ratio: np.ndarray, latency_s: np.ndarray) -> None:
@@ -243,6 +251,8 @@ def _correct(out: pd.DataFrame, ratio: np.ndarray, latency_s: np.ndarray) -> Non
     out["velocity_integral_m2ps"] = vi_new
     out["delay_to_deceleration_s"] = td_new
     out["stopping_time_s"] = t_stop - latency_s
+    if "stopping_time_onset_s" in out.columns:    # the onset is the pressure's: not moved
+        out["stopping_time_onset_s"] = _num(out, "stopping_time_onset_s") - latency_s
     out["mean_deceleration_mps2"] = v0_scaled / (t_stop - latency_s)
     out["mfdd_mps2"] = ratio * _num(out, "mfdd_mps2")
     out["braking_distance_corrected_m"] = s_new * r_n**2

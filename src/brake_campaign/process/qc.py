@@ -3,7 +3,9 @@
 A flag reads ``"<code>: <text>"``, e.g. ``"k_out_of_bounds: calibration factor 1.041
 outside ±3 %"``. :data:`QC_CODES` lists every code with its severity: ``fail`` means the
 braking metrics of the run cannot be trusted (the run is not compared), ``warn`` that a value
-is doubtful or a part of the processing could not be done.
+is doubtful or a part of the processing could not be done, ``note`` what a value means that
+the reader must know (a peak slip that is only a lower bound): a note does not change the run's
+status.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Literal
 
-Severity = Literal["fail", "warn"]
+Severity = Literal["fail", "warn", "note"]
 
 QC_CODES: dict[str, tuple[Severity, str]] = {
     "light_barrier_missing": ("fail", "no light-barrier signal"),
@@ -52,6 +54,12 @@ QC_CODES: dict[str, tuple[Severity, str]] = {
     "wheel_load_missing": ("warn", "suspension travel absent; no wheel load at that wheel"),
     "wheel_inertia_gear": ("warn", "no wheel inertia for the run's gear; the neutral one used"),
     "braking_force_balance": ("warn", "sum of the braking forces off m a + drag beyond 5 %"),
+    "brake_factor_table": ("warn", "a brake factor is vehicle.toml's constant, not calibrated "
+                                   "on the run: braking forces and mu carry the pads' friction"),
+    "anti_roll_unknown": ("note", "an axle's anti-roll rate neither in vehicle.toml nor "
+                                  "estimated: its wheel loads carry no anti-roll term"),
+    "slip_opt_unbracketed": ("note", "the run's slips do not bracket the fitted peak: "
+                                     "slip_opt's interval is a bound only"),
     "edge_fit_failed": ("warn", "light-barrier front-end fit not usable; midpoint crossings"),
     "correvit_height_uncorrected": ("warn", "Correvit scale not corrected for the pitch"),
     "latency_not_estimated": ("warn", "no estimate of the Correvit's latency from this run"),
@@ -82,8 +90,9 @@ def flag_code(flag_text: str) -> str:
 
 
 def qc_status(flags: Iterable[str]) -> str:
-    """``"fail"`` if any flag fails the run, ``"warn"`` if any warns, else ``"ok"``."""
+    """``"fail"`` if any flag fails the run, ``"warn"`` if any warns, else ``"ok"`` (notes
+    do not count)."""
     severities = {QC_CODES[flag_code(f)][0] for f in flags}
     if "fail" in severities:
         return "fail"
-    return "warn" if severities else "ok"
+    return "warn" if "warn" in severities else "ok"

@@ -26,6 +26,7 @@ from brake_campaign.process.conditions.steps import driver_step, nuisance_step
 from brake_campaign.process.forces.steps import (
     force_balance_step,
     force_inputs,
+    front_brake_factor_step,
     lag_step,
     levers_step,
     load_dynamics_step,
@@ -148,8 +149,8 @@ def process_run(
     ...     options=ProcessOptions.for_ideal_sensors())
     >>> round(result.metrics["braking_distance_m"], 2), round(truth.braking_distance_m, 2)
     (44.78, 44.78)
-    >>> result.qc_status, result.qc_flags
-    ('warn', ['weather_missing: no weather values at the run start'])
+    >>> result.qc_status, [flag.split(":")[0] for flag in result.qc_flags]
+    ('warn', ['weather_missing', 'anti_roll_unknown'])
     >>> sorted(e["kind"] for e in result.events)[:3]
     ['abs_first_release_fl', 'abs_first_release_fr', 'abs_first_release_rl']
     """
@@ -181,17 +182,19 @@ def process_run(
                              held_constant=held_constant, track_heading_deg=track_heading_deg)
     parts.append(nuisance)
     metrics.update(nuisance.metrics)
-    shared = force_inputs(inp, cal, kin, rim, vehicle=veh, runsheet_row=runsheet_row)
-    speeds = wheel_speed_step(inp, shared, vehicle=veh)
-    forces = wheel_forces_step(inp, cal, shared, speeds, dampers, vehicle=veh,
-                               runsheet_row=runsheet_row)
+    shared = force_inputs(inp, cal, kin, rim, driver, vehicle=veh, runsheet_row=runsheet_row)
+    speeds = wheel_speed_step(inp, shared, front_brake_factor_step(inp, shared, abs_, None,
+                                                                   vehicle=veh), vehicle=veh)
+    brakes = front_brake_factor_step(inp, shared, abs_, speeds, vehicle=veh)
+    forces = wheel_forces_step(inp, cal, shared, speeds, dampers, brakes, vehicle=veh,
+                               runsheet_row=runsheet_row, conditions=metrics)
     mu_slip = mu_slip_step(inp, cal, kin, abs_, shared, forces, vehicle=veh)
     force_parts: list[Part] = [
-        speeds, forces, load_dynamics_step(inp, cal, shared, forces, vehicle=veh),
+        brakes, speeds, forces, load_dynamics_step(inp, cal, shared, forces, vehicle=veh),
         rim_check_step(inp, shared, forces, vehicle=veh),
         force_balance_step(inp, cal, shared, forces, vehicle=veh, conditions=metrics),
-        mu_slip, lag_step(inp, cal, kin, shared, forces, mu_slip, vehicle=veh),
-        levers_step(kin)]
+        mu_slip, lag_step(inp, cal, kin, abs_, shared, forces, mu_slip, vehicle=veh),
+        levers_step(kin, onset, pressure.features.t_rise_s)]
     parts += force_parts
     for part in force_parts:
         metrics.update(part.metrics)

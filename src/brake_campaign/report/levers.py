@@ -1,7 +1,8 @@
 """The levers section of a campaign report: why a strategy changed the distance.
 
-From the trigger to standstill the deceleration integrates to v0, so the braking distance is
-``s = φ v0² / ā`` (φ the deceleration's time centroid over the stopping time, ā = v0 / T). A
+From the brake onset to standstill the deceleration integrates to the speed at the onset v, so
+the distance from the onset is ``s = φ v² / ā`` (φ the deceleration's time centroid over the
+stopping time, ā = v / T; both from the onset, after the campaign's pooled calibration). A
 strategy can only shorten it by raising the time-average of the braking force (ā up; the
 friction utilisation says whether the wheels used more of their curves' peaks) or by moving
 braking force from later to earlier times (φ down), and it acts through the wheel loads, whose
@@ -30,14 +31,14 @@ from brake_campaign.stats.decision import Decision
 SECTION = "levers"
 WHEELS: tuple[str, ...] = ("fl", "fr", "rl", "rr")
 PHI = "deceleration_centroid_ratio"
-A_MEAN = "mean_deceleration_mps2"
+A_MEAN = "mean_deceleration_onset_mps2"
 UTILISATION = "mu_utilisation"
 BANDS: dict[str, str] = {"body": "0.5-3 Hz", "abs": "3-8 Hz", "hop": "8-20 Hz"}
 
 #: short labels of the lever responses (axes, forest plot, sentences)
 LEVER_LABELS: dict[str, str] = {
     PHI: "φ = t_c / T",
-    A_MEAN: "Mean deceleration ā = v0 / T",
+    A_MEAN: "Mean deceleration ā = v / T from the onset",
     UTILISATION: "Friction utilisation (4 wheels)",
     **{f"fz_{axle}_std_{band}_n": f"Wheel-load std {hz}, {axle}"
        for axle in ("front", "rear") for band, hz in BANDS.items()},
@@ -87,7 +88,7 @@ def lever_sentences(decision: Decision) -> list[str]:
                                               "was tested at")
         if PHI in by and A_MEAN in by:
             both = float(by[PHI]["estimate_pct"]) - float(by[A_MEAN]["estimate_pct"])
-            sentence += (f"; by s = φ v0² / ā these two alone move the distance by about "
+            sentence += (f"; by s = φ v² / ā these two alone move the distance by about "
                          f"{both:+.1f} %".replace("-", "\u2212"))
         if UTILISATION in by:
             sentence += ("; it used " + ("more" if by[UTILISATION]["estimate"] > 0 else "less")
@@ -137,10 +138,10 @@ def add_levers(report: Report, runs: pd.DataFrame, analysis: Analysis,
         FL.strip_grid_figure(compared, [_quantity(c) for c in present],
                              strategies=strategies, colors=colors),
         section=SECTION, title="The levers by strategy",
-        caption="s = φ v0² / ā: φ below 0.5 means braking force early, a higher mean "
-                "deceleration ā a higher time-average of the braking force. Wheel-load std "
-                "per band in the MFDD window, load transfer removed, RMS of an axle's wheels. "
-                "Compared runs.")
+        caption="s = φ v² / ā from the brake onset: φ below 0.5 means braking force early, "
+                "a higher mean deceleration ā a higher time-average of the braking force. "
+                "Wheel-load std per band in the MFDD window, load transfer (below the pitch "
+                "mode) removed, RMS of an axle's wheels. Compared runs.")
     for metrics, title, caption in (
             (FRICTION_PER_WHEEL, "Friction per wheel",
              "From the μ-slip curve fitted to each wheel in the ABS phase: how much of the "

@@ -30,7 +30,7 @@ OUTCOME_RESPONSES: tuple[str, ...] = (
 #: loads, whose dynamics per band are compared per axle
 LEVER_RESPONSES: tuple[str, ...] = (
     "deceleration_centroid_ratio",
-    "mean_deceleration_mps2",
+    "mean_deceleration_onset_mps2",
     "mu_utilisation",
     *(f"fz_{axle}_std_{band}_n" for axle in ("front", "rear") for band in ("body", "abs", "hop")),
 )
@@ -44,10 +44,10 @@ _RESPONSE_LABELS: dict[str, str] = {
     "velocity_integral_corrected_m2ps": "Velocity integral VI corrected to the nominal speed",
     "braking_distance_onset_m": "Braking distance from the brake onset (ISO 21994)",
     "mfdd_mps2": "Mean fully developed deceleration MFDD",
-    "deceleration_centroid_ratio": "Deceleration centroid ratio phi = t_c / T (below 0.5: "
-                                   "braking force early)",
-    "mean_deceleration_mps2": "Mean deceleration v0 / T (time-average of the braking force "
-                              "over the mass)",
+    "deceleration_centroid_ratio": "Deceleration centroid ratio phi = t_c / T from the brake "
+                                   "onset (below 0.5: braking force early)",
+    "mean_deceleration_onset_mps2": "Mean deceleration v_onset / T from the brake onset "
+                                    "(time-average of the braking force over the mass)",
     "mu_utilisation": "Friction utilisation of the four wheels in the MFDD window",
     **{f"fz_{axle}_std_{band}_n": f"Wheel-load std {hz}, {axle} axle"
        for axle in ("front", "rear")

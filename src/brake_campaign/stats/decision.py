@@ -63,6 +63,7 @@ BETTER: dict[str, Better] = {
     "stopping_time_s": "lower",
     "mfdd_mps2": "higher",
     "mean_deceleration_mps2": "higher",
+    "mean_deceleration_onset_mps2": "higher",
 }
 #: what the verdict says the strategy does, by response: (lowers, raises)
 VERBS: dict[str, tuple[str, str]] = {
@@ -83,7 +84,7 @@ PHRASES: dict[str, str] = {
     "stopping_time_s": "the stopping time",
 }
 PHI = "deceleration_centroid_ratio"
-A_MEAN = "mean_deceleration_mps2"
+A_MEAN = "mean_deceleration_onset_mps2"
 UTILISATION = "mu_utilisation"
 BANDS: dict[str, str] = {"body": "0.5-3 Hz", "abs": "3-8 Hz", "hop": "8-20 Hz"}
 BAND_RESPONSES: tuple[str, ...] = tuple(f"fz_{axle}_std_{band}_n" for axle in ("front", "rear")

@@ -50,20 +50,41 @@ def test_fz_fb_lag_recovers_a_known_asymmetric_lag(sigma_rise, sigma_fall):
     # without the carcass-damping term part of the slip swings pass for a lag of the load
     blind = fz_fb_lag(fb, fz, shape, v, dt)
     assert abs(blind.sigma_rise_m - sigma_rise) > 2e-3 > abs(lag.sigma_rise_m - sigma_rise)
-    # with noise: the estimate within three of its stated (jackknife) uncertainties
+    # with noise: the estimate within three of its stated (bootstrap) uncertainties, and
+    # inside its profile interval
     fb, fz, shape, v, dt, rate = _lagged_force(sigma_rise, sigma_fall, noise_n=60.0, seed=0)
-    noisy = fz_fb_lag(fb, fz, shape, v, dt, slip_rate_ps=rate)
-    assert 0 < noisy.rise_u_s < 1e-3
+    noisy = fz_fb_lag(fb, fz, shape, v, dt, slip_rate_ps=rate, abs_period_s=1 / 7)
+    assert 0 < noisy.rise_u_s < 1e-3 and noisy.blocks >= 3
     assert abs(noisy.rise_s - sigma_rise / v.mean()) <= 3 * noisy.rise_u_s
+    assert noisy.rise_lo_s <= sigma_rise / v.mean() <= noisy.rise_hi_s
 
 
-def test_a_lag_at_its_bound_is_not_stated_exact():
-    # no lag for a falling load: every leave-one-out fit lands on the bound 0
-    fb, fz, shape, v, dt, rate = _lagged_force(0.15, 0.0, noise_n=0.0)
-    lag = fz_fb_lag(fb, fz, shape, v, dt, slip_rate_ps=rate)
-    assert lag.fall_s == 0.0
-    assert lag.fall_u_s == pytest.approx(0.02 / math.sqrt(12) / v.mean(), rel=1e-12)
-    assert lag.rise_u_s >= 0.01 / math.sqrt(12) / v.mean()
+def test_a_lag_at_its_bound_gets_a_one_sided_limit():
+    # no lag for a falling load: the fit sits at the bound 0, which says "short", not "zero"
+    fb, fz, shape, v, dt, rate = _lagged_force(0.15, 0.0, noise_n=60.0, seed=3)
+    lag = fz_fb_lag(fb, fz, shape, v, dt, slip_rate_ps=rate, abs_period_s=1 / 7)
+    assert lag.fall_s == 0.0 and lag.fall_lo_s == 0.0
+    assert 0.0 < lag.fall_hi_s < lag.rise_s
+    assert lag.fall_u_s >= 0.02 / math.sqrt(12) / v.mean()       # never below the grid's step
+    # a window shorter than two blocks of three ABS cycles gets no bootstrap
+    short = fz_fb_lag(fb[:300], fz[:300], shape[:300], v[:300], dt, slip_rate_ps=rate[:300],
+                      abs_period_s=0.25)
+    assert short.blocks == 0 and math.isnan(short.rise_u_s) and math.isfinite(short.rise_s)
+
+
+def test_the_campaign_tests_rise_against_fall():
+    from brake_campaign.process.forces.campaign import lag_symmetry
+
+    rng = np.random.default_rng(0)
+    u = np.full(12, 0.002)
+    fall = np.abs(rng.normal(0.0, 0.002, 12))
+    same = lag_symmetry(fall + rng.normal(0, 0.002, 12), fall, u * math.sqrt(2))
+    apart = lag_symmetry(fall + 0.008 + rng.normal(0, 0.002, 12), fall, u * math.sqrt(2))
+    assert same[2] > 0.05 and apart[2] < 1e-3 and apart[3] == 12
+    assert apart[0] == pytest.approx(0.008, abs=3 * apart[1])
+    # runs scattering beyond their uncertainties widen the mean's (Birge)
+    wide = lag_symmetry(rng.normal(0.0, 0.02, 12), np.zeros(12), u)
+    assert wide[1] > 3 * (0.002 / math.sqrt(12))
 
 
 def test_the_block_sums_give_the_least_squares_residual():

@@ -17,12 +17,25 @@ coarse minimum) minimising the squared residual of
 ``F_B ≈ F_z,eff (c μ̂(κ') + d dκ'/dt) + e`` (``c``, ``d``, ``e`` by least squares for each pair:
 the friction curve at the transient slip, the carcass damping proportional to the slip's rate),
 refined by a parabola per direction. The lags reported are ``σ / v̄`` over the window's mean
-speed. Their uncertainty is the jackknife's: the window cut into blocks of a quarter second,
-the fit repeated leaving out one block at a time (from the blocks' sums, no new effective
-loads), ``u² = (k − 1)/k Σ (σ_i − σ̄)² / v̄²``: it reflects the residual's real, coloured
-structure, which a white-noise curvature estimate understates. It is never taken below the
-fine grid's resolution, ``step / √12 / v̄`` (a lag at its bound 0, where every leave-one-out
-fit lands on the same grid point, would otherwise be stated exact).
+speed.
+
+How well the window knows them:
+
+* **Profile limits.** The SSR over the grid, minimised over the other direction, is each
+  length's profile; ``Δχ² = (SSR − SSR_min) / (σ̂² τ)`` with ``σ̂² = SSR_min / (n − 5)`` and
+  ``τ`` the best fit's residual's integrated autocorrelation time (the residual is coloured at
+  the ABS frequency; :func:`~brake_campaign.process.forces.peak_profile
+  .integrated_autocorrelation`). The 95 % interval is ``Δχ² ≤ 3.84``; a length whose minimum
+  sits at its bound 0 gets the one-sided 95 % upper limit (``Δχ² ≤ 2.71``) and 0 as its lower
+  end: the data say it is short, not that it is exactly zero.
+* **Block bootstrap.** The window cut into circular moving blocks of at least three ABS cycles
+  (:data:`BOOTSTRAP_CYCLES`; the residual's structure is the cycle's; a window shorter than two
+  blocks gets no bootstrap, and NaN uncertainties), resampled with
+  replacement :data:`BOOTSTRAP_SAMPLES` times from the blocks' sums of the fine grid (no new
+  effective loads), the fit repeated on each: the standard deviations of the two lengths and of
+  their difference over the resamples, over ``v̄``, are the uncertainties reported (never below
+  the fine grid's resolution ``step / √12 / v̄``). The generator is seeded, so a run gives the
+  same figures every time.
 """
 
 from __future__ import annotations
@@ -33,11 +46,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from brake_campaign.core import iir
+from brake_campaign.process.forces.peak_profile import integrated_autocorrelation
+
+#: a bootstrap block spans at least this many ABS cycles
+BOOTSTRAP_CYCLES = 3
+#: resamples of the block bootstrap
+BOOTSTRAP_SAMPLES = 200
+#: Δχ² of a one-sided 95 % limit
+CHI2_95_ONE_SIDED = 2.706
 
 
 @dataclass(frozen=True)
 class FzFbLag:
-    """Rise and fall lags [s], their uncertainties [s], the lengths [m] and the mean speed."""
+    """Rise and fall lags [s], their uncertainties [s], the lengths [m] and the mean speed.
+
+    ``*_lo_s`` / ``*_hi_s`` the profile's 95 % limits (``lo`` 0 and ``hi`` one-sided where the
+    length sits at its bound 0; NaN where the grid does not reach the limit); ``diff_u_s`` the
+    bootstrap's uncertainty of ``rise − fall``; ``blocks`` the bootstrap's blocks per resample.
+    """
 
     rise_s: float = math.nan
     fall_s: float = math.nan
@@ -46,6 +72,12 @@ class FzFbLag:
     sigma_rise_m: float = math.nan
     sigma_fall_m: float = math.nan
     speed_mps: float = math.nan
+    rise_lo_s: float = math.nan
+    rise_hi_s: float = math.nan
+    fall_lo_s: float = math.nan
+    fall_hi_s: float = math.nan
+    diff_u_s: float = math.nan
+    blocks: int = 0
 
 
 def effective_load(fz_n: np.ndarray, speed_mps: np.ndarray, dt_s: float,
@@ -101,10 +133,10 @@ def transient_slip(slip: np.ndarray, speed_mps: np.ndarray, dt_s: float, sigma_m
 
 def fz_fb_lag(fb_n: np.ndarray, fz_n: np.ndarray, mu_shape: np.ndarray, speed_mps: np.ndarray,
               dt_s: float, *, slip_rate_ps: np.ndarray | None = None,
-              sigma_max_m: float = 0.5, rise_step_m: float = 0.01, fall_step_m: float = 0.02,
-              block_s: float = 0.1, min_blocks: int = 5) -> FzFbLag:
+              sigma_max_m: float = 1.0, rise_step_m: float = 0.01, fall_step_m: float = 0.02,
+              abs_period_s: float = math.nan, seed: int = 0) -> FzFbLag:
     """Fit the rise and fall relaxation lengths of ``F_B ≈ F_z,eff (c μ̂ + d dκ'/dt) + e``
-    (module docstring), with their jackknife uncertainty.
+    (module docstring), with their profile limits and block-bootstrap uncertainties.
 
     Parameters
     ----------
@@ -120,9 +152,11 @@ def fz_fb_lag(fb_n: np.ndarray, fz_n: np.ndarray, mu_shape: np.ndarray, speed_mp
         The transient slip's rate dκ'/dt [1/s]: the carcass damping's force, proportional to
         it and to the load, is fitted alongside (without it the slip swings of the ABS, a
         quarter period ahead of the slip, pass for a lag of the load).
-    block_s : float
-        Length of the jackknife's blocks [s]; fewer than ``min_blocks`` leave the
-        uncertainty NaN.
+    abs_period_s : float
+        One ABS cycle [s]: a bootstrap block spans :data:`BOOTSTRAP_CYCLES` of them (the
+        thesis's 8.8 Hz where unknown).
+    seed : int
+        Seed of the bootstrap's generator.
     """
     fb = np.asarray(fb_n, dtype=np.float64)
     fz = np.asarray(fz_n, dtype=np.float64)
@@ -134,50 +168,115 @@ def fz_fb_lag(fb_n: np.ndarray, fz_n: np.ndarray, mu_shape: np.ndarray, speed_mp
                              and np.isfinite(mu).all() and np.isfinite(v).all()
                              and np.isfinite(rate).all()):
         return FzFbLag()
-    def grid(rise: np.ndarray, fall: np.ndarray, n_block: int, k: int
-             ) -> tuple[np.ndarray, np.ndarray | None]:
+
+    def regressors(rise: np.ndarray, fall: np.ndarray) -> list[np.ndarray]:
         rr, ff = np.meshgrid(rise, fall, indexing="ij")
         eff = effective_load(fz, v, dt_s, rr.ravel(), ff.ravel())
-        regressors = [eff * mu[:, None]]
+        out = [eff * mu[:, None]]
         if slip_rate_ps is not None:
-            regressors.append(eff * rate[:, None])
-        total = _block_sums(regressors, fb, fb.size, 1)[:, :, 0]
-        blocks = _block_sums(regressors, fb, n_block, k) if k >= min_blocks else None
-        return total, blocks
+            out.append(eff * rate[:, None])
+        return out
 
     # coarse (four steps) over the whole range, then fine around the coarse minimum
     coarse_r = np.arange(0.0, sigma_max_m + 1e-12, COARSE * rise_step_m)
     coarse_f = np.arange(0.0, sigma_max_m + 1e-12, COARSE * fall_step_m)
-    total, _ = grid(coarse_r, coarse_f, fb.size, 0)
-    ssr = _ssr(total).reshape(coarse_r.size, coarse_f.size)
-    i, j = (int(x) for x in np.unravel_index(int(np.argmin(ssr)), ssr.shape))
+    ssr_c = _ssr(_block_sums(regressors(coarse_r, coarse_f), fb, fb.size, 1)[:, :, 0]
+                 ).reshape(coarse_r.size, coarse_f.size)
+    i, j = (int(x) for x in np.unravel_index(int(np.argmin(ssr_c)), ssr_c.shape))
     rise = _around(coarse_r[i], rise_step_m, sigma_max_m)
     fall = _around(coarse_f[j], fall_step_m, sigma_max_m)
-    n_block = max(int(round(block_s / dt_s)), 1)
-    k = fb.size // n_block
-    total, blocks = grid(rise, fall, n_block, k)
+    per_sample = _block_sums(regressors(rise, fall), fb, 1, fb.size)   # (q, columns, n)
+    total = per_sample.sum(axis=2)
     ssr = _ssr(total).reshape(rise.size, fall.size)
     i, j = (int(x) for x in np.unravel_index(int(np.argmin(ssr)), ssr.shape))
     s_rise, _ = _refine(rise, ssr[:, j], i)
     s_fall, _ = _refine(fall, ssr[i, :], j)
     v_mean = float(v.mean())
-    u_rise = u_fall = math.nan
-    if blocks is not None:          # leave one block out: the spread of the estimates
-        est = []
-        for b in range(k):
-            ssr_b = _ssr(total - blocks[:, :, b]).reshape(ssr.shape)
-            ib, jb = (int(x) for x in np.unravel_index(int(np.argmin(ssr_b)), ssr_b.shape))
-            est.append((_refine(rise, ssr_b[:, jb], ib)[0], _refine(fall, ssr_b[ib, :], jb)[0]))
-        e = np.asarray(est)
-        spread = np.sqrt((k - 1) / k * ((e - e.mean(axis=0)) ** 2).sum(axis=0))
-        # never below the fine grid's resolution: every leave-one-out estimate held at the
-        # same grid point (a lag at its bound 0, where no parabola refines it) says the
-        # length is known to a grid step, not exactly
-        floor = np.array([rise_step_m, fall_step_m]) / math.sqrt(12.0)
-        u_rise, u_fall = (float(x) / v_mean for x in np.maximum(spread, floor))
+    # profile limits: the fine grid where it reaches, the coarse beyond
+    n_par = 5 if slip_rate_ps is not None else 4
+    tau = _best_residual_tau(fb, fz, mu, rate if slip_rate_ps is not None else None, v, dt_s,
+                             s_rise, s_fall)
+    scale = max(float(ssr[i, j]), 1e-30) / max(fb.size - n_par, 1) * tau
+    limits = []
+    for fine_x, fine_p, coarse_x, coarse_p in ((rise, ssr.min(axis=1), coarse_r,
+                                                 ssr_c.min(axis=1)),
+                                                (fall, ssr.min(axis=0), coarse_f,
+                                                 ssr_c.min(axis=0))):
+        keep = (coarse_x < fine_x[0] - 1e-12) | (coarse_x > fine_x[-1] + 1e-12)
+        x = np.concatenate((fine_x, coarse_x[keep]))
+        prof = np.concatenate((fine_p, coarse_p[keep]))
+        order = np.argsort(x)
+        limits.append(_profile_limits(x[order], (prof[order] - float(ssr[i, j])) / scale))
+    # block bootstrap over blocks of three ABS cycles
+    period = abs_period_s if math.isfinite(abs_period_s) and abs_period_s > 0 else 1 / 8.8
+    block = max(int(math.ceil(BOOTSTRAP_CYCLES * period / dt_s)), 1)
+    boot = _bootstrap(per_sample, rise, fall, block, seed)
+    floor = np.array([rise_step_m, fall_step_m]) / math.sqrt(12.0)
+    u_rise = u_fall = u_diff = math.nan
+    if boot.size:
+        sd = boot.std(axis=0, ddof=1)
+        u_rise, u_fall = (float(x) / v_mean for x in np.maximum(sd, floor))
+        u_diff = max(float(np.std(boot[:, 0] - boot[:, 1], ddof=1)),
+                     float(np.hypot(*floor))) / v_mean
+    (r_lo, r_hi), (f_lo, f_hi) = limits
     return FzFbLag(rise_s=s_rise / v_mean, fall_s=s_fall / v_mean, rise_u_s=u_rise,
                    fall_u_s=u_fall, sigma_rise_m=s_rise, sigma_fall_m=s_fall,
-                   speed_mps=v_mean)
+                   speed_mps=v_mean, rise_lo_s=r_lo / v_mean, rise_hi_s=r_hi / v_mean,
+                   fall_lo_s=f_lo / v_mean, fall_hi_s=f_hi / v_mean, diff_u_s=u_diff,
+                   blocks=int(math.ceil(fb.size / block)) if boot.size else 0)
+
+
+def _best_residual_tau(fb: np.ndarray, fz: np.ndarray, mu: np.ndarray,
+                       rate: np.ndarray | None, v: np.ndarray, dt_s: float, s_rise: float,
+                       s_fall: float) -> float:
+    """The integrated autocorrelation time of the best fit's residual [samples]."""
+    eff = effective_load(fz, v, dt_s, np.array([s_rise]), np.array([s_fall]))[:, 0]
+    cols = [eff * mu] + ([eff * rate] if rate is not None else []) + [np.ones(fb.size)]
+    x = np.column_stack(cols)
+    coef, *_ = np.linalg.lstsq(x, fb, rcond=None)
+    return integrated_autocorrelation(fb - x @ coef)
+
+
+def _profile_limits(x: np.ndarray, dchi2: np.ndarray) -> tuple[float, float]:
+    """95 % limits of a length from its profile Δχ² on a grid starting at the bound 0: two-sided
+    where the minimum lies inside, ``(0, one-sided upper)`` where it sits at 0; NaN where the
+    grid does not reach the limit."""
+    i = int(np.argmin(dchi2))
+    at_bound = i == 0 and x[0] <= 1e-12
+    level = CHI2_95_ONE_SIDED if at_bound else 3.841
+
+    def cross(a: int, b: int) -> float:
+        ya, yb = dchi2[a] - level, dchi2[b] - level
+        return float(x[a] + (x[b] - x[a]) * ya / (ya - yb)) if ya != yb else float(x[b])
+
+    above = np.flatnonzero(dchi2[i:] > level)
+    hi = cross(i + int(above[0]) - 1, i + int(above[0])) if above.size else math.nan
+    if at_bound:
+        return 0.0, hi
+    below = np.flatnonzero(dchi2[:i] > level)
+    # the grid starts at the bound 0: a profile below the level all the way down includes it
+    lo = cross(int(below[-1]), int(below[-1]) + 1) if below.size else float(x[0])
+    return lo, hi
+
+
+def _bootstrap(per_sample: np.ndarray, rise: np.ndarray, fall: np.ndarray, block: int,
+               seed: int) -> np.ndarray:
+    """Circular moving-block bootstrap of the fine grid's fit: (resamples, 2) lengths [m]."""
+    q, cols, n = per_sample.shape
+    if n <= block:                     # at least two blocks to a resample
+        return np.empty((0, 2))
+    k = int(math.ceil(n / block))
+    wrap = np.concatenate((per_sample, per_sample[:, :, :block]), axis=2)
+    prefix = np.concatenate((np.zeros((q, cols, 1)), np.cumsum(wrap, axis=2)), axis=2)
+    rng = np.random.default_rng(seed)
+    starts = rng.integers(0, n, size=(BOOTSTRAP_SAMPLES, k))
+    sums = (prefix[:, :, starts + block] - prefix[:, :, starts]).sum(axis=3)   # (q, cols, B)
+    ssr = _ssr(sums).T.reshape(BOOTSTRAP_SAMPLES, rise.size, fall.size)
+    out = np.empty((BOOTSTRAP_SAMPLES, 2))
+    for b in range(BOOTSTRAP_SAMPLES):
+        ib, jb = (int(x) for x in np.unravel_index(int(np.argmin(ssr[b])), ssr[b].shape))
+        out[b] = (_refine(rise, ssr[b][:, jb], ib)[0], _refine(fall, ssr[b][ib, :], jb)[0])
+    return out
 
 
 #: the coarse grid's step in fine steps
@@ -185,7 +284,7 @@ COARSE = 4
 
 
 #: how far the fine grid reaches either side of the coarse minimum [m]: room for the
-#: jackknife's estimates, which must not be held at its edge
+#: bootstrap's estimates, which must not be held at its edge
 FINE_REACH_M = 0.12
 
 

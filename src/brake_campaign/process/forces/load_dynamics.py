@@ -3,10 +3,17 @@
 The relevant wheel-load content lies below 20-30 Hz (noise at 100 Hz and more, [Thesis]_ 3.2.2).
 Three bands split it: the body modes (0.5-3 Hz), the ABS cycles (3-8 Hz) and the wheel hop
 (8-20 Hz). Inside a window (the MFDD window, or steady driving before the trigger) the wheel load
-first loses the quasi-static load transfer of the deceleration ``m h a / (2 l)`` (front +,
-rear −), then its linear trend, and each band is cut out of the segment's spectrum (an ideal
-band-pass on the segment: no filter transients from outside the window). The dynamic load
-coefficient is the standard deviation over the static load.
+first loses the load transfer of the deceleration, then its linear trend, and each band is cut
+out of the segment's spectrum (an ideal band-pass on the segment: no filter transients from
+outside the window). The dynamic load coefficient is the standard deviation over the static load.
+
+The load transfer ``m h a / (2 l)`` (front +, rear −) is the quasi-static one: it reaches the
+wheels through the body, which passes it below its pitch mode and not above (the pitch mode's
+inertia takes the rest). So it is low-passed at the body's pitch frequency
+(:func:`pitch_frequency_hz`, from the vehicle's masses, pitch inertia, springs and tires) before
+it is subtracted: an instantaneous transfer would put the deceleration's ABS swings into the
+ABS band of the wheel load (10-25 % of its std on simulated campaigns) that the body never
+passed on.
 """
 
 from __future__ import annotations
@@ -15,6 +22,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from brake_campaign.campaign.vehicle import VehicleConfig
 
 #: the bands of the wheel-load dynamics: name -> (low, high) [Hz]
 LOAD_BANDS: dict[str, tuple[float, float]] = {
@@ -32,6 +41,42 @@ def load_transfer_n(deceleration_mps2: np.ndarray, *, mass_kg: float, cg_height_
     a = np.asarray(deceleration_mps2, dtype=np.float64)
     sign = 1.0 if front else -1.0
     return sign * mass_kg * cg_height_m * a / (2.0 * wheelbase_m)
+
+
+def pitch_frequency_hz(*, sprung_mass_kg: float, pitch_inertia_kgm2: float,
+                       arm_front_m: float, arm_rear_m: float, rate_front_npm: float,
+                       rate_rear_npm: float) -> float:
+    """Undamped frequency [Hz] of the body's pitch-dominated mode (heave and pitch coupled).
+
+    ``sprung_mass_kg`` [kg] and ``pitch_inertia_kgm2`` [kg m²] on two springs per axle of
+    ``rate_front_npm`` / ``rate_rear_npm`` [N/m] each (a wheel's spring rate in series with its
+    tire), ``arm_front_m`` / ``arm_rear_m`` [m] ahead of and behind the body's centre of
+    gravity. The mode whose kinetic energy is more in the pitch than in the heave.
+    """
+    kf, kr = 2.0 * rate_front_npm, 2.0 * rate_rear_npm
+    a, b = arm_front_m, arm_rear_m
+    stiff = np.array([[kf + kr, -kf * a + kr * b], [-kf * a + kr * b, kf * a * a + kr * b * b]])
+    mass = np.array([sprung_mass_kg, pitch_inertia_kgm2])
+    lam, vec = np.linalg.eig(stiff / np.sqrt(np.outer(mass, mass)))
+    j = int(np.argmax(np.abs(vec[1])))           # the eigenvector's pitch share (mass-scaled)
+    return float(math.sqrt(max(float(lam[j].real), 0.0)) / (2.0 * math.pi))
+
+
+def body_pitch_frequency_hz(vehicle: VehicleConfig) -> float:
+    """The vehicle's pitch mode [Hz] (:func:`pitch_frequency_hz`): the sprung mass (less the
+    unsprung masses) about its own centre of gravity, on each corner's spring rate at the wheel
+    in series with its tire (1.40 Hz for the default vehicle; the simulator's six-coordinate
+    model, with the wheels' own motion, has 1.45 Hz)."""
+    mu_f, mu_r = vehicle.unsprung_mass_front_kg, vehicle.unsprung_mass_rear_kg
+    sprung = vehicle.mass_kg - 2.0 * (mu_f + mu_r)
+    offset = (2.0 * mu_r * vehicle.l_rear_m - 2.0 * mu_f * vehicle.l_front_m) / sprung
+    k_t = vehicle.tire_vertical_stiffness_npm
+    k_w = vehicle.wheel_rates_npm()
+    kf, kr = (float(k * k_t / (k + k_t)) for k in (k_w[0], k_w[2]))
+    return pitch_frequency_hz(sprung_mass_kg=sprung, pitch_inertia_kgm2=vehicle.pitch_inertia_kgm2,
+                              arm_front_m=vehicle.l_front_m - offset,
+                              arm_rear_m=vehicle.l_rear_m + offset, rate_front_npm=kf,
+                              rate_rear_npm=kr)
 
 
 def band_limited(x: np.ndarray, sample_rate_hz: float, low_hz: float, high_hz: float
