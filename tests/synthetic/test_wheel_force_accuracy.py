@@ -1,60 +1,65 @@
-"""The wheel-force analysis against the physical simulator's truth (issue 15's goals).
+"""The wheel-force analysis against the physical simulator's truth, in two tire worlds.
 
 Six simulated runs (seed 11, the simulator's realistic sensors: the CAN's own latency and
 jitter, the Correvit's latency, coloured noise and height) processed again with 5 ms of CAN
-latency added to the wheel speeds, in two worlds:
+latency added to the wheel speeds, each run's pad friction ±15 % per axle, anti-roll rates drawn
+for the campaign (the rear's given in ``vehicle.toml`` as a lab would measure it, 10 % off with
+10 % as its uncertainty; the front's estimated from the rim), in two worlds alike but for the
+tire (``benchmarks/accuracy_wheel_load.py`` prints every figure):
 
-**The estimators' own world** (Burckhardt's curve, the first-order relaxation, no anti-roll
-coupling, every run's pads at Table 3.1's factors): the figures are those the analysis gave
-before the simulator's default changed, to the digit. Where a goal of issue 15 is met, the test
-holds the analysis to it; where it is not, the test asserts what does hold and says the figure:
+**The estimators' own world** (Burckhardt's curve, the first-order relaxation) holds issue 15's
+goals where the quantity is identifiable (wheel loads, their sum, μ_max, the force balance, the
+CAN latency), the pads' friction within 3 %, and the stated intervals cover: μ_max 0.92, the
+peak slip 0.91 (most intervals a bound only: the ABS phase rarely brackets the peak), the lags'
+profile limits 1.0. The campaign's test of rise = fall rejects (truth: 9 ms against 0).
 
-* slip_opt within 0.02 at every wheel is not met (median 0.006, worst 0.051): a Burckhardt fit
-  to the simulator's own true signals (true slip, transient slip and effective load) reaches
-  only 0.033 with ideal sensors, because the track's local friction (3 % CV over 1 m) moves
-  the wheels along their curves' flat top; the median stays within the goal;
-* the Fz -> F_B lag within 1 ms is not met (rise: median 1.0 ms, worst 4.2 ms; fall: median
-  1.2 ms, worst 4.0 ms): the lag is recovered with its asymmetry and an uncertainty of the
-  right size (stated 1-9 ms, covering at least two runs in three at 2 u).
-
-**The simulator's default world** (a Magic Formula set with its carcass's force dynamics, each
-run's pad friction ±15 % per axle, anti-roll rates drawn per campaign): the wheel loads, their
-sum in steady driving and the CAN latency keep their goals (dynamic load median 0.12, worst
-0.17, against 0.06 and 0.12: the wheel-load model has no anti-roll term); the braking forces,
-from Table 3.1's constant brake factors, are off by the pads' spread (force balance worst 11 %,
-μ_max worst 35 %), and the lag, which in this world is not the fit's model, is off by up to
-11 ms.
+**The simulator's default world** (a Magic Formula set with its carcass's force dynamics, a
+tire neither fit assumes) holds the wheel-load and brake-factor goals; μ_max misses 5 % (worst
+10 %: Burckhardt's curve on a Magic Formula tire) and its interval says so (coverage 0.42); the
+lag is off by up to 11 ms (the carcass's lag is not the fit's model), its profile limits still
+hold the truth, and the test of rise = fall does not reject (truth: none).
 """
 
 import numpy as np
 import pytest
 
+from brake_campaign.campaign.vehicle import load_vehicle_config
 from brake_campaign.pipeline.campaign import run_campaign
-from brake_campaign.synthetic.physical.campaign import simulate_campaign
+from brake_campaign.synthetic.physical.campaign import read_truth, simulate_campaign
 from brake_campaign.synthetic.physical.tire import TireParams
-from brake_campaign.synthetic.physical.vehicle import VehicleRanges
-from brake_campaign.synthetic.wheel_force_accuracy import GOALS, summary, wheel_force_errors
+from brake_campaign.synthetic.wheel_force_accuracy import (
+    GOALS,
+    coverage,
+    summary,
+    wheel_force_errors,
+)
 
 pytestmark = pytest.mark.slow  # simulated campaigns, ingested and processed twice
 
 
-def _pooled(out, **world):
+def _pooled(out, gear="N", **world):
     sim = simulate_campaign(out / "campaigns", n_runs=6, seed=11, bad_run_share=0.0,
-                            violation_share=0.0, write_frf=True, **world)
+                            violation_share=0.0, write_frf=True, gear=gear, **world)
+    rear = float(read_truth(out / "campaigns", sim.campaign_id)["anti_roll_rate_rear_npm"]
+                 .iloc[0])
+    measured = rear * (1 + 0.1 * np.random.default_rng(11).standard_normal())
+    toml = sim.campaign_dir / "vehicle.toml"
+    toml.write_text(f"anti_roll_rate_rear_npm = {measured:.1f}\n"
+                    f"anti_roll_rate_rear_u_npm = {0.1 * measured:.1f}\n")
     run_campaign(sim.campaign_dir, out / "wh")
-    return wheel_force_errors(out / "campaigns", out / "wh", sim.campaign_id, latency_s=0.005)
+    return wheel_force_errors(out / "campaigns", out / "wh", sim.campaign_id, latency_s=0.005,
+                              vehicle=load_vehicle_config(toml))
 
 
 @pytest.fixture(scope="module")
-def pooled(tmp_path_factory):
+def own(tmp_path_factory):
     """The estimators' own world."""
     return _pooled(tmp_path_factory.mktemp("sim_forces"),
-                   tire=TireParams(curve="burckhardt", transient="relaxation"),
-                   vehicle_ranges=VehicleRanges((0.0, 0.0), (0.0, 0.0)), pad_friction_range=0.0)
+                   tire=TireParams(curve="burckhardt", transient="relaxation"))
 
 
 @pytest.fixture(scope="module")
-def pooled_default(tmp_path_factory):
+def default(tmp_path_factory):
     """The simulator's default world."""
     return _pooled(tmp_path_factory.mktemp("sim_forces_mf"))
 
@@ -65,45 +70,109 @@ def _abs(pooled, key):
     return a
 
 
+def _coverage(pooled):
+    return coverage(pooled).set_index("interval")["coverage"]
+
+
 @pytest.mark.parametrize("figure", ["fz_dyn_rel", "steady_sum_rel", "mu_max_rel",
-                                    "force_balance_rel", "can_latency_err_s"])
-def test_the_goals_met_at_every_run_and_wheel(pooled, figure):
-    assert _abs(pooled, figure).max() <= GOALS[figure]
+                                    "force_balance_rel", "can_latency_err_s", "bf_front_rel",
+                                    "bf_rear_rel"])
+def test_the_goals_met_at_every_run_and_wheel(own, figure):
+    assert _abs(own, figure).max() <= GOALS[figure]
 
 
-def test_the_summary_says_which_goals_are_met(pooled):
-    table = summary(pooled).set_index("figure")
-    assert table.loc["mu_max_rel", "met"] and table.loc["fz_dyn_rel", "met"]
-    assert not table.loc["slip_opt_abs", "met"]        # see the module docstring
+@pytest.mark.parametrize("figure", ["fz_dyn_rel", "steady_sum_rel", "can_latency_err_s",
+                                    "bf_front_rel", "bf_rear_rel"])
+def test_in_the_default_world_the_loads_and_the_pads_keep_their_goals(default, figure):
+    assert _abs(default, figure).max() <= GOALS[figure]
+
+
+def test_the_pads_friction_is_recovered_within_3_percent_in_both_worlds(own, default):
+    # each run's pads are off Table 3.1's by up to 15 % per axle; the calibrated factors
+    # against those the wheels had (disc temperature with it)
+    for pooled in (own, default):
+        assert _abs(pooled, "bf_front_rel").max() < 0.01
+        assert _abs(pooled, "bf_rear_rel").max() < 0.03
+        assert _abs(pooled, "sum_fb_rel").max() < 0.01
+    assert _coverage(own)["bf_rear"] >= 0.9
+
+
+def test_where_the_curve_is_the_fits_own_the_intervals_cover(own):
+    cov = _coverage(own)
+    assert cov["mu_max"] >= 0.9 and cov["slip_opt"] >= 0.85
+    assert cov["lag_rise_profile"] >= 0.9 and cov["lag_fall_profile"] >= 0.9
+    # most peak-slip intervals are bounds only: the ABS phase rarely brackets the peak
+    assert np.mean(own["slip_opt_open"]) > 0.5
+    table = summary(own).set_index("figure")
+    assert not table.loc["slip_opt_abs", "met"]
     assert table.loc["slip_opt_abs", "median_abs"] <= GOALS["slip_opt_abs"]
 
 
-def test_the_lag_keeps_its_asymmetry_and_states_an_uncertainty_of_the_right_size(pooled):
-    rise_err, fall_err = (np.asarray(pooled[f"lag_{d}_err_s"]) for d in ("rise", "fall"))
-    # truth: sigma / v (about 9 ms) for a rising load, 0 for a falling one
-    assert np.median(np.abs(rise_err)) <= 2e-3 and np.median(np.abs(fall_err)) <= 2.5e-3
-    assert (np.asarray(pooled["lag_rise_s"]) > np.asarray(pooled["lag_fall_s"])).all()
-    for d, err in (("rise", rise_err), ("fall", fall_err)):
-        u = np.asarray(pooled[f"lag_{d}_u_s"])
-        # larger than the true lag itself (about 9 ms) would say nothing
-        assert np.isfinite(u).all() and (u < 10e-3).all() and np.median(u) < 5e-3
-        assert np.mean(np.abs(err) <= 2 * u) >= 2 / 3, d
+def test_the_lags_asymmetry_is_tested_over_the_campaign(own, default):
+    # the estimators' world: 9 ms for a rising load, none for a falling one
+    assert own["lag_asymmetry_true_s"][0] > 5e-3 and own["lag_asymmetry_p"][0] < 0.01
+    assert own["lag_asymmetry_s"][0] == pytest.approx(own["lag_asymmetry_true_s"][0], abs=3e-3)
+    # the carcass's lag is the same both ways: the campaign does not reject rise = fall
+    assert default["lag_asymmetry_true_s"][0] == 0.0 and default["lag_asymmetry_p"][0] > 0.05
 
 
-def test_the_steady_driving_load_coefficient_is_a_quarter_cars_and_measured_so(pooled):
+def test_in_the_default_world_the_intervals_say_what_the_fit_cannot_know(default):
+    # a Magic Formula tire: Burckhardt's peak misses by more than the goal and the interval
+    # does not hold the truth for most wheels; the lag's profile limits still do
+    assert _abs(default, "mu_max_rel").max() > GOALS["mu_max_rel"]
+    cov = _coverage(default)
+    assert cov["mu_max"] < 0.9
+    assert cov["lag_rise_profile"] >= 0.8 and cov["lag_fall_profile"] >= 0.8
+
+
+def test_the_abs_band_loses_the_swings_the_body_never_passed_on(own, default):
+    # the load transfer low-passed at the pitch mode: the ABS band's std within a few % of the
+    # true load's, where the instantaneous transfer put the deceleration's swings into it
+    for pooled in (own, default):
+        assert np.median(_abs(pooled, "fz_abs_std_rel")) < 0.02
+        assert np.median(_abs(pooled, "fz_abs_std_instantaneous_rel")) > 3 * np.median(
+            _abs(pooled, "fz_abs_std_rel"))
+
+
+def test_the_steady_driving_load_coefficient_is_a_quarter_cars_and_measured_so(own):
     # a class B road at 100 km/h: about 0.1, not the 0.25 once reported (that is the std over
     # the whole moving record, the braking's load transfer in it)
-    true = np.asarray(pooled["dlc_steady_true"])
+    true = np.asarray(own["dlc_steady_true"])
     assert true.size == 24 and ((true > 0.05) & (true < 0.2)).all()
-    assert _abs(pooled, "dlc_steady_abs").max() <= 0.01
+    assert _abs(own, "dlc_steady_abs").max() <= 0.01
 
 
-@pytest.mark.parametrize("figure", ["fz_dyn_rel", "steady_sum_rel", "can_latency_err_s"])
-def test_in_the_default_world_the_loads_and_the_latency_keep_their_goals(pooled_default, figure):
-    assert _abs(pooled_default, figure).max() <= GOALS[figure]
+def test_in_gear_the_engine_acts_on_the_front_wheels_until_the_clutch_opens(tmp_path):
+    # runs in third gear, the clutch opening at a drawn time around the brake onset: the
+    # front braking forces against the truth with the clutch's state, and with Table 3.1's
+    # gear inertia on each wheel for the whole stop (as the processing did before)
+    from brake_campaign.campaign.vehicle import VehicleConfig
+    from brake_campaign.process import process_run
+    from brake_campaign.synthetic.physical.campaign import read_true_signals
+    from brake_campaign.warehouse import open_warehouse
 
-
-def test_in_the_default_world_constant_brake_factors_miss_the_pads(pooled_default):
-    # each run's pads are off Table 3.1's by up to 15 %: the braking forces from the constant
-    # factors miss the force balance by more than its 5 % in some runs
-    assert _abs(pooled_default, "force_balance_rel").max() > GOALS["force_balance_rel"]
+    sim = simulate_campaign(tmp_path / "c", n_runs=3, seed=21, bad_run_share=0.0,
+                            violation_share=0.0, gear="3")
+    run_campaign(sim.campaign_dir, tmp_path / "wh")
+    wh = open_warehouse(tmp_path / "wh")
+    truth = read_truth(tmp_path / "c", sim.campaign_id).set_index("run_id")
+    each_wheel = VehicleConfig(wheel_inertia_front_kgm2={"N": 3.1, "3": 3.1})
+    for run_id, tr in truth.iterrows():
+        sig = wh.signals(str(run_id), campaign_id=sim.campaign_id).reset_index()
+        ts = read_true_signals(tmp_path / "c", sim.campaign_id, str(run_id))
+        t = sig["time_s"].to_numpy()
+        coupled = (t > tr["t_brake_onset_s"] + 0.05) & (t < tr["t_clutch_s"])
+        after = (t > tr["t_clutch_s"] + 0.1) & (t < tr["t_clutch_s"] + 1.0)
+        rms = []
+        for veh in (None, each_wheel):
+            d = process_run(sig, reflector_gap_m=float(tr["reflector_gap_m"]),
+                            nominal_speed_mps=100 / 3.6,
+                            runsheet_row={"run_id": run_id, "strategy": tr["strategy"],
+                                          "gear": tr["gear"]}, weather=None,
+                            held_constant={}, track_heading_deg=0.0, vehicle=veh).derived
+            rms.append([float(np.sqrt(np.nanmean((d["fb_fl_n"].to_numpy()[m]
+                                                  - ts["fx_contact_fl_n"].to_numpy()[m]) ** 2)))
+                        for m in (coupled, after)])
+        (new_c, new_a), (old_c, old_a) = rms
+        assert new_c < 200 and new_a < 120                  # newtons, of some 6 kN
+        assert new_c < old_c and new_a < 0.3 * old_a

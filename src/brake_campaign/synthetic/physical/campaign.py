@@ -153,7 +153,8 @@ PROGRESS = Callable[[int, int, str], None]
 #: per-wheel true signals written beside FL's (name, unit suffix): wheel load and braking force
 #: at the contact patch, the friction used, the true damper velocity (at the damper)
 PER_WHEEL_TRUTH: tuple[tuple[str, str], ...] = (
-    ("fz_contact", "_n"), ("fx_contact", "_n"), ("mu_used", ""), ("damper_velocity", "_mps"))
+    ("fz_contact", "_n"), ("fx_contact", "_n"), ("mu_used", ""), ("damper_velocity", "_mps"),
+    ("brake_factor", "_nmpbar"), ("s_susp", "_m"))
 
 
 @dataclass(frozen=True)

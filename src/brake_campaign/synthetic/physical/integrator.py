@@ -110,7 +110,9 @@ _B = 7
  S_PHASE) = range(_B, _B + 4 * 14, 4)
 #: body heave ``zb`` [m] (up) and pitch ``th`` [rad] (nose down) about the body CG
 S_ZB, S_TH = _B + 4 * 14, _B + 4 * 14 + 1
-N_SIG = _B + 4 * 14 + 2
+#: the brake factor each wheel has, pads and disc temperature with it [N m/bar]
+S_KB = _B + 4 * 14 + 2
+N_SIG = S_KB + 4
 
 # ---- scalar results: res[...] --------------------------------------------------------------
 (R_N_OUT, R_T_TRIG, R_X_TRIG, R_T_STAND, R_X_STAND, R_KE_TRIG, R_EV_TRIG, R_KE_STAND,
@@ -484,6 +486,7 @@ def integrate(p: np.ndarray, w: np.ndarray, road_z: np.ndarray, road_mu: np.ndar
                 out[S_I + i, k_out] = i_set[i]
                 out[S_VD + i, k_out] = w[W_ID, i] * sd[i]
                 out[S_PHASE + i, k_out] = phase[i]
+                out[S_KB + i, k_out] = w[W_KBRAKE, i] * _pad_factor(t_disc[i], p)
             k_out += 1
             if k_out >= n_end:
                 break

@@ -143,7 +143,9 @@ class PhysicsRun:
     controlled), ``damper_velocity_{w}_mps``; and, beyond the contract, ``abs_phase_{w}`` (uint8,
     :data:`brake_campaign.synthetic.physical.abs_controller.PHASE_NAMES`), ``v_ref_abs_mps`` (the
     ABS's own speed estimate), ``z_body_m`` (body heave at the CG, up, from static equilibrium)
-    and ``pitch_body_rad`` (nose down), which the sensor models need (the Correvit's height).
+    and ``pitch_body_rad`` (nose down), which the sensor models need (the Correvit's height),
+    and ``brake_factor_{w}_nmpbar``, the brake torque per pressure each wheel has (its pads'
+    friction at the disc's temperature).
 
     ``truth``: see :func:`simulate_run`.
     """
@@ -290,6 +292,7 @@ def _signals(out: np.ndarray, n: int) -> dict[str, np.ndarray]:
         "a_z_body_{w}_mps2": ig.S_AZB, "speed_wheel_{w}_mps": ig.S_VW, "slip_{w}": ig.S_SLIP,
         "fz_contact_{w}_n": ig.S_FZ, "fx_contact_{w}_n": ig.S_FX, "mu_used_{w}": ig.S_MU,
         "i_damper_{w}_a": ig.S_I, "damper_velocity_{w}_mps": ig.S_VD,
+        "brake_factor_{w}_nmpbar": ig.S_KB,
     }
     for i, wheel in enumerate(WHEELS):
         for pattern, row in rows.items():
