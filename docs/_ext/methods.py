@@ -92,6 +92,10 @@ FIGURES: dict[str, Figure] = {
     "force_balance_rel": Figure("the four braking forces against *m a* + drag (relative)",
                                 "%", 1e2),
     "mu_max_rel": Figure("peak friction *μ_max* of the μ-slip fit (relative)", "%", 1e2),
+    "bf_front_rel": Figure("front brake factor from the rim's torque, against the pads' "
+                           "(relative)", "%", 1e2),
+    "bf_rear_rel": Figure("rear brake factor from the force balance, against the pads' "
+                          "(relative)", "%", 1e2),
     "slip_opt_abs": Figure("slip at the peak *λ\\**", "1"),
     "lag_rise_err_s": Figure("*F_z* to *F_B* lag, rising load", "ms", 1e3),
     "lag_fall_err_s": Figure("*F_z* to *F_B* lag, falling load", "ms", 1e3),
