@@ -139,3 +139,25 @@ def test_every_run_figure_carries_the_wheel_forces_and_its_curves(report):
         for name in ("Fz FL", "F_B RR", "mu RL", "mu(slip) FR", "fitted curve FL",
                      "fitted curve RR"):
             assert f'"name":"{name}"' in spec
+
+
+def test_the_tire_table_shows_intervals_and_says_where_one_is_a_bound_only():
+    import pandas as pd
+
+    from brake_campaign.report.levers import tire_table
+
+    rows = []
+    for i in range(3):
+        row = {"strategy": "hard"}
+        for w in ("fl", "fr", "rl", "rr"):
+            row.update({f"mu_max_{w}": 1.0 + 0.01 * i, f"mu_max_lo_{w}": 0.98 + 0.01 * i,
+                        f"mu_max_hi_{w}": 1.02 + 0.01 * i, f"slip_opt_pooled_{w}": 0.12,
+                        f"slip_opt_pooled_lo_{w}": 0.11,
+                        f"slip_opt_pooled_hi_{w}": 0.13 if w != "rr" else float("nan"),
+                        f"slip_opt_pooled_runs_{w}": 3.0})
+        rows.append(row)
+    table = tire_table(pd.DataFrame(rows), ["hard"]).set_index("wheel")
+    assert table.loc["FL", "mu_max"] == pytest.approx(1.01)
+    assert table.loc["FL", "mu_max 95 %"] == "[0.990, 1.030]"
+    assert table.loc["FL", "slip_opt 95 %"] == "[0.110, 0.130]"
+    assert table.loc["RR", "slip_opt 95 %"] == ">= 0.110"     # a lower bound only

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
 import pandas as pd
 
 from brake_campaign.report import figures_levers as FL
@@ -43,7 +44,8 @@ LEVER_LABELS: dict[str, str] = {
     **{f"fz_{axle}_std_{band}_n": f"Wheel-load std {hz}, {axle}"
        for axle in ("front", "rear") for band, hz in BANDS.items()},
 }
-#: per-wheel metrics drawn by wheel and strategy: (column pattern, label, unit)
+#: per-wheel metrics drawn by wheel and strategy: (column pattern, label, unit); μ_max's
+#: intervals and the pooled peak slip's are in :func:`tire_table`
 FRICTION_PER_WHEEL: tuple[tuple[str, str, str], ...] = (
     ("mu_utilisation_{w}", "Friction utilisation", "1"),
     ("mu_max_{w}", "μ_max of the fitted curve", "1"),
@@ -153,6 +155,15 @@ def add_levers(report: Report, runs: pd.DataFrame, analysis: Analysis,
             report.add_figure(FL.wheel_metric_figure(compared, metrics, wheels=WHEELS,
                                                      strategies=strategies, colors=colors),
                               section=SECTION, title=title, caption=caption)
+    tire = tire_table(compared, strategies)
+    if not tire.empty:
+        report.add_table(tire, section=SECTION, title="The tire's peak per wheel, with its "
+                         "intervals",
+                         caption="mu_max: the runs' median and the median of their 95 % "
+                                 "intervals; the peak slip pooled over the strategy's runs "
+                                 "(their profile likelihoods added) with its 95 % interval, "
+                                 "'>= x' where the ABS phase's slips do not bound it from "
+                                 "above (a lower bound only).")
     comps = {r: analysis.comparisons[r] for r in LEVER_RESPONSES if r in analysis.comparisons}
     missing = [f"{r}: " + ("not in the runs table (processed by an older version?)"
                            if r not in runs.columns else analysis.errors[r])
@@ -175,6 +186,43 @@ def add_levers(report: Report, runs: pd.DataFrame, analysis: Analysis,
                               "n", "n_baseline", "model"], collapsed=True)
     if missing:
         report.add_list(missing, section=SECTION, title="Levers not compared")
+
+
+def _interval_text(lo: float, hi: float, digits: int) -> str:
+    """``[lo, hi]``, ``>= lo`` or ``<= hi`` where an end is open; "" where both are."""
+    if np.isfinite(lo) and np.isfinite(hi):
+        return f"[{lo:.{digits}f}, {hi:.{digits}f}]"
+    if np.isfinite(lo):
+        return f">= {lo:.{digits}f}"
+    return f"<= {hi:.{digits}f}" if np.isfinite(hi) else ""
+
+
+def tire_table(runs: pd.DataFrame, strategies: list[str]) -> pd.DataFrame:
+    """Per strategy and wheel: μ_max (median of the runs, with the median of their 95 %
+    intervals) and the pooled peak slip with its 95 % interval (runs-table columns of
+    :mod:`brake_campaign.process.forces.campaign`); empty where the runs carry none."""
+    rows = []
+    for s in strategies:
+        part = runs[runs["strategy"] == s]
+        for w in WHEELS:
+            if f"mu_max_{w}" not in part.columns or part.empty:
+                continue
+
+            def median(col: str, frame: pd.DataFrame = part) -> float:
+                x = pd.to_numeric(frame.get(col), errors="coerce")
+                return float(np.nanmedian(x)) if x is not None and x.notna().any() else np.nan
+
+            slip = median(f"slip_opt_pooled_{w}")
+            rows.append({
+                "strategy": s, "wheel": w.upper(),
+                "mu_max": median(f"mu_max_{w}"),
+                "mu_max 95 %": _interval_text(median(f"mu_max_lo_{w}"),
+                                              median(f"mu_max_hi_{w}"), 3),
+                "slip_opt pooled": slip,
+                "slip_opt 95 %": _interval_text(median(f"slip_opt_pooled_lo_{w}"),
+                                                median(f"slip_opt_pooled_hi_{w}"), 3),
+                "runs": median(f"slip_opt_pooled_runs_{w}")})
+    return pd.DataFrame(rows)
 
 
 def _compared_runs(runs: pd.DataFrame, analysis: Analysis) -> pd.DataFrame:
