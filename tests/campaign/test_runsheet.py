@@ -278,3 +278,19 @@ def test_an_absurdly_large_field_fails_its_row_not_the_sheet(tmp_path):
     assert "column driver: a field of 1,500,000 characters" in rs.problems["r03"][0]
     assert len(rs.problems["r03"][0]) < 400  # the field itself is not echoed
     assert rs.clean()["run_id"].tolist() == ["r01"]
+
+
+def test_the_optional_taped_stop_position_is_read_and_checked(tmp_path):
+    from brake_campaign.campaign.runsheet import RUNSHEET_COLUMNS, read_runsheet
+
+    header = ",".join((*RUNSHEET_COLUMNS, "stop_position_m"))
+    row = ("{id},2026-06-03T09:00:00Z,hard,A,N,2.3,30,dry,asphalt,25,0.0,1,,{stop}")
+    path = tmp_path / "runsheet.csv"
+    path.write_text("\n".join([header, row.format(id="r001", stop="41.23"),
+                               row.format(id="r002", stop=""),
+                               row.format(id="r003", stop="-3")]) + "\n")
+    sheet = read_runsheet(path, None)
+    stops = sheet.table.set_index("run_id")["stop_position_m"]
+    assert stops["r001"] == 41.23 and stops.isna()["r002"]
+    assert "r003" in sheet.problems and "cannot be negative" in sheet.problems["r003"][0]
+    assert "r001" not in sheet.problems

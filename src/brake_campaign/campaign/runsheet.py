@@ -21,6 +21,10 @@ can quarantine that run and process the others.
   (or ``"line N"`` if the cell is empty).
 * Of rows sharing a run id, the first stays in the table and the run is flagged.
 
+The optional columns (:data:`OPTIONAL_COLUMN_KINDS`: ``stop_position_m``, the stop position
+taped from the braking reflector, where the team took one) may be present or not; where present
+they are read like the others, a negative distance being a problem of its row.
+
 Empty numeric cells are read as NaN (not recorded) without a problem; ``run_id``,
 ``start_utc``, ``strategy``, ``road_condition``, ``road_type`` and ``valid`` must be filled in.
 ``remarks`` is kept verbatim (it is untrusted text: escape it before display).
@@ -66,6 +70,10 @@ COLUMN_KINDS: dict[str, str] = {
     "remarks": "verbatim",
 }
 RUNSHEET_COLUMNS: tuple[str, ...] = tuple(COLUMN_KINDS)
+#: Optional columns (the contract's) -> how their cells are read
+OPTIONAL_COLUMN_KINDS: dict[str, str] = {"stop_position_m": "float"}
+#: optional columns whose values cannot be negative
+_NON_NEGATIVE = {"stop_position_m"}
 _REQUIRED = {"run_id", "start_utc", "strategy", "road_condition", "road_type", "valid"}
 _DTYPES = {"float": "float64", "flag": "boolean", "time": "datetime64[us, UTC]"}
 _FLAGS = {"1": True, "0": False}
@@ -132,15 +140,17 @@ def read_text_file(path: Path) -> str:
                                       found=excerpt(data[begin:err.end + 8]))) from err
 
 
-def check_header(header: list[str], expected: tuple[str, ...], *, file: Path) -> None:
-    """Raise :class:`InputFileError` naming missing, unknown and repeated columns."""
+def check_header(header: list[str], expected: tuple[str, ...], *, file: Path,
+                 optional: tuple[str, ...] = ()) -> None:
+    """Raise :class:`InputFileError` naming missing, unknown and repeated columns
+    (``optional`` ones may be there or not)."""
     problems = []
     missing = [c for c in expected if c not in header]
     if missing:
         problems.append(f"missing columns {missing}")
-    for name in dict.fromkeys(c for c in header if c not in expected):
+    for name in dict.fromkeys(c for c in header if c not in expected and c not in optional):
         problems.append(f"unknown column {excerpt(name)}"
-                        f"{did_you_mean(name[:100], missing or expected)}")
+                        f"{did_you_mean(name[:100], missing or (*expected, *optional))}")
     repeated = sorted({c for c in header if header.count(c) > 1})
     if repeated:
         problems.append(f"columns {repeated} appear more than once")
@@ -224,14 +234,15 @@ def _cell(kind: str, text: str, config: CampaignConfig | None, column: str
 
 
 def _row(run_id: str, cells: list[str], n_columns: int, index: dict[str, int],
-         config: CampaignConfig | None) -> tuple[dict[str, Any], list[str]]:
+         config: CampaignConfig | None, kinds: dict[str, str]
+         ) -> tuple[dict[str, Any], list[str]]:
     """The values of one record and what is wrong with them (each after ``line N``)."""
     row: dict[str, Any] = {"run_id": run_id}
     if len(cells) != n_columns:
         return row, [f" has {len(cells)} fields, expected {n_columns} "
                      "(an unquoted comma or line break in a text field?)"]
     problems = []
-    for column, kind in COLUMN_KINDS.items():
+    for column, kind in kinds.items():
         if column == "run_id":
             continue
         text = cells[index[column]]
@@ -242,6 +253,9 @@ def _row(run_id: str, cells: list[str], n_columns: int, index: dict[str, int],
                             "is not used")
             continue
         row[column], problem = _cell(kind, text, config, column)
+        if problem is None and column in _NON_NEGATIVE and row[column] < 0:
+            problem = f"a distance cannot be negative, found {excerpt(text.strip())}"
+            row[column] = math.nan
         if problem is not None:
             problems.append(f", column {column}: {problem}")
     return row, problems
@@ -277,10 +291,11 @@ def read_runsheet(path: str | PathLike[str], config: CampaignConfig | None) -> R
 
 def _read(path: Path, config: CampaignConfig | None) -> RunSheet:
     header, records = _records(read_text_file(path), path)
-    check_header(header, RUNSHEET_COLUMNS, file=path)
+    check_header(header, RUNSHEET_COLUMNS, file=path, optional=tuple(OPTIONAL_COLUMN_KINDS))
     if not records:
         raise InputFileError(describe("the run sheet lists no runs", file=path))
-    index = {name: header.index(name) for name in RUNSHEET_COLUMNS}
+    kinds = {**COLUMN_KINDS, **{c: k for c, k in OPTIONAL_COLUMN_KINDS.items() if c in header}}
+    index = {name: header.index(name) for name in kinds}
 
     rows: list[dict[str, Any]] = []
     lines: list[int] = []
@@ -301,19 +316,19 @@ def _read(path: Path, config: CampaignConfig | None) -> RunSheet:
                  raw_id)
         else:
             first_line[raw_id] = line
-            row, row_problems = _row(raw_id, cells, len(header), index, config)
+            row, row_problems = _row(raw_id, cells, len(header), index, config, kinds)
             for msg in row_problems:
                 note(raw_id, f"line {line}{msg}", raw_id)
             rows.append(row)
             lines.append(line)
 
-    table = pd.DataFrame(rows, columns=list(RUNSHEET_COLUMNS))
+    table = pd.DataFrame(rows, columns=list(kinds))
     times = pd.to_datetime(table["start_utc"], format="ISO8601", utc=True, errors="coerce")
     for pos in (times.isna() & table["start_utc"].notna()).to_numpy().nonzero()[0]:
         run_id = table["run_id"].iat[pos]
         note(run_id, f"line {lines[pos]}, column start_utc: not an ISO 8601 time, found "
                      f"{excerpt(table['start_utc'].iat[pos])}", run_id)
     table["start_utc"] = times
-    for column, kind in COLUMN_KINDS.items():
+    for column, kind in kinds.items():
         table[column] = table[column].astype(_DTYPES.get(kind, "string"))
     return RunSheet(path=path, table=table, problems=problems)

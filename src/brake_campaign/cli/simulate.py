@@ -21,8 +21,8 @@ them as the estimators assume them."""
 
 EXIT_STATUS = {
     0: "the campaign and its truth written",
-    2: "an invalid option (unknown strategy, --runs below 1) or a campaign of the same id "
-       "exists (use --overwrite)",
+    2: "an invalid option (unknown strategy, --runs below 1, a sensors file that cannot be "
+       "read or holds an unknown key) or a campaign of the same id exists (use --overwrite)",
 }
 
 
@@ -97,6 +97,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--vbox-only", action="store_true",
                         help="the VBOX is the runs' only instrument (no Autobox, rim or CAN "
                              "file): a lab that tests with a VBOX alone; needs --vbox")
+    parser.add_argument("--sensors", default=None, metavar="FILE",
+                        help="TOML file of the realistic sensors' ranges (every field of "
+                             "SensorRanges: the light barrier's front end and beam, the "
+                             "Correvit's latency, noise and height sensitivity, the tape, CAN "
+                             "and rim latencies; unknown keys are refused); default: the "
+                             "built-in ranges")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an existing campaign of the same id")
 
@@ -113,6 +119,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.runs < 1:
         raise ConfigError(describe("--runs must be at least 1", found=str(args.runs)))
+    ranges = None
+    if args.sensors is not None:
+        if args.ideal_sensors:
+            raise ConfigError(describe("--sensors sets the realistic sensors; it cannot be "
+                                       "combined with --ideal-sensors"))
+        from brake_campaign.synthetic.physical.sensor_file import load_sensor_ranges
+
+        ranges = load_sensor_ranges(args.sensors)
     roads = tuple(r.strip() for r in args.road.split(","))
     road: str | tuple[str, ...] = roads[0] if len(roads) == 1 else roads
     with tqdm(total=args.runs, unit="run", desc="simulate", file=sys.stderr,
@@ -130,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
             mdf_version=MDF_VERSIONS[args.mdf_version], ideal_sensors=args.ideal_sensors,
             gear=args.gear, tire=TireParams(curve=args.tire.replace("-", "_"),
                                             transient=args.tire_transient),
-            vbox=args.vbox, vbox_only=args.vbox_only, overwrite=args.overwrite,
+            vbox=args.vbox, vbox_only=args.vbox_only,
+            sensor_ranges=ranges, overwrite=args.overwrite,
             progress=progress)
     print(f"simulated {args.runs} run(s): campaign {truth.campaign_dir}, "
           f"truth {truth.truth_dir}")

@@ -23,6 +23,7 @@ from brake_campaign.synthetic.physical.campaign import (
     read_truth,
     simulate_campaign,
 )
+from brake_campaign.synthetic.physical.realistic import SensorRanges
 from brake_campaign.synthetic.physical.rim_dynamics import TwoMassRimDynamics
 from helpers import REPO_ROOT
 
@@ -184,11 +185,11 @@ def test_realistic_sensors_lie_as_their_truth_says(campaign):
     _, truth = campaign
     runs = truth.runs
     assert not runs["ideal_sensors"].any()
-    for col, lo, hi in [("sensor_lb_tau_s", 0.1e-3, 0.3e-3),
-                        ("sensor_correvit_latency_s", 1e-3, 3e-3),
-                        ("sensor_can_latency_s", 0.0, 0.010),
-                        ("sensor_rim_frontend_delay_s", 0.2e-3, 0.8e-3),
-                        ("sensor_correvit_height_per_m", 0.09, 0.11)]:
+    ranges = SensorRanges()
+    for key in ("lb_tau_s", "lb_beam_width_m", "correvit_latency_s", "can_latency_s",
+                "rim_frontend_delay_s", "correvit_height_per_m"):
+        lo, hi = getattr(ranges, key)
+        col = f"sensor_{key}"
         assert runs[col].nunique() == 1 and lo <= runs[col].iloc[0] <= hi, col
     assert (runs["reflector_gap_true_m"] - 5.0).abs().max() <= 0.005
     assert runs.groupby("test_day")["reflector_gap_true_m"].nunique().eq(1).all()
@@ -204,7 +205,8 @@ def test_realistic_sensors_lie_as_their_truth_says(campaign):
     mid = 0.5 * (float(np.median(before)) + clean["light_barrier_high_v"])
     late = _rising_crossings(lb.time_s, lb.values, mid) - [clean["t_first_reflector_s"],
                                                            clean["t_trigger_s"]]
-    assert ((late > 0.2 * clean["sensor_lb_tau_s"]) & (late < 0.5e-3)).all(), late
+    assert ((late > 0.2 * clean["sensor_lb_tau_s"])
+            & (late < clean["sensor_lb_tau_s"] + 0.1e-3)).all(), late
     v = rec["speed_correvit_mps"]
     ok = rec["correvit_valid"].values == 1
     t0, t1 = clean["t_first_reflector_s"], clean["t_trigger_s"]

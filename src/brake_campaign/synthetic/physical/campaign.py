@@ -129,6 +129,8 @@ CAN_PERIOD_S = 0.010
 #: send periods of the messages that are not sent every CAN_PERIOD_S (campaign-folder spec)
 CAN_PERIODS_S = {"PT_ClutchGear": 0.020}
 TRUTH_FOLDER = "_truth"
+#: half width of the taped stop position's error [m] (the contract: ±0.01 m)
+STOP_TAPE_M = 0.01
 SITE = "Standard Road, Griesheim airfield"
 VEHICLE = "Opel Astra H 2.0T IDS-plus"
 STRATEGY_DESCRIPTIONS = {
@@ -594,6 +596,8 @@ def simulate_campaign(
     vbox: str | None = None,
     vbox_only: bool = False,
     vbox_rate_hz: float = 100.0,
+    sensor_ranges: realistic.SensorRanges | None = None,
+    stop_position_share: float = 0.0,
     overwrite: bool = False,
     progress: PROGRESS | None = None,
 ) -> CampaignTruth:
@@ -660,6 +664,13 @@ def simulate_campaign(
         (a lab that tests with a VBOX alone); needs ``vbox`` and no ``bad_run_share``.
     vbox_rate_hz : float
         The VBOX's rate [Hz] (100: a VBOX 3i).
+    sensor_ranges : SensorRanges, optional
+        The ranges the realistic sensors are drawn from (default :class:`.realistic
+        .SensorRanges`; :func:`.sensor_file.load_sensor_ranges` reads them from a TOML file).
+    stop_position_share : float
+        Share of runs whose stop position the team taped (the run sheet's optional column
+        ``stop_position_m``: the true distance from the braking reflector to standstill, off
+        by up to ±0.01 m, uniform); 0 leaves the column out.
     overwrite : bool
         Replace an existing campaign folder and truth of the same id (else it is an error).
     progress : callable, optional
@@ -699,7 +710,7 @@ def simulate_campaign(
         pad_friction_range=pad_friction_range)
     draws = draw_campaign(config, np.random.default_rng(nuisance_seq))
     sensor_rng = np.random.default_rng(sensor_seq)
-    ranges = realistic.SensorRanges()
+    ranges = sensor_ranges or realistic.SensorRanges()
     real_campaign = None if ideal_sensors else realistic.draw_campaign_sensors(sensor_rng, ranges)
     cid = campaign_id or f"{draws.days[0].isoformat()}_griesheim-sim{seed}"
     problem = id_problem(cid)
@@ -745,7 +756,6 @@ def simulate_campaign(
         write_frf_csv(tmp, f_true, dynamics.frf(f_true))
     rim_truth = {**dynamics.truth(), **rig.truth(), "rim_frf_written": bool(write_frf)}
     sheet = _runsheet(draws, bad, plan_rng)
-    write_runsheet(campaign_dir / "runsheet.csv", sheet)
 
     correvit_base = float(plan_rng.uniform(0.97, 1.03))
     real_days: list[realistic.DaySensors] = []
@@ -784,6 +794,12 @@ def simulate_campaign(
         if progress is not None:
             progress(int(i) + 1, n_runs, rid)
 
+    if stop_position_share > 0:
+        taped = plan_rng.uniform(size=n_runs) < stop_position_share
+        error = plan_rng.uniform(-STOP_TAPE_M, STOP_TAPE_M, n_runs)
+        sheet["stop_position_m"] = [float(r["braking_distance_m"]) + e if t else np.nan
+                                    for r, t, e in zip(rows, taped, error, strict=True)]
+    write_runsheet(campaign_dir / "runsheet.csv", sheet)
     physics_truth = pd.DataFrame(rows)
     overlap = [c for c in physics_truth.columns if c in draws.runs.columns]
     runs = pd.concat([draws.runs.reset_index(drop=True),

@@ -5,24 +5,26 @@ assumes them (a logistic light-barrier edge crossing its midpoint at the true pa
 Correvit that is a scale factor plus white noise, exactly 5.000 m between the reflectors, CAN
 frames stamped when they were sampled). This module is the simulator's default: it makes the
 simulated world harder than those assumptions, in the ways real instruments are (the numbers are
-ours, within the data-sheet orders of magnitude; drawn as :class:`SensorSetup` per campaign, per
-test day or per run, and every draw goes into the truth table):
+ours, within the data-sheet orders of magnitude, and deliberately wider than the processing's
+priors; drawn per campaign, per test day or per run from :class:`SensorRanges`, which a TOML
+file can set, and every draw goes into the truth table):
 
 * **Light barrier**: the reflector's edge crosses a beam of finite width ``b``, so the light
-  seen rises as a ramp over ``b / v`` (0.1-0.3 ms at 100 km/h), half way when the beam's centre
-  is on the edge (the true passing time); the photodiode's analog front end is a first-order
-  low-pass (time constant 0.1-0.3 ms), which delays and rounds the edge; the sun adds a slowly
-  varying offset (up to 0.3 V, periods of 2-20 s). The response of the front end to the
-  piecewise-linear light is computed in closed form at the sample times (:func:`ramp_response`).
+  seen rises as a ramp over ``b / v`` (beam 2-40 mm: 0.07-1.4 ms at 100 km/h), half way when
+  the beam's centre is on the edge (the true passing time); the photodiode's analog front end
+  is a first-order low-pass (time constant 0.05-0.6 ms), which delays and rounds the edge; the
+  sun adds a slowly varying offset (up to 0.3 V, periods of 2-20 s). The response of the front
+  end to the piecewise-linear light is computed in closed form at the sample times
+  (:func:`ramp_response`).
 * **Correvit**: the speed reaches the Autobox ``latency`` late (1-3 ms, fixed per vehicle
   set-up, i.e. per campaign); its noise is a first-order (AR(1)) process of correlation time
   8-12 ms and 0.03 m/s standard deviation; its scale depends on its height above the road,
-  ``scale · (1 − c · Δh)`` with ``c`` 0.09-0.11 per metre (0.1 % per cm; farther from the road
-  the optics see the texture pass more slowly) and ``Δh`` the rear bumper's height change above
-  the road, from the body's heave and pitch and the road's profile under the bumper
-  (:func:`bumper_height_change_m`); the scale belongs to the mounted sensor: one per test
-  day (sd 0.3 % between mountings) with 0.01 % from run to run; dropouts as the ideal model
-  has them.
+  ``scale · (1 − c · Δh)`` with ``c`` from −0.1 to +0.1 per metre (zero, both signs and up to
+  0.1 % per cm: no data sheet we found states it, see :class:`SensorRanges`) and ``Δh`` the
+  rear bumper's height change above the road, from the body's heave and pitch and the road's
+  profile under the bumper (:func:`bumper_height_change_m`); the scale belongs to the mounted
+  sensor: one per test day (sd 0.3 % between mountings) with 0.01 % from run to run; dropouts
+  as the ideal model has them.
 * **Reflectors**: the gap is 5.000 m ± 5 mm (uniform) per test day, the tape placement of that
   day; the braking machine starts 20-40 ms (per day) after the trigger reflector's edge, with
   3 ms scatter from run to run (so the trigger is not the brake onset).
@@ -60,16 +62,63 @@ from brake_campaign.synthetic.physical.sensors import (
 
 @dataclass(frozen=True)
 class SensorRanges:
-    """Ranges of the per-campaign, per-day and per-run sensor draws (module docstring)."""
+    """Ranges of the per-campaign, per-day and per-run sensor draws (module docstring).
 
-    lb_tau_s: tuple[float, float] = (0.1e-3, 0.3e-3)
-    lb_beam_width_m: tuple[float, float] = (0.003, 0.008)
+    A pair ``(lo, hi)`` is drawn uniformly (``lo == hi`` fixes the value); a single number is
+    used as it is. A lab simulates its own sensors with a TOML file of these keys
+    (:func:`brake_campaign.synthetic.physical.sensor_file.load_sensor_ranges`,
+    ``brake-campaign simulate --sensors FILE``).
+
+    Attributes
+    ----------
+    lb_tau_s : (float, float)
+        Time constant of the light barrier's analog front end, per campaign [s]. Wider than the
+        processing's prior (``light_barrier_tau_s`` 0.2 ± 0.06 ms): the simulated world does
+        not follow the estimator's assumption.
+    lb_beam_width_m : (float, float)
+        Width of the light barrier's beam (light spot) on the reflector, per campaign [m];
+        2-40 mm, far wider than the processing's prior of 5.5 ± 1.45 mm (a 40 mm spot happens).
+    lb_sunlight_max_v : float
+        Largest sunlight offset of a run [V].
+    lb_sunlight_period_s : (float, float)
+        Periods of the sunlight offset's three sines [s].
+    correvit_latency_s : (float, float)
+        The Correvit's latency behind the Autobox, per campaign [s].
+    correvit_noise_sd_mps : float
+        Standard deviation of the Correvit's coloured noise [m/s].
+    correvit_noise_tau_s : (float, float)
+        Correlation time of that noise, per campaign [s].
+    correvit_height_per_m : (float, float)
+        The Correvit's height sensitivity ``c``, per campaign [1/m]: its scale is
+        ``1 − c Δh``. No data sheet we could find states one (its optics may make it nil), so
+        the default spans zero and both signs up to the order of magnitude named before,
+        ±0.1 % per cm; a lab with a data sheet or a calibration narrows it.
+    correvit_mount_sd : float
+        Relative standard deviation of the Correvit's scale between mountings (test days) [1].
+    correvit_run_sd : float
+        Relative standard deviation of its scale from run to run [1].
+    reflector_gap_tolerance_m : float
+        Half width of the uniform error of the day's taped reflector gap [m].
+    trigger_delay_day_s : (float, float)
+        The braking machine's start after the trigger edge, per test day [s].
+    trigger_delay_run_sd_s : float
+        Its scatter from run to run [s].
+    can_latency_s : (float, float)
+        CAN logger latency, per campaign [s].
+    can_jitter_s : float
+        Largest CAN timestamp jitter (uniform from 0) [s].
+    rim_frontend_delay_s : (float, float)
+        Delay of the measuring rim's analog front end, per campaign [s].
+    """
+
+    lb_tau_s: tuple[float, float] = (0.05e-3, 0.6e-3)
+    lb_beam_width_m: tuple[float, float] = (0.002, 0.040)
     lb_sunlight_max_v: float = 0.3
     lb_sunlight_period_s: tuple[float, float] = (2.0, 20.0)
     correvit_latency_s: tuple[float, float] = (1.0e-3, 3.0e-3)
     correvit_noise_sd_mps: float = 0.03
     correvit_noise_tau_s: tuple[float, float] = (0.008, 0.012)
-    correvit_height_per_m: tuple[float, float] = (0.09, 0.11)
+    correvit_height_per_m: tuple[float, float] = (-0.10, 0.10)
     correvit_mount_sd: float = 0.003
     correvit_run_sd: float = 1.0e-4
     reflector_gap_tolerance_m: float = 0.005

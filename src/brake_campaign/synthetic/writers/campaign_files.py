@@ -20,7 +20,7 @@ from typing import Any
 import pandas as pd
 
 from brake_campaign.campaign.config import AllowedValues, CampaignConfig, NumericWindow
-from brake_campaign.campaign.runsheet import COLUMN_KINDS, RUNSHEET_COLUMNS
+from brake_campaign.campaign.runsheet import COLUMN_KINDS, OPTIONAL_COLUMN_KINDS, RUNSHEET_COLUMNS
 from brake_campaign.campaign.weather import TIME_COLUMN, WEATHER_COLUMNS
 from brake_campaign.core.atomic import atomic_write_text
 from brake_campaign.errors import CampaignLayoutError, describe
@@ -140,12 +140,16 @@ def _csv_text(rows: pd.DataFrame, kinds: dict[str, str], path: Path) -> str:
 
 
 def write_runsheet(path: str | PathLike[str], rows: pd.DataFrame) -> None:
-    """Write ``runsheet.csv`` from a table with exactly the contract's columns (any order).
+    """Write ``runsheet.csv`` from a table with exactly the contract's columns (any order),
+    and any of its optional ones (``stop_position_m``) after them.
 
     ``start_utc`` must be tz-aware; ``valid`` bool or 1/0; NaN numbers become empty cells.
     """
     path = Path(path)
-    write_atomic(path, _csv_text(_columns_of(rows, RUNSHEET_COLUMNS, path), COLUMN_KINDS, path))
+    optional = tuple(c for c in OPTIONAL_COLUMN_KINDS if c in rows.columns)
+    kinds = {**COLUMN_KINDS, **{c: OPTIONAL_COLUMN_KINDS[c] for c in optional}}
+    write_atomic(path, _csv_text(_columns_of(rows, (*RUNSHEET_COLUMNS, *optional), path), kinds,
+                                 path))
 
 
 def write_weather(path: str | PathLike[str], df: pd.DataFrame) -> None:
