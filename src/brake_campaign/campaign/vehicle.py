@@ -2,8 +2,17 @@
 
 Every key, its unit and its default are documented in ``data_schema/vehicle.toml`` (the seed's
 testing vehicle of Table 3.1; the physical simulator's parameters where the table is silent).
-A campaign's file holds only what differs. It is validated strictly like ``campaign.toml``:
-an unknown key, a wrong type or an impossible value is one
+A campaign's file holds only what differs.
+
+Instrument constants that a lab measured are tables of their own, each with its value, its
+standard uncertainty, the date and the procedure (:class:`CorrevitHeightCalibration`,
+:class:`CorrevitLatencyCalibration`, :class:`LightBarrierCalibration`), and a sensor's data
+sheet is cited by its title and figure (:class:`CorrevitDataSheet`). None of them has a default:
+where a table is absent the processing estimates the constant from the campaign or carries it
+as an uncertainty, and says which (``docs/instruments.md``).
+
+The file is validated strictly like ``campaign.toml``: an unknown key, a wrong type or an
+impossible value is one
 :class:`~brake_campaign.errors.ConfigError` naming the file, the key and, for a misspelled key,
 the key that was probably meant.
 """
@@ -115,6 +124,85 @@ def _interp_extended(x: np.ndarray, xp: list[float], fp: list[float]) -> np.ndar
 
 
 
+_STRICT = ConfigDict(frozen=True, strict=True, extra="forbid", allow_inf_nan=False)
+#: an ISO date, ``2026-05-12``
+_DATE = r"^\d{4}-\d{2}-\d{2}$"
+
+
+class _Calibration(BaseModel):
+    """What every calibration says of itself: when and how it was made."""
+
+    model_config = _STRICT
+
+    date: str = Field(pattern=_DATE)
+    procedure: str = Field(min_length=3)
+
+    def source(self) -> str:
+        """``"vehicle.toml calibration of <date> (<procedure>)"``."""
+        return f"vehicle.toml calibration of {self.date} ({self.procedure})"
+
+
+class CorrevitHeightCalibration(_Calibration):
+    """The Correvit's scale against its height above the road, measured: ``1 − c Δh``.
+
+    For example the 5 m calibration at two or three ride heights (the body loaded or lifted),
+    the factor's slope over the Correvit's height (``docs/instruments.md``).
+    """
+
+    height_per_m: float = Field(ge=-1.0, le=1.0)
+    height_per_m_u: float = Field(gt=0.0, le=1.0)
+
+
+class CorrevitLatencyCalibration(_Calibration):
+    """The Correvit's latency behind the Autobox, measured (a VBOX or an encoder beside it)."""
+
+    latency_s: float = Field(ge=-0.1, le=0.1)
+    latency_u_s: float = Field(gt=0.0, le=0.1)
+
+
+class LightBarrierCalibration(_Calibration):
+    """The light barrier's beam width on the reflector and its front end's time constant,
+    measured on the bench (a reflector edge moved through the beam; an LED chopped)."""
+
+    beam_width_m: float = Field(gt=0.0, le=0.2)
+    beam_width_u_m: float = Field(gt=0.0, le=0.2)
+    tau_s: float = Field(gt=0.0, le=0.01)
+    tau_u_s: float = Field(gt=0.0, le=0.01)
+
+
+class CorrevitDataSheet(BaseModel):
+    """What the Correvit's data sheet states: its accuracy over its working distance.
+
+    ``accuracy_rel`` bounds the scale's error anywhere in ``working_distance_m``; after the 5 m
+    calibration at one height that bounds the height sensitivity by
+    ``2 accuracy_rel / (hi − lo)`` (:meth:`height_bound_per_m`).
+    """
+
+    model_config = _STRICT
+
+    title: str = Field(min_length=3)
+    figure: str = Field(min_length=1)
+    accuracy_rel: float = Field(gt=0.0, lt=0.5)
+    working_distance_m: list[float] = Field(min_length=2, max_length=2)
+
+    @model_validator(mode="after")
+    def _check(self) -> CorrevitDataSheet:
+        lo, hi = self.working_distance_m
+        if not 0 < lo < hi:
+            raise PydanticCustomError("vehicle", "{detail}", {
+                "detail": f"working_distance_m must be [lo, hi] with 0 < lo < hi, found "
+                          f"[{lo:g}, {hi:g}]"})
+        return self
+
+    def height_bound_per_m(self) -> float:
+        """The largest height sensitivity the stated accuracy allows [1/m]."""
+        lo, hi = self.working_distance_m
+        return 2.0 * self.accuracy_rel / (hi - lo)
+
+    def source(self) -> str:
+        return f"data sheet {self.title!r}, {self.figure}"
+
+
 class VehicleConfig(BaseModel):
     """The vehicle's parameters (``data_schema/vehicle.toml`` documents each key)."""
 
@@ -172,6 +260,10 @@ class VehicleConfig(BaseModel):
                                                   ge=0.0)
     anti_roll_rate_rear_u_npm: float | None = Field(
         default=_default("anti_roll_rate_rear_u_npm"), ge=0.0)
+    correvit_height_calibration: CorrevitHeightCalibration | None = None
+    correvit_latency_calibration: CorrevitLatencyCalibration | None = None
+    light_barrier_calibration: LightBarrierCalibration | None = None
+    correvit_datasheet: CorrevitDataSheet | None = None
 
     @model_validator(mode="after")
     def _cross_checks(self) -> VehicleConfig:
@@ -292,9 +384,15 @@ def _error_line(err: Any) -> str:
     path = ".".join([*loc, ctx["path"]] if ctx.get("path") else loc) or "(top level)"
     path = quote(path, 80)[1:-1] if len(path) <= 80 else quote(path, 80)  # the user's key
     if err["type"] == "extra_forbidden":
+        nested: dict[str, type[BaseModel]] = {
+            "damper_front": DamperLines, "damper_rear": DamperLines,
+            "correvit_height_calibration": CorrevitHeightCalibration,
+            "correvit_latency_calibration": CorrevitLatencyCalibration,
+            "light_barrier_calibration": LightBarrierCalibration,
+            "correvit_datasheet": CorrevitDataSheet}
+        model = nested.get(loc[0]) if len(loc) > 1 else None
         known = (VehicleConfig.model_fields if len(loc) == 1
-                 else DamperLines.model_fields if loc[0] in ("damper_front", "damper_rear")
-                 else ())
+                 else model.model_fields if model is not None else ())
         hint = did_you_mean(loc[-1], known) if len(loc[-1]) <= 200 else ""
         return f"{path}: unknown key{hint}"
     if err["type"] == "missing":
