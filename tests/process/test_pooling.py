@@ -8,7 +8,8 @@ import pytest
 
 from brake_campaign.errors import ProcessingError
 from brake_campaign.process import ProcessOptions, process_run
-from brake_campaign.process.pooling import pool_runs, pooled_latency, random_effects_mean
+from brake_campaign.process.correvit_pool import pool_joint
+from brake_campaign.process.pooling import pool_runs, random_effects_mean
 from brake_campaign.synthetic.analytic_run import AnalyticRunSpec, analytic_run
 from brake_campaign.synthetic.physical.realistic import coloured_noise
 
@@ -134,10 +135,13 @@ def test_the_estimators_of_the_pool():
     assert u_mean == pytest.approx(math.sqrt((0.01**2 + tau**2) / 4))
     same, u_same, tau0 = random_effects_mean(np.array([1.0, 1.0]), np.array([0.01, 0.02]))
     assert same == 1.0 and tau0 == 0.0 and u_same == pytest.approx(1 / math.sqrt(1e4 + 2.5e3))
-    lat, lat_u, w = pooled_latency(np.array([2e-3, 2.2e-3, 1.8e-3, 9e-3, np.nan]),
-                                   np.array([2e-4, 2e-4, 2e-4, 2e-4, 1e-4]))
-    assert lat == pytest.approx(2e-3) and w[3] == 0 and w[4] == 0   # 9 ms is an outlier
-    assert lat_u == pytest.approx(2e-4 / math.sqrt(3))
+    nan = np.full(5, np.nan)
+    est = pool_joint(np.array([2e-3, 2.2e-3, 1.8e-3, 9e-3, np.nan]),
+                     np.array([2e-4, 2e-4, 2e-4, 2e-4, 1e-4]), nan, nan, nan)
+    assert est.latency_s == pytest.approx(2e-3)             # 9 ms is an outlier, NaN no run
+    assert list(est.used) == [True, True, True, False, False]
+    assert est.latency_u_s == pytest.approx(2e-4 / math.sqrt(3))
+    assert math.isnan(est.height_per_m)
 
 
 def test_the_levers_hold_the_pooled_distance_on_every_run(campaign):

@@ -123,8 +123,6 @@ OPTION_RANGES: dict[str, OptionRange] = {
     "correvit_latency_max_s": _positive(0.1),
     "correvit_latency_before_onset_s": _positive(5.0),
     "correvit_latency_before_standstill_s": _positive(5.0),
-    "correvit_height_per_m": _closed(0.0, 10.0),
-    "correvit_height_per_m_u": _closed(0.0, 10.0),
     "correvit_height_model_u": FRACTION,
     "initial_speed_slope_window_s": _positive(10.0),
     "rim_newton_lowpass_hz": CUTOFF_HZ,
@@ -192,13 +190,17 @@ class ProcessOptions:
     min_pulse_gap_s: float = 1.0e-3
     # the edges through the light barrier's analog front end (process/speed/edge_frontend.py):
     # "first_order" fits a beam of light_barrier_beam_width_m through a first-order front end
-    # of time constant light_barrier_tau_s (priors: the data sheet's ranges 3-8 mm and
-    # 0.1-0.3 ms as normals); "none" takes the midpoint crossing as light_barrier_rise_s says
+    # of time constant light_barrier_tau_s, each with its prior as a normal; "none" takes the
+    # midpoint crossing as light_barrier_rise_s says. The priors are wide on purpose, an
+    # assumption and no data sheet's (none of the light barrier is at hand): beams of 0-60 mm
+    # on the reflector (a 40 mm light spot happens) and front ends of 0.05-1 ms; a bench
+    # calibration in vehicle.toml ([light_barrier_calibration]) replaces them. On simulated
+    # pulses (beams 2-40 mm, front ends 0.05-0.6 ms) the edges came within 15-60 us
     light_barrier_frontend: Literal["first_order", "none"] = "first_order"
-    light_barrier_beam_width_m: float = 0.0055
-    light_barrier_beam_width_u_m: float = 0.00145
-    light_barrier_tau_s: float = 0.2e-3
-    light_barrier_tau_u_s: float = 0.06e-3
+    light_barrier_beam_width_m: float = 0.020
+    light_barrier_beam_width_u_m: float = 0.020
+    light_barrier_tau_s: float = 0.4e-3
+    light_barrier_tau_u_s: float = 0.25e-3
 
     # 5 m calibration (seed 3.2.2): |k - 1| above k_bound_fraction is flagged, above
     # reflector_gap_tolerance_fraction the pulses are not the reflector pair (failure);
@@ -214,22 +216,29 @@ class ProcessOptions:
     # off, and keeps a run's own factor where the day's scatter makes it the better one
     correvit_calibration: Literal["run", "test_day"] = "run"
     # the Correvit's latency (process/speed/latency.py): "campaign" estimates it per run against
-    # a_x_body and corrects the runs with the campaign's pooled estimate; "none" leaves it
+    # a_x_body and corrects the runs with the campaign's pooled estimate (or the vehicle.toml
+    # calibration); "none" assumes it nil (ideal sensors; the runs table says so). The search
+    # spans +-correvit_latency_max_s, which is also the prior range (uniform) a latency that
+    # cannot be estimated carries as its uncertainty
     correvit_latency: Literal["campaign", "none"] = "campaign"
     correvit_latency_max_s: float = 0.010
     correvit_latency_before_onset_s: float = 0.3
     correvit_latency_before_standstill_s: float = 0.2
-    # the Correvit's scale against its height (process/speed/body_height.py): the speed is divided
-    # by 1 - correvit_height_per_m * dh, dh from the suspension travels and the load
-    # transfer's tire deflection; the geometry and masses are the vehicle's (vehicle.toml:
-    # the Correvit's place behind the rear axle, the tire's stiffness), the sensitivity the
-    # data sheet's
-    # 0.1 %/cm with its ±10 % (uniform) as correvit_height_per_m_u, the model's own error
-    # correvit_height_model_u (a fraction of the correction, from simulation)
+    # the Correvit's scale against its height (process/speed/body_height.py): the speed is
+    # divided by 1 - c dh, dh from the suspension travels and the load transfer's tire
+    # deflection (the geometry and masses are the vehicle's: vehicle.toml). The sensitivity c
+    # is no option: the vehicle.toml calibration where the lab measured it, else estimated
+    # from the campaign together with the latency, else (too few runs, or this switch off) no
+    # correction and the data sheet's bound over the run's height change carried as an
+    # uncertainty (vehicle.toml [correvit_datasheet]). Off keeps the pitch correction of the
+    # accelerometer. correvit_height_model_u: the height model's own error as a fraction of
+    # the correction, for a calibrated c (an estimated c absorbs the model's scale; 2 %,
+    # estimated on simulated campaigns, where the model follows the true height to 4 %)
+    # correvit_height_assumed_nil: the sensor is taken to have no height sensitivity at all
+    # (ideal sensors, analytic runs): no correction and nothing carried, and the source says so
     correvit_height_correction: bool = True
-    correvit_height_per_m: float = 0.10
-    correvit_height_per_m_u: float = 0.0058
     correvit_height_model_u: float = 0.02
+    correvit_height_assumed_nil: bool = False
 
     # braking kinematics: crossings are found on the speed smoothed at speed_smoothing_hz and
     # refined by lines fitted over ±crossing_fit_half_window_s; standstill is extrapolated from
@@ -336,6 +345,7 @@ class ProcessOptions:
         base: dict[str, Any] = {
             "light_barrier_frontend": "none", "initial_speed_method": "correvit",
             "correvit_latency": "none", "correvit_height_correction": False,
+            "correvit_height_assumed_nil": True,
             "correvit_calibration": "run", "rim_default": "second_order_model"}
         return cls(**{**base, **changes})
 

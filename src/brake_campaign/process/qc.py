@@ -61,8 +61,13 @@ QC_CODES: dict[str, tuple[Severity, str]] = {
     "slip_opt_unbracketed": ("note", "the run's slips do not bracket the fitted peak: "
                                      "slip_opt's interval is a bound only"),
     "edge_fit_failed": ("warn", "light-barrier front-end fit not usable; midpoint crossings"),
-    "correvit_height_uncorrected": ("warn", "Correvit scale not corrected for the pitch"),
+    "light_barrier_prior_off": ("warn", "the pulses contradict the light barrier's "
+                                        "calibration; refitted with the wide priors"),
+    "correvit_height_uncorrected": ("warn", "no suspension travels: neither the Correvit's "
+                                            "height nor the pitch known"),
     "latency_not_estimated": ("warn", "no estimate of the Correvit's latency from this run"),
+    "correvit_height_unbounded": ("warn", "the Correvit's height sensitivity neither "
+                                          "calibrated, estimated nor bounded"),
     "k_deviates_from_day": ("warn", "the run's own factor lies off the test day's pooled one"),
     "no_measured_frf": ("warn", "no measured rim response: Newton at the wheel instead"),
     "vbox_only": ("warn", "a run of a VBOX alone: no wheel loads, ABS cycles, pressure or 5 m "

@@ -159,7 +159,7 @@ def process_run(
     run_id = runsheet_row.get("run_id")
     signals, dead = _without_dead_wheel_speeds(signals)
     inp = RunInputs.from_frame(signals, o, None if run_id is None else str(run_id))
-    edges = light_barrier_step(inp, reflector_gap_m=reflector_gap_m)
+    edges = light_barrier_step(inp, reflector_gap_m=reflector_gap_m, vehicle=veh)
     cal = calibration_step(inp, edges, reflector_gap_m=reflector_gap_m, vehicle=veh)
     kin = kinematics_step(inp, edges, cal, nominal_speed_mps=nominal_speed_mps,
                           reflector_gap_m=reflector_gap_m)
@@ -173,7 +173,7 @@ def process_run(
     rim = rim_step(inp, cal, kin, rim_frf=rim_frf)
     budget = uncertainty_step(inp, edges, cal, kin, pressure, abs_, latency,
                               reflector_gap_m=reflector_gap_m,
-                              nominal_speed_mps=nominal_speed_mps)
+                              nominal_speed_mps=nominal_speed_mps, vehicle=veh)
     driver = driver_step(inp, kin, pressure, runsheet_row=runsheet_row)
     parts: list[Part] = [dead, edges, cal, kin, pressure, onset, latency, abs_, slip, dampers,
                          rim, budget, driver]

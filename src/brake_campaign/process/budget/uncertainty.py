@@ -22,17 +22,21 @@ before they are squared:
   ``∂s_c/∂t2 = −v0 r²``, ``∂VI_c/∂t2 = −v_nom²`` (VI and ``v0² t_d`` move together),
   ``∂MFDD/∂t2 = 0``: the trigger edge's total coefficient is ``−C_R v0/G + start_R``, the
   correlation between its effect on the factor and on the start point;
-* **latency**: a residual ``δL`` of the Correvit's latency moves the start point as ``t2`` does;
+* **latency and height**: a residual ``δL`` of the Correvit's latency moves the start point as
+  ``t2`` does (``∂R/∂L = start_R``), a residual ``δc`` of its height sensitivity changes ``R``
+  by ``E_R δc`` (``E_R`` the response's change per unit sensitivity, :func:`height_effects`
+  in the steps). The two are estimated together and correlated (``ρ``): with the Cholesky
+  factor of their covariance the error is ``(start_R σ_L + E_R σ_c ρ) z1 + E_R σ_c
+  sqrt(1 − ρ²) z2``, and the two independent parts are the **latency** group (the latency and
+  what of the sensitivity moves with it) and the **height** group (the rest of the
+  sensitivity, and the height model's own error ``u_model |c E_R|`` where ``c`` is a
+  calibration): :func:`latency_height_groups`;
 * **noise**: with v0 from the Correvit, its line's noise through v0's path; during the
   braking the Correvit's coloured noise (standard deviation ``σ``, AR(1)
   coefficient ``ρ``, effective sample count ``N (1 − ρ)/(1 + ρ)``) integrated over the braking
   ``T``: ``u_s = σ sqrt(T Δt (1+ρ)/(1−ρ))``, ``u_VI = 2 σ sqrt(VI Δt (1+ρ)/(1−ρ))`` (scaled by
   ``r²``, ``r³``); the MFDD's window ends found on the noisy speed, ``v σ_w / a`` per end with
   ``σ_w`` the noise of the local line fit, and the noise integrated between them;
-* **height**: the height correction's own error, its effect ``E_R`` on ``R`` times the
-  sensitivity's and the model's relative uncertainties; where the latency is estimated, a
-  height error also moves its estimate (a scale error that follows the braking looks like a
-  latency), by ``∂L/∂ln c`` (:func:`height_group`), so the two paths add first;
 * **standstill**: the extrapolation from the standstill threshold, ``v_c u_vc / a_c`` (and
   ``v_c² u_vc / a_c`` for VI), and the bridged dropouts, ``T² σ_a / sqrt(12)`` each.
 
@@ -43,6 +47,14 @@ tape is common to its runs), and the edges keep their path through the light bar
 the start point.
 
 Non-finite inputs count as zero.
+
+**Shared and own.** The groups split into what every run of a campaign or a test day shares and
+what is the run's own (:data:`SHARED_GROUPS`, :data:`OWN_GROUPS`): the tape (``gap``), the
+latency and the height sensitivity are the same error in every run, a day's pooled factor the
+same in every run of the day; noise, edge jitter, the run's own factor and the standstill are
+independent from run to run. A mean over many runs shrinks only the own part; a contrast
+between strategies cancels the shared part but for what of it depends on the strategy (the
+height correction differs between soft and hard by the pitch): :func:`contrast_systematic`.
 
 The statistics do not weight the runs by these uncertainties: they hardly vary from run to run,
 most of them is common to a test day or a campaign (the gap's tape, the height sensitivity, the
@@ -61,6 +73,11 @@ from dataclasses import dataclass, field
 #: the groups a response's budget is reported in, in this order
 GROUPS: tuple[str, ...] = ("calibration", "edge", "gap", "latency", "noise", "height",
                            "standstill")
+#: the groups every run of a campaign (latency, height) or a test day (the tape) shares; the
+#: calibration group is shared by a test day's runs only where its factor is pooled
+SHARED_GROUPS: tuple[str, ...] = ("gap", "latency", "height")
+#: the groups independent from run to run (with the run's own factor)
+OWN_GROUPS: tuple[str, ...] = ("calibration", "edge", "noise", "standstill")
 #: the responses with a budget: runs-table column stem and unit suffix
 RESPONSES: dict[str, str] = {
     "braking_distance": "m",
@@ -97,9 +114,15 @@ class BudgetInputs:
     mfdd_speeds_mps: tuple[float, float] = (math.nan, math.nan)
     crossing_half_window_s: float = 0.025
     latency_u_s: float = 0.0
-    #: effects of the height correction on s, VI and MFDD [m, m²/s, m/s²]
+    #: the changes of s, VI and MFDD per unit height sensitivity [m², m³/s, m/s²]
     height_effect: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    height_u_rel: float = 0.0
+    #: the height sensitivity the speed was corrected with [1/m], its standard uncertainty
+    #: [1/m], its correlation with the latency's error [1] and the height model's own
+    #: relative error (a fraction of the correction, for a calibrated sensitivity) [1]
+    height_per_m: float = 0.0
+    height_u_per_m: float = 0.0
+    latency_height_corr: float = 0.0
+    height_model_u: float = 0.0
     standstill_speed_mps: float = math.nan
     standstill_speed_u_mps: float = math.nan
     standstill_deceleration_mps2: float = math.nan
@@ -120,12 +143,53 @@ class ResponseBudget:
     groups: dict[str, float]
     calibration_sensitivity: float
     edge_pooled: float
-    #: what the height correction changed the response by (its effect ``E_R``)
+    #: what the height correction changed the response by, ``c E_R``
     height_correction: float = 0.0
+    #: the response's change per unit height sensitivity ``E_R`` and per second of latency
+    #: ``start_R`` (the corrections the campaign's estimates make are these times them)
+    height_sensitivity: float = 0.0
+    latency_sensitivity: float = 0.0
     total_u: float = field(init=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "total_u", math.sqrt(sum(g * g for g in self.groups.values())))
+
+    @property
+    def shared_u(self) -> float:
+        """The part every run of the campaign or the day shares (:data:`SHARED_GROUPS`)."""
+        return shared_own(self.groups, pooled_factor=False)[0]
+
+    @property
+    def own_u(self) -> float:
+        """The run's own part (:data:`OWN_GROUPS`)."""
+        return shared_own(self.groups, pooled_factor=False)[1]
+
+
+def shared_own(groups: dict[str, float], *, pooled_factor: bool) -> tuple[float, float]:
+    """The root sum of squares of the shared and of the own groups; with the factor pooled
+    per test day its group is the day's, shared."""
+    shared = [*SHARED_GROUPS, "calibration"] if pooled_factor else list(SHARED_GROUPS)
+    own = [g for g in GROUPS if g not in shared]
+    return (math.sqrt(sum(_z(groups.get(g)) ** 2 for g in shared)),
+            math.sqrt(sum(_z(groups.get(g)) ** 2 for g in own)))
+
+
+def latency_height_groups(latency_sensitivity: float, height_sensitivity: float,
+                          latency_u_s: float, height_u_per_m: float, correlation: float,
+                          model_u: float = 0.0) -> tuple[float, float]:
+    """The latency and the height groups of one response (module docstring).
+
+    ``latency_sensitivity`` is ``∂R/∂L`` [unit/s], ``height_sensitivity`` ``∂R/∂c``
+    [unit·m], ``correlation`` that of the two estimates' errors, ``model_u`` the height
+    model's own error as an absolute standard uncertainty [unit]. Non-finite inputs count as
+    zero.
+    """
+    j_l, j_c = _z(latency_sensitivity), _z(height_sensitivity)
+    s_l, s_c = abs(_z(latency_u_s)), abs(_z(height_u_per_m))
+    rho = min(max(_z(correlation), -1.0), 1.0)
+    latency = abs(j_l * s_l + j_c * s_c * rho)
+    height = math.hypot(j_c * s_c * math.sqrt(1.0 - rho * rho), _z(model_u))
+    return latency, height
 
 
 def pooled_total(budget_groups: dict[str, float], calibration_sensitivity: float,
@@ -135,17 +199,6 @@ def pooled_total(budget_groups: dict[str, float], calibration_sensitivity: float
     out["calibration"] = abs(calibration_sensitivity) * pooled_factor_u_rel
     out["edge"] = edge_pooled
     return out
-
-
-def height_group(height_correction: float, start_coefficient: float,
-                 latency_per_height_s: float, height_u_rel: float) -> float:
-    """The height group with the latency estimated: ``|E_R + start_R ∂L/∂ln c| u_c,rel``.
-
-    ``start_coefficient`` is ``∂R/∂L`` (``−v0`` for the distance), ``latency_per_height_s``
-    the latency estimate's change per relative change of the height sensitivity [s].
-    """
-    return abs(_z(height_correction) + _z(start_coefficient) * _z(latency_per_height_s)) \
-        * _z(height_u_rel)
 
 
 def noise_variance_factor(sample_interval_s: float, ar1: float) -> float:
@@ -198,6 +251,7 @@ def response_budgets(b: BudgetInputs) -> dict[str, ResponseBudget]:
     e_s, e_vi, e_mfdd = (_z(x) for x in b.height_effect)
     height = {"braking_distance": e_s, "braking_distance_corrected": e_s * r * r,
               "velocity_integral_corrected": e_vi * r**3, "mfdd": e_mfdd}
+    c_used = _z(b.height_per_m)
     noise = {"braking_distance": u_s, "braking_distance_corrected": u_s * r * r,
              "velocity_integral_corrected": u_vi * r**3, "mfdd": mfdd_noise}
     # v0 from the Correvit: the line's value at the window's end, twice its mean's sd
@@ -220,18 +274,22 @@ def response_budgets(b: BudgetInputs) -> dict[str, ResponseBudget]:
             v0_part = 0.0
         edge = math.hypot(c * dlnk_dt * u1, (-c * dlnk_dt + st) * u2)
         edge_pooled = math.hypot(v0_part * dlnk_dt * u1, (-v0_part * dlnk_dt + st) * u2)
+        latency, height_u = latency_height_groups(
+            st, height[name], b.latency_u_s, b.height_u_per_m, b.latency_height_corr,
+            _z(b.height_model_u) * abs(c_used * height[name]))
         groups = {
             "calibration": abs(calibration),
             "edge": edge,
             "gap": abs(c) * _z(b.reflector_gap_u_m) / gap,
-            "latency": abs(st) * _z(b.latency_u_s),
+            "latency": latency,
             "noise": math.hypot(noise[name], v0_path * u_v0_rel),
-            "height": abs(height[name]) * _z(b.height_u_rel),
+            "height": height_u,
             "standstill": stop[name],
         }
         out[name] = ResponseBudget(groups, calibration_sensitivity=k_r if b.light_barrier_v0
                                    else c, edge_pooled=edge_pooled,
-                                   height_correction=height[name])
+                                   height_correction=c_used * height[name],
+                                   height_sensitivity=height[name], latency_sensitivity=st)
     return out
 
 

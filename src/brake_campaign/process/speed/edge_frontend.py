@@ -13,13 +13,19 @@ ramp's midpoint ``t_on``; the voltage's own midpoint crossing comes up to ``tau 
     x(t) = low_j + A_j [R(t; t_on,j − W/2, W, tau) − R(t; t_off,j − W/2, W, tau)]
 
 with, per pulse ``j``, the level before it ``low_j`` (a slowly varying sunlight offset moves
-it), the swing ``A_j`` and the rising and falling passing times; ``tau`` is common to the
-pulses (one front end), ``W`` is the beam width over the speed (both known, the beam width from
-the sensor's data sheet, ``light_barrier_beam_width_m``). Two pulses of a few samples hold too
-little to tell ``tau`` from the edge times well (it trades against them), so ``tau`` has a
-prior, the data sheet's range as a normal ``light_barrier_tau_s ± light_barrier_tau_u_s``,
-entered as one more residual. The fit starts from two values of ``tau`` (the least squares have
-shallow side minima where a sample sits at the foot of an edge) and keeps the better.
+it), the swing ``A_j`` and the rising and falling passing times; ``tau`` and ``W`` are common
+to the pulses (one front end, one beam; ``W`` the beam width over the speed). Two pulses of a
+few samples hold too little to tell ``tau`` from the edge times well (it trades against them),
+so both have a prior, entered as one more residual each: a bench calibration of the light
+barrier where ``vehicle.toml`` has one, else wide priors that assume no data sheet
+(``light_barrier_beam_width_m`` 20 ± 20 mm, ``light_barrier_tau_s`` 0.4 ± 0.25 ms). Narrow
+priors that miss the sensor make the fit fail (a 40 mm light spot against a 3-8 mm prior failed
+on every run); wide ones cost little, the edges' uncertainty grows where the data cannot tell.
+A calibration the pulses contradict (the fit fails, or puts the beam or the time constant more
+than three of the calibration's uncertainties off it) is refitted with the wide priors, and the
+run says so (``light_barrier_prior_off``).
+The fit starts from two values of ``tau`` (the least squares have shallow side minima where a
+sample sits at the foot of an edge) and keeps the better.
 
 Standard uncertainties come from the fit's Jacobian, ``σ² (JᵀJ)⁻¹`` with ``σ`` the noise of
 the samples before the first pulse. How close the edges come to the true passing times on
@@ -73,6 +79,9 @@ class FrontEndFit:
     tau_s: float
     tau_u_s: float
     problem: str = ""
+    #: the fitted rise of the light (beam width over speed) and its uncertainty [s]
+    ramp_s: float = math.nan
+    ramp_u_s: float = math.nan
 
 
 def _crossing(t: np.ndarray, x: np.ndarray, i_from: int, i_to: int, level: float,
@@ -185,4 +194,7 @@ def fit_edges(time_s: np.ndarray, light_barrier_v: np.ndarray, pulses: list[Puls
     q, var = best.x, np.diag(cov)
     times = tuple(segs[j][1] + q[k0 + 2 + 4 * j] * ms for j in range(len(segs)))
     us = tuple(math.sqrt(max(var[k0 + 2 + 4 * j], 0.0)) * ms for j in range(len(segs)))
-    return FrontEndFit(times, us, float(q[0] * ms), float(math.sqrt(max(var[0], 0.0)) * ms))
+    ramp = (float(q[1] * ms), float(math.sqrt(max(var[1], 0.0)) * ms)) if free_ramp else (
+        ramp_s, 0.0)
+    return FrontEndFit(times, us, float(q[0] * ms), float(math.sqrt(max(var[0], 0.0)) * ms),
+                       ramp_s=ramp[0], ramp_u_s=ramp[1])

@@ -1,7 +1,8 @@
 """The braking steps of the chain: reflector edges (through the light barrier's front end), the
-5 m calibration (with the Correvit's height correction), the kinematics from the trigger to
-standstill, the brake pressure, the distance from the brake onset and the run's estimate of
-the Correvit's latency."""
+5 m calibration (with the Correvit's height change, and its height correction where the vehicle's
+calibration gives a sensitivity), the kinematics from the trigger to standstill, the brake
+pressure, the distance from the brake onset and the run's estimate of the Correvit's latency
+and height sensitivity (pooled by the campaign, :mod:`brake_campaign.process.pooling`)."""
 
 from __future__ import annotations
 
@@ -52,9 +53,10 @@ class Edges(Part):
     edge_2_s: float = NAN
 
 
-def light_barrier_step(inp: RunInputs, *, reflector_gap_m: float) -> Edges:
-    """The two reflectors' rising edges, through the light barrier's front end
-    (:mod:`~brake_campaign.process.speed.edge_frontend`) or at the midpoint crossing."""
+def light_barrier_step(inp: RunInputs, *, reflector_gap_m: float,
+                       vehicle: VehicleConfig | None = None) -> Edges:
+    """The reflector pulses and their edges; the front end's priors are the vehicle's bench
+    calibration where ``vehicle.toml`` has one, else the options' wide ones."""
     o = inp.options
     lb = inp.signals.get("light_barrier_v")
     if lb is None:
@@ -66,9 +68,28 @@ def light_barrier_step(inp: RunInputs, *, reflector_gap_m: float) -> Edges:
         return Edges(flags=flags, pulses=tuple(pulses))
     metrics: Metrics = {}
     if o.light_barrier_frontend == "first_order":
-        pulses, fit_metrics, fit_flags = _front_end_edges(inp.t, lb, pulses, o, reflector_gap_m)
+        lb_cal = vehicle.light_barrier_calibration if vehicle is not None else None
+        wide = (o.light_barrier_beam_width_m, o.light_barrier_beam_width_u_m,
+                o.light_barrier_tau_s, o.light_barrier_tau_u_s)
+        priors = wide if lb_cal is None else (lb_cal.beam_width_m, lb_cal.beam_width_u_m,
+                                              lb_cal.tau_s, lb_cal.tau_u_s)
+        fitted, fit_metrics, fit_flags = _front_end_edges(inp.t, lb, pulses, priors,
+                                                          reflector_gap_m)
+        source = (lb_cal.source() if lb_cal is not None
+                  else "the processing's wide priors (assumed; no data sheet)")
+        off = _prior_off(fit_metrics, priors) if lb_cal is not None else ""
+        if lb_cal is not None and (fit_flags or off):
+            fitted, fit_metrics, fit_flags = _front_end_edges(inp.t, lb, pulses, wide,
+                                                              reflector_gap_m)
+            why = off or "the fit with it failed"
+            flags += (qc.flag("light_barrier_prior_off",
+                              f"the pulses contradict the light barrier's calibration ({why});"
+                              " refitted with the wide priors"),)
+            source = "the processing's wide priors: the pulses contradict " + source
+        pulses = fitted
         metrics.update(fit_metrics)
         flags += fit_flags
+        metrics["light_barrier_prior_source"] = source
     p1, p2 = pulses
     metrics.update({"reflector_edge_1_s": p1.edge_time_s, "reflector_edge_2_s": p2.edge_time_s,
                     "reflector_edge_1_u_s": p1.edge_uncertainty_s,
@@ -79,23 +100,45 @@ def light_barrier_step(inp: RunInputs, *, reflector_gap_m: float) -> Edges:
                  edge_1_s=p1.edge_time_s, edge_2_s=p2.edge_time_s)
 
 
-def _front_end_edges(t: np.ndarray, lb: np.ndarray, pulses: list[Pulse], o: ProcessOptions,
-                     reflector_gap_m: float) -> tuple[list[Pulse], Metrics, tuple[str, ...]]:
-    """The pulses with their edges through the analog front end (:mod:`..edge_frontend`);
+def _front_end_edges(t: np.ndarray, lb: np.ndarray, pulses: list[Pulse],
+                     priors: tuple[float, float, float, float], reflector_gap_m: float
+                     ) -> tuple[list[Pulse], Metrics, tuple[str, ...]]:
+    """The pulses with their edges through the analog front end (:mod:`..edge_frontend`),
+    ``priors`` the beam width [m] and the time constant [s] with their standard uncertainties;
     the midpoint crossings, with a QC warning, where the fit cannot be used."""
     interval = pulses[1].edge_time_s - pulses[0].edge_time_s
     speed = reflector_gap_m / interval if interval > 0 else math.nan
     if not speed > 0:
         return pulses, {}, ()
-    fit = fit_edges(t, lb, pulses, ramp_s=o.light_barrier_beam_width_m / speed,
-                    ramp_u_s=o.light_barrier_beam_width_u_m / speed,
-                    tau_prior_s=o.light_barrier_tau_s, tau_prior_u_s=o.light_barrier_tau_u_s)
+    beam, beam_u, tau, tau_u = priors
+    fit = fit_edges(t, lb, pulses, ramp_s=beam / speed, ramp_u_s=beam_u / speed,
+                    tau_prior_s=tau, tau_prior_u_s=tau_u)
     if fit.problem:
         return pulses, {}, (qc.flag("edge_fit_failed", f"{fit.problem}; the midpoint crossings "
                                     "are used, late by the front end's delay"),)
     out = [dataclasses.replace(p, edge_time_s=te, edge_uncertainty_s=ue)
            for p, te, ue in zip(pulses, fit.edge_times_s, fit.edge_uncertainties_s, strict=True)]
-    return out, {"light_barrier_tau_s": fit.tau_s, "light_barrier_tau_u_s": fit.tau_u_s}, ()
+    return out, {"light_barrier_tau_s": fit.tau_s, "light_barrier_tau_u_s": fit.tau_u_s,
+                 "light_barrier_beam_width_m": fit.ramp_s * speed,
+                 "light_barrier_beam_width_u_m": fit.ramp_u_s * speed}, ()
+
+
+#: a fitted beam width or time constant this many of the prior's uncertainties off it
+#: contradicts the prior
+PRIOR_OFF_U = 3.0
+
+
+def _prior_off(fit_metrics: Metrics, priors: tuple[float, float, float, float]) -> str:
+    """Why the fitted front end contradicts its priors, or ``""``."""
+    beam, beam_u, tau, tau_u = priors
+    b, t = fit_metrics.get("light_barrier_beam_width_m"), fit_metrics.get("light_barrier_tau_s")
+    why = []
+    if isinstance(b, float) and math.isfinite(b) and abs(b - beam) > PRIOR_OFF_U * beam_u:
+        why.append(f"beam {b * 1e3:.1f} mm against {beam * 1e3:.1f} ± {beam_u * 1e3:.1f} mm")
+    if isinstance(t, float) and math.isfinite(t) and abs(t - tau) > PRIOR_OFF_U * tau_u:
+        why.append(f"time constant {t * 1e3:.2f} ms against {tau * 1e3:.2f} ± "
+                   f"{tau_u * 1e3:.2f} ms")
+    return "; ".join(why)
 
 
 # ---------------------------------------------------------------- calibration
@@ -117,8 +160,11 @@ class Calibration(Part):
     #: the Correvit's speed noise [m/s] and its AR(1) coefficient, before the trigger
     noise_mps: float = NAN
     noise_ar1: float = NAN
-    #: the Correvit's mean height over the gap from the travels' zero [m] (0: not corrected)
+    #: the Correvit's mean height over the gap from the travels' zero [m] (0: not known)
     height_gap_m: float = 0.0
+    #: the height sensitivity the speed was corrected with [1/m] (the vehicle's calibration;
+    #: 0 where the campaign estimates it, or where not corrected)
+    height_per_m: float = 0.0
 
     @property
     def calibrated(self) -> bool:
@@ -129,6 +175,14 @@ class Calibration(Part):
     def finite_speed(self) -> bool:
         """Whether the calibrated speed is finite throughout."""
         return bool(np.isfinite(self.speed_mps).all())
+
+
+def applied_height_sensitivity(options: ProcessOptions, vehicle: VehicleConfig) -> float:
+    """The height sensitivity a run's speed is corrected with before the campaign's estimate
+    [1/m]: the vehicle's calibration where it has one and the correction is on, else 0."""
+    cal = vehicle.correvit_height_calibration
+    on = options.correvit_height_correction and not options.correvit_height_assumed_nil
+    return cal.height_per_m if on and cal is not None else 0.0
 
 
 def calibration_step(inp: RunInputs, edges: Edges, *, reflector_gap_m: float,
@@ -144,6 +198,7 @@ def calibration_step(inp: RunInputs, edges: Edges, *, reflector_gap_m: float,
     k = NAN
     speed = inp.nan()
     dh, pitch, h_gap = np.empty(0), np.empty(0), 0.0
+    c_applied = 0.0
     valid = inp.signals.get("correvit_valid")
     never_valid = vc is not None and valid is not None and not bool(np.any(valid > 0.5))
     if vc is None or never_valid:
@@ -159,7 +214,9 @@ def calibration_step(inp: RunInputs, edges: Edges, *, reflector_gap_m: float,
         flags = tuple(height_flags)
         if height is not None:
             dh, pitch, h_gap = height
-            vc = height_corrected_speed(vc, dh, o.correvit_height_per_m)
+            c_applied = applied_height_sensitivity(o, vehicle)
+            if c_applied:
+                vc = height_corrected_speed(vc, dh, c_applied)
         cal = calibrate(inp.t, vc, inp.signals.get("correvit_valid"), edges.edge_1_s,
                         edges.edge_2_s, reflector_gap_m=reflector_gap_m,
                         accel_mps2=inp.signals.get("a_x_body_mps2"), options=o)
@@ -191,30 +248,33 @@ def calibration_step(inp: RunInputs, edges: Edges, *, reflector_gap_m: float,
         metrics.update(correvit_noise_mps=finite_or_nan(noise),
                        correvit_noise_ar1=finite_or_nan(ar1))
     if math.isfinite(k):
-        metrics.update(correvit_height_gap_m=h_gap,
-                       calibration_factor_static=k * (1.0 - o.correvit_height_per_m * h_gap))
+        metrics.update(correvit_height_gap_m=h_gap if dh.size else NAN,
+                       correvit_height_per_m_applied=c_applied,
+                       calibration_factor_static=k * (1.0 - c_applied * h_gap))
     return Calibration(metrics=metrics, flags=flags, events=events, derived=derived, factor=k,
                        speed_mps=speed, smoothed_mps=smoothed, deceleration_mps2=decel,
                        dropouts=dropouts, height_change_m=dh, pitch_rad=pitch,
-                       noise_mps=noise, noise_ar1=ar1, height_gap_m=h_gap)
+                       noise_mps=noise, noise_ar1=ar1, height_gap_m=h_gap,
+                       height_per_m=c_applied)
 
 
 def _height_change(inp: RunInputs, vc: np.ndarray, edges: Edges, flags: list[str],
                    vehicle: VehicleConfig) -> tuple[np.ndarray, np.ndarray, float] | None:
     """The Correvit's height change [m] and the body's pitch [rad] from the gap's
     (:mod:`..body_height`) and its height over the gap from the travels' zero [m], or None
-    where not corrected (with a QC warning where a suspension travel is missing)."""
+    where the travels or the edges are missing (with a QC warning where a suspension travel
+    is). Computed whether or not the speed is corrected for the height: the pitch corrects
+    the accelerometer the latency is estimated against."""
     o = inp.options
-    if not o.correvit_height_correction:
-        return None
     travel = {w: inp.signals.get(f"s_susp_{w}_m") for w in WHEELS}
     missing = [w.upper() for w, x in travel.items() if x is None or not np.isfinite(x).all()]
     if missing or not (math.isfinite(edges.edge_1_s) and math.isfinite(edges.edge_2_s)):
         if missing:
             flags.append(qc.flag("correvit_height_uncorrected",
                                  "suspension travel absent or incomplete at "
-                                 + ", ".join(missing) + ": the Correvit's scale is not "
-                                 "corrected for the body's pitch"))
+                                 + ", ".join(missing) + ": neither the Correvit's height nor "
+                                 "the body's pitch is known (no height correction, the "
+                                 "accelerometer not corrected for the pitch)"))
         return None
     bridged, _, _ = bridge_dropouts(inp.t, vc, inp.signals.get("correvit_valid"))
     if not np.isfinite(bridged).all():
@@ -376,21 +436,21 @@ def onset_step(inp: RunInputs, cal: Calibration, kin: Kinematics, pressure: Pres
 
 @dataclass(frozen=True)
 class CorrevitLatency(Part):
-    """The run's estimate of the Correvit's latency, and how it moves with the height
-    sensitivity."""
+    """The run's estimate of the Correvit's latency and, where the speed's height change is
+    known and the correction is on, of its height sensitivity beyond the one applied."""
 
     estimate: LatencyEstimate = field(
         default_factory=lambda: LatencyEstimate(NAN, NAN, NAN, "not estimated"))
-    #: change of the estimate per relative change of the height sensitivity [s]
-    per_height_sensitivity_s: float = 0.0
-
-#: relative step of the height sensitivity for the estimate's change with it
-_HEIGHT_STEP = 0.1
 
 
 def latency_step(inp: RunInputs, cal: Calibration, kin: Kinematics, pressure: Pressure
                  ) -> CorrevitLatency:
-    """The run's estimate of the Correvit's latency against ``a_x_body`` (:mod:`..latency`)."""
+    """The run's estimate of the Correvit's latency (and height sensitivity) against
+    ``a_x_body`` (:mod:`..latency`); the accelerometer is corrected for the body's pitch
+    whenever the suspension travels give it, whether or not the speed is corrected for the
+    height. The sensitivity is fitted even with the correction off: the campaign then holds it
+    at 0 within the data sheet's bound, and the latency given that (what a sensitivity the fit
+    ignored would have moved it by is in the budget)."""
     o = inp.options
     if o.correvit_latency == "none":
         return CorrevitLatency()
@@ -400,33 +460,33 @@ def latency_step(inp: RunInputs, cal: Calibration, kin: Kinematics, pressure: Pr
     if not math.isfinite(t_on):
         t_on = kin.braking_from_s
     t_stop = kin.kinematics.t_standstill_s
-    dl_dc = 0.0
     if a_x is None or vc is None or not cal.calibrated or not math.isfinite(t_stop):
         est = LatencyEstimate(NAN, NAN, NAN, "no accelerometer, Correvit or standstill")
     else:
         # the accelerometer is the reference: dropouts bridged linearly, not with it
-        v, _, _ = bridge_dropouts(inp.t, vc, inp.signals.get("correvit_valid"))
-
-        def estimate(height_per_m: float) -> LatencyEstimate:
-            speed = (height_corrected_speed(v, cal.height_change_m, height_per_m)
-                     if cal.height_change_m.size else v)
-            return estimate_latency(
-                inp.t, cal.factor * speed, a_x,
-                t_from_s=t_on - o.correvit_latency_before_onset_s,
-                t_to_s=t_stop - o.correvit_latency_before_standstill_s, ar1=cal.noise_ar1,
-                max_lag_s=o.correvit_latency_max_s,
-                pitch_rad=cal.pitch_rad if cal.pitch_rad.size else None)
-
-        est = estimate(o.correvit_height_per_m)
-        if cal.height_change_m.size and not est.problem:
-            # a scale error that follows the braking looks like a latency: the estimate moves
-            # with the height sensitivity (the budget's height group carries it)
-            other = estimate(o.correvit_height_per_m * (1 + _HEIGHT_STEP))
-            if not other.problem:
-                dl_dc = (other.latency_s - est.latency_s) / math.log1p(_HEIGHT_STEP)
+        v, bridged, _ = bridge_dropouts(inp.t, vc, inp.signals.get("correvit_valid"))
+        known = cal.height_change_m.size > 0
+        if known and cal.height_per_m:
+            v = height_corrected_speed(v, cal.height_change_m, cal.height_per_m)
+        est = estimate_latency(
+            inp.t, cal.factor * v, a_x,
+            t_from_s=t_on - o.correvit_latency_before_onset_s,
+            t_to_s=t_stop - o.correvit_latency_before_standstill_s, ar1=cal.noise_ar1,
+            max_lag_s=o.correvit_latency_max_s,
+            pitch_rad=cal.pitch_rad if known else None,
+            height_change_m=cal.height_change_m if known
+            and not o.correvit_height_assumed_nil else None,
+            smoothing_hz=o.speed_smoothing_hz, valid=~bridged)
     flags = (() if not est.problem else
-             (qc.flag("latency_not_estimated", f"Correvit latency not estimated: {est.problem}"),))
+             (qc.flag("latency_not_estimated", f"Correvit latency not estimated: {est.problem}"
+                      "; its prior range is carried as an uncertainty"),))
+    c_run = cal.height_per_m + est.height_per_m if est.joint else NAN
     return CorrevitLatency(metrics={"correvit_latency_run_s": finite_or_nan(est.latency_s),
-                            "correvit_latency_run_u_s": finite_or_nan(est.latency_u_s),
-                            "correvit_latency_run_dlnc_s": dl_dc},
-                   flags=flags, estimate=est, per_height_sensitivity_s=dl_dc)
+                                    "correvit_latency_run_u_s": finite_or_nan(est.latency_u_s),
+                                    "correvit_latency_run_at_bound": int(est.at_bound),
+                                    "correvit_height_run_per_m": finite_or_nan(c_run),
+                                    "correvit_height_run_u_per_m":
+                                        finite_or_nan(est.height_u_per_m),
+                                    "correvit_latency_height_corr_run":
+                                        finite_or_nan(est.correlation)},
+                           flags=flags, estimate=est)
