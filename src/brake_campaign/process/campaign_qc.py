@@ -62,6 +62,13 @@ def encode(findings: Iterable[Finding]) -> str:
     return "\n".join(f.line() for f in findings)
 
 
+def findings_frame(findings: Iterable[Finding]) -> pd.DataFrame:
+    """The findings as rows ``code, severity, finding`` (the report's first screen's form)."""
+    return pd.DataFrame([{"code": f.code, "severity": "warn",
+                          "finding": f"{f.seen}. Suggested cause: {f.cause}. {f.action}."}
+                         for f in findings], columns=["code", "severity", "finding"])
+
+
 def findings_of(runs: pd.DataFrame) -> list[Finding]:
     """The campaign's findings from its runs table (none where the column is absent)."""
     if COLUMN not in runs.columns:

@@ -15,6 +15,9 @@ import numpy as np
 import pandas as pd
 
 from brake_campaign.errors import BrakeCampaignError
+from brake_campaign.process.budget.contrasts import contrast_systematics
+from brake_campaign.process.campaign_qc import Finding, findings_of
+from brake_campaign.process.constants import constants_table
 from brake_campaign.stats import DEFAULT_RESPONSES
 from brake_campaign.stats.compare import Comparison, compare_strategies
 from brake_campaign.stats.decision import PRIMARY_RESPONSE, Decision, decide
@@ -59,6 +62,13 @@ class Analysis:
     variance_advice: list[str] = field(default_factory=list)
     planning: pd.DataFrame | None = None
     robustness: pd.DataFrame | None = None
+    #: the campaign-level QC findings (:mod:`brake_campaign.process.campaign_qc`), the
+    #: instrument constants with their sources (:mod:`brake_campaign.process.constants`) and,
+    #: by response, each contrast's systematic term from the shared instrument terms
+    #: (:mod:`brake_campaign.process.budget.contrasts`)
+    findings: list[Finding] = field(default_factory=list)
+    constants: pd.DataFrame | None = None
+    systematics: dict[str, pd.DataFrame] = field(default_factory=dict)
 
     @property
     def main(self) -> Comparison | None:
@@ -134,7 +144,8 @@ def analyse(
         primary = PRIMARY_RESPONSE if PRIMARY_RESPONSE in responses else responses[0]
     if primary not in responses:
         responses = (primary, *responses)
-    out = Analysis(responses=tuple(responses), baseline=baseline, primary=primary)
+    out = Analysis(responses=tuple(responses), baseline=baseline, primary=primary,
+                   findings=findings_of(runs), constants=constants_table(runs))
     given: dict[str, Comparison] = {}
     if isinstance(comparison, Comparison):
         given[comparison.response] = comparison
@@ -149,6 +160,8 @@ def analyse(
                                                            baseline=baseline)
         except _FIT_ERRORS as err:
             out.errors[response] = _why(err)
+    for response, comp in out.comparisons.items():
+        out.systematics[response] = contrast_systematics(runs, response, comp.baseline)
     main = out.main
     if main is None:
         for piece in ("decision", "design", "variance", "planning", "robustness"):

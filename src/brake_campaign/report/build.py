@@ -23,6 +23,7 @@ import pandas as pd
 
 from brake_campaign import __version__
 from brake_campaign.errors import WarehouseError, describe, did_you_mean
+from brake_campaign.process.campaign_qc import findings_frame
 from brake_campaign.report.analysis import analyse, config_value
 from brake_campaign.report.answer import add_answer
 from brake_campaign.report.codec import DEFAULT_ENCODING
@@ -40,6 +41,7 @@ from brake_campaign.report.run_figures import (
 )
 from brake_campaign.report.sections import (
     add_comparison,
+    add_instrument_constants,
     add_nuisance,
     colors_for,
     headline_rows,
@@ -269,6 +271,9 @@ def build_campaign_report(
     say(f"{len(runs)} runs read")
     analysis = analyse(runs, config=config, comparison=comparison, responses=responses,
                        primary=primary, better=better, n_resamples=n_resamples)
+    if analysis.findings:       # the pooling's, carried in the runs table
+        findings = pd.concat([f for f in (findings, findings_frame(analysis.findings))
+                              if f is not None and len(f)], ignore_index=True)
     say("statistics done")
     site = config_value(config, "site")
     report = Report(title=f"Braking campaign {campaign_id}" + (f" · {site}" if site else ""),
@@ -287,6 +292,7 @@ def build_campaign_report(
     add_levers(report, runs, analysis, colors)
     add_nuisance(report, runs, analysis, colors)
     add_qc(report, runs, analysis, colors, ingest_log=log, failures=failures)
+    add_instrument_constants(report, analysis)
     for title, unreadable in (("Events", bad_events), ("Ingest log", bad_log),
                               ("Campaign-level QC findings", bad_findings)):
         for reason in unreadable:

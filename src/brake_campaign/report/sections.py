@@ -115,8 +115,33 @@ def run_counts(runs: pd.DataFrame, analysis: Analysis) -> dict[str, int]:
     }
 
 
+def add_instrument_constants(report: Report, analysis: Analysis) -> None:
+    """The instrument constants with their sources (the campaign-level QC findings they give
+    are on the first screen, :func:`brake_campaign.report.answer.add_answer`)."""
+    if analysis.constants is not None and len(analysis.constants):
+        report.add_table(analysis.constants, section="qc",
+                         title="Instrument constants and where they come from",
+                         caption="A vehicle.toml calibration (date, procedure), a data sheet, "
+                                 "an estimate from this campaign, or a documented assumption.")
+
+
+def _systematic_table(report: Report, comp: Comparison, analysis: Analysis) -> None:
+    sysu = analysis.systematics.get(comp.response)
+    if sysu is None or not len(sysu):
+        return
+    merged = comp.contrasts[["strategy", "estimate", "ci_low", "ci_high"]].merge(
+        sysu[["strategy", "systematic_u", "latency_part", "height_part", "gap_part"]],
+        on="strategy", how="left")
+    report.add_table(merged, section="comparison",
+                     title="Systematic term of each contrast beside its statistical interval",
+                     caption="Standard uncertainty of the contrast from the instrument terms "
+                             "the runs share whose effect depends on the strategy (the height "
+                             "correction by the pitch, the latency by the speed, the tape by "
+                             "the distance); a bound on a bias, not part of the interval.")
+
+
 def _comparison_block(report: Report, runs: pd.DataFrame, comp: Comparison,
-                      colors: Mapping[str, str]) -> None:
+                      colors: Mapping[str, str], analysis: Analysis | None = None) -> None:
     q = _quantity(comp.response)
     heading = label(comp.response)
     sec = "comparison"
@@ -141,6 +166,8 @@ def _comparison_block(report: Report, runs: pd.DataFrame, comp: Comparison,
                               "estimate_pct", "ci_low_pct", "ci_high_pct", "p_value",
                               "p_adjusted", "n", "n_baseline", "naive_estimate",
                               "naive_ci_low", "naive_ci_high"], collapsed=True)
+    if analysis is not None:
+        _systematic_table(report, comp, analysis)
     report.add_table(comp.adjusted_means, section=sec, title="Adjusted means per strategy",
                      collapsed=True)
     report.add_table(comp.descriptive, section=sec, title="Descriptive statistics (compared runs)",
@@ -166,7 +193,7 @@ def add_comparison(report: Report, runs: pd.DataFrame, analysis: Analysis,
             report.add_unavailable(section="comparison", title=label(response),
                                    reason=analysis.errors.get(response, "not computed"))
             continue
-        _comparison_block(report, runs, comp, colors)
+        _comparison_block(report, runs, comp, colors, analysis)
     for key, title, frame in (("robustness", "Robustness of the headline contrasts",
                                analysis.robustness),
                               ("planning", "Planning: power as run and runs needed",
