@@ -19,14 +19,22 @@ response, with the simulator's truth:
 Printed per response and method: the median and the worst absolute error, and the coverage of
 the per-run 95 % interval (``|error| <= 1.96 u``); the goals are coverage 0.90-0.99 for every
 response and, for the corrected braking distance, a median error <= 0.05 m and a worst <=
-0.15 m. Then: the light-barrier edges' errors, the latency estimates per run and per campaign,
-the budget groups' typical sizes, and the contact-patch wheel load's error per frequency band
-(Newton at the wheel, the former 45 Hz default model, the measured response). With
-``--ablations`` each correction is switched off in turn, to show which changed what. Exit
-status 1 when a goal is missed.
+0.15 m. Then: the light-barrier edges' errors, the campaign's latency and height sensitivity
+against the truth, the budget groups' typical sizes, and the contact-patch wheel load's error
+per frequency band (Newton at the wheel, the former 45 Hz default model, the measured
+response). With ``--ablations`` each correction is switched off in turn, to show which changed
+what. Exit status 1 when a goal is missed.
+
+With ``--worlds`` it runs instead the worlds of :mod:`accuracy_worlds` (no height sensitivity,
+a data sheet's bound, 0.1 % per cm, a beam outside the prior, a latency of 8 ms; ``--campaigns``
+campaigns of ``--runs`` runs each, 3 of 12 by default there), this checkout's method beside the
+reference revision's (``--baseline-rev``, default the last revision before the height
+sensitivity was estimated; ``none`` leaves it out).
 
     python benchmarks/accuracy_realistic.py [--campaigns 5] [--runs 44] [--seed 301]
         [--ablations]
+    python benchmarks/accuracy_realistic.py --worlds [--campaigns 3] [--runs 12] [--seed 301]
+        [--baseline-rev 9d4c0ec] [--only TEXT]
 """
 
 from __future__ import annotations
@@ -62,6 +70,13 @@ from brake_campaign.synthetic.physical.campaign import (
     simulate_campaign,
 )
 from brake_campaign.synthetic.truth import derived_truth
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from accuracy_worlds import run_worlds  # noqa: E402  (benchmarks/, beside this script)
+from baseline_rev import extract_baseline  # noqa: E402
+
+#: the last revision that corrected every distance with a fixed 0.1 % per cm
+REFERENCE_REV = "9d4c0ec3021dff955ae6081ff11f6142b6240d70"
 
 COMPARED = {"braking_distance_corrected_m": ("braking_distance_corrected_uncertainty_m", "m"),
             "velocity_integral_corrected_m2ps": ("velocity_integral_corrected_uncertainty_m2ps",
@@ -198,12 +213,27 @@ def summary_line(errors: pd.DataFrame, name: str) -> dict[str, float]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--campaigns", type=int, default=5)
-    ap.add_argument("--runs", type=int, default=44, help="runs per campaign (two test days)")
+    ap.add_argument("--campaigns", type=int, default=None, help="default 5, 3 with --worlds")
+    ap.add_argument("--runs", type=int, default=None,
+                    help="runs per campaign (two test days); default 44, 12 with --worlds")
     ap.add_argument("--seed", type=int, default=301)
     ap.add_argument("--rim-runs", type=int, default=8, help="runs per campaign for Fz bands")
     ap.add_argument("--ablations", action="store_true")
+    ap.add_argument("--worlds", action="store_true",
+                    help="the worlds of accuracy_worlds.py beside the reference revision")
+    ap.add_argument("--only", default="", metavar="TEXT",
+                    help="with --worlds: only the worlds whose name contains TEXT")
+    ap.add_argument("--baseline-rev", default=REFERENCE_REV,
+                    help="the reference revision of --worlds ('none': leave it out)")
     args = ap.parse_args()
+    if args.worlds:
+        with tempfile.TemporaryDirectory() as tmp:
+            src = extract_baseline(args.baseline_rev, Path(tmp))
+            return run_worlds(Path(tmp) / "worlds", campaigns=args.campaigns or 3,
+                              runs=args.runs or 12, seed=args.seed, baseline_src=src,
+                              only=args.only)
+    args.campaigns = args.campaigns or 5
+    args.runs = args.runs or 44
     t_start = time.perf_counter()
     methods: dict[str, list[pd.DataFrame]] = {"today": [], "default": [], "pooled": []}
     ablated: dict[str, list[pd.DataFrame]] = {k: [] for k in ABLATIONS}
@@ -239,21 +269,15 @@ def main() -> int:
                                   sim.campaign_id, truth, args.rim_runs).items():
                 bands.setdefault(k, []).extend(v)
             d = methods["default"][-1]
-            c_true = float(truth["sensor_correvit_height_per_m"].iloc[0])
-            known_c = reprocess(sim.campaign_dir, wh_root,
-                                ProcessOptions(correvit_height_per_m=c_true))
-            o = ProcessOptions()
-            dl_dc = float(runs["correvit_latency_dlnc_s"].iloc[0])
             lat_rows.append({"campaign": sim.campaign_id, "runs": len(d),
                              "true_ms": 1e3 * d["latency_true_s"].iloc[0],
                              "pooled_ms": 1e3 * d["latency_s"].iloc[0],
                              "pooled_u_ms": 1e3 * d["latency_u_s"].iloc[0],
-                             "total_u_ms": 1e3 * math.hypot(
-                                 d["latency_u_s"].iloc[0],
-                                 dl_dc * o.correvit_height_per_m_u / o.correvit_height_per_m),
-                             "dl_dc_ms": 1e3 * dl_dc,
-                             "c_error": o.correvit_height_per_m / c_true - 1,
-                             "known_c_ms": 1e3 * float(known_c["correvit_latency_s"].iloc[0]),
+                             "c_true": float(truth["sensor_correvit_height_per_m"].iloc[0]),
+                             "c": float(runs["correvit_height_per_m"].iloc[0]),
+                             "c_u": float(runs["correvit_height_u_per_m"].iloc[0]),
+                             "corr": float(runs["correvit_latency_height_corr"].iloc[0]),
+                             "birge": float(runs["correvit_latency_birge"].iloc[0]),
                              "run_sd_ms": 1e3 * (d["latency_run_s"]
                                                  - d["latency_true_s"]).std(),
                              "run_median_u_ms": 1e3 * d["latency_run_u_s"].median()})
@@ -304,21 +328,20 @@ def main() -> int:
           f"trigger-edge coverage of its 95 % interval "
           f"{np.mean(np.abs(d['edge_2_s']) <= 1.96 * d['edge_2_u_s']):.3f}")
     lat = pd.DataFrame(lat_rows)
-    print("\nCorrevit latency [ms] (per campaign: true; pooled estimate +- its statistical u, "
-          "its total u with the height sensitivity's; the data sheet's sensitivity off the "
-          "true one by; the estimate with the true sensitivity; per-run scatter, median u):")
+    print("\nCorrevit latency [ms] and height sensitivity [%/m] per campaign: true; the "
+          "campaign's joint estimate +- its u; their correlation and Birge ratio; the runs' "
+          "latency scatter and median u:")
     for r in lat.itertuples():
-        print(f"  {r.campaign}: true {r.true_ms:.3f}, pooled {r.pooled_ms:.3f} +- "
-              f"{r.pooled_u_ms:.3f} | {r.total_u_ms:.2f} (error {r.pooled_ms - r.true_ms:+.3f});"
-              f" c off by {100 * r.c_error:+.1f} % (dL/dln c {r.dl_dc_ms:.1f}); with the true c "
-              f"{r.known_c_ms:.3f} (error {r.known_c_ms - r.true_ms:+.3f}); runs: sd "
-              f"{r.run_sd_ms:.2f}, median u {r.run_median_u_ms:.2f}")
-    for label, col, u_col in (("pooled", "pooled_ms", "total_u_ms"),
-                              ("with the true height sensitivity", "known_c_ms", "pooled_u_ms")):
-        err_ms = (lat[col] - lat["true_ms"]).abs()
-        print(f"  {label}: worst error {err_ms.max():.3f} ms, median {err_ms.median():.3f} ms, "
-              f"within 0.3 ms in {int((err_ms <= 0.3).sum())} of {len(lat)} campaigns; "
-              f"|error| <= 1.96 u in {int((err_ms <= 1.96 * lat[u_col]).sum())} of {len(lat)}")
+        print(f"  {r.campaign}: latency true {r.true_ms:.3f}, estimated {r.pooled_ms:.3f} +- "
+              f"{r.pooled_u_ms:.3f} (error {r.pooled_ms - r.true_ms:+.3f}); height true "
+              f"{100 * r.c_true:.2f}, estimated {100 * r.c:.2f} +- {100 * r.c_u:.2f}; corr "
+              f"{r.corr:+.2f}, Birge {r.birge:.2f}; runs: sd {r.run_sd_ms:.2f}, median u "
+              f"{r.run_median_u_ms:.2f}")
+    err_ms = (lat["pooled_ms"] - lat["true_ms"]).abs()
+    print(f"  latency: worst error {err_ms.max():.3f} ms, |error| <= 1.96 u in "
+          f"{int((err_ms <= 1.96 * lat['pooled_u_ms']).sum())} of {len(lat)}; height: "
+          f"|error| <= 1.96 u in "
+          f"{int(((lat['c'] - lat['c_true']).abs() <= 1.96 * lat['c_u']).sum())} of {len(lat)}")
     print("\nbudget groups, median over the runs (default | pooled):")
     for name, unit in RESPONSES.items():
         cells = []
