@@ -110,13 +110,14 @@ def test_realistic_sensors_meet_the_accuracy_targets(realistic):
         u = e[f"{name}_u"]
         assert (u > 0).all() and (e[name].abs() <= 3 * u).all(), name
         assert coverage(e, name, k=3.0) == 1.0
-    # the campaign's latency, one value for every run, within its uncertainty's reach
-    lat = result.runs["correvit_latency_s"]
-    assert lat.nunique() == 1
-    true_latency = float(truth["sensor_correvit_latency_s"].iloc[0])
-    assert abs(lat.iloc[0] - true_latency) <= 3 * float(np.hypot(
-        result.runs["correvit_latency_u_s"].iloc[0],
-        result.runs["correvit_latency_dlnc_s"].iloc[0] * 0.058))
+    # the campaign's latency and height sensitivity, one value each for every run, within
+    # their uncertainties' reach
+    for column, u_column in (("correvit_latency_s", "correvit_latency_u_s"),
+                             ("correvit_height_per_m", "correvit_height_u_per_m")):
+        value = result.runs[column]
+        assert value.nunique() == 1, column
+        true = float(truth[f"sensor_{column}"].iloc[0])
+        assert abs(value.iloc[0] - true) <= 3 * float(result.runs[u_column].iloc[0]), column
 
 
 def test_realistic_without_a_measured_response_uses_newton_and_says_so(realistic):

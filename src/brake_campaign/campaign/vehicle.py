@@ -200,6 +200,7 @@ class CorrevitDataSheet(BaseModel):
         return 2.0 * self.accuracy_rel / (hi - lo)
 
     def source(self) -> str:
+        """``"data sheet '<title>', <figure>"``."""
         return f"data sheet {self.title!r}, {self.figure}"
 
 

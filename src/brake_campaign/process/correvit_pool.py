@@ -50,14 +50,17 @@ class JointEstimate:
 
     @property
     def latency_u_s(self) -> float:
+        """The latency's standard uncertainty [s]."""
         return math.sqrt(max(float(self.cov[0, 0]), 0.0))
 
     @property
     def height_u_per_m(self) -> float:
+        """The height sensitivity's standard uncertainty [1/m]."""
         return math.sqrt(max(float(self.cov[1, 1]), 0.0))
 
     @property
     def correlation(self) -> float:
+        """The correlation of the two estimates [1] (0 where either is exact)."""
         u_l, u_c = self.latency_u_s, self.height_u_per_m
         return float(self.cov[0, 1]) / (u_l * u_c) if u_l > 0 and u_c > 0 else 0.0
 
