@@ -110,7 +110,12 @@ def test_runs_that_scatter_widen_the_campaign_interval_with_a_finding(runs):
     wide = pool_runs(_estimates(runs, c=0.02, spread=3.0, seed=3))
     b = wide["correvit_latency_birge"].iloc[0]
     assert b > 2
-    assert wide["correvit_height_u_per_m"].iloc[0] > 2 * tight["correvit_height_u_per_m"].iloc[0]
+    # the statistical part widened by the Birge ratio, the model error added beside it
+    floor = OPTIONS.correvit_height_model_u_per_m
+    stat = [math.sqrt(p["correvit_height_u_per_m"].iloc[0] ** 2 - floor**2) for p in (tight, wide)]
+    n = [p["correvit_latency_runs_used"].iloc[0] for p in (tight, wide)]
+    b_tight = max(1.0, tight["correvit_latency_birge"].iloc[0])
+    assert stat[1] / stat[0] == pytest.approx(b / b_tight * math.sqrt(n[0] / n[1]), rel=1e-6)
     f = {f.code: f for f in findings_of(wide)}["latency_height_scatter"]
     assert f"{b:.1f}" in f.action and "height model" in f.cause
 

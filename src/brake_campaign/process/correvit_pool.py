@@ -12,6 +12,11 @@ uncertainties (or as many times the runs' robust spread, whichever is larger) of
 either coordinate are left out. Runs with a latency only (no height change known) pool in one
 dimension the same way.
 
+What the runs share beyond their statistics (the height model's shape, the vehicle's own
+parameters) no scatter shows: a model error estimated on simulated campaigns is added to the
+covariance (:func:`with_model_error`; the process options ``correvit_latency_model_u_s`` and
+``correvit_height_model_u_per_m``).
+
 Where the lab measured one of the two (``vehicle.toml``), the measurement is used with its own
 uncertainty and the other is the campaign's estimate conditional on it: for a calibrated
 sensitivity ``c_cal ± u``, ``L = L̂ + β (c_cal − ĉ)`` with ``β = Σ_Lc / Σ_cc``, its variance
@@ -129,6 +134,18 @@ def pool_joint(latency_s: np.ndarray, latency_u_s: np.ndarray, height_per_m: np.
         birge = math.sqrt(chi2 / (2 * (n - 1)))
         cov = cov * max(1.0, birge) ** 2
     return JointEstimate(float(mean[0]), float(mean[1]), cov, birge, int(n), keep)
+
+
+def with_model_error(est: JointEstimate, latency_u_s: float, height_u_per_m: float
+                     ) -> JointEstimate:
+    """``est`` with a model error added to its covariance, independent of its statistics
+    (NaN or absent terms add nothing)."""
+    cov = np.array(est.cov, dtype=np.float64)
+    if math.isfinite(est.latency_s) and math.isfinite(latency_u_s):
+        cov[0, 0] += latency_u_s**2
+    if math.isfinite(est.height_per_m) and math.isfinite(height_u_per_m):
+        cov[1, 1] += height_u_per_m**2
+    return JointEstimate(est.latency_s, est.height_per_m, cov, est.birge, est.n_used, est.used)
 
 
 def given_height(est: JointEstimate, height_per_m: float, height_u_per_m: float

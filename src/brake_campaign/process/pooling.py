@@ -89,6 +89,7 @@ from brake_campaign.process.correvit_pool import (
     given_height,
     given_latency,
     pool_joint,
+    with_model_error,
 )
 from brake_campaign.process.forces.campaign import lag_symmetry_columns, pooled_peak_columns
 from brake_campaign.process.forces.levers import lever_columns
@@ -308,6 +309,9 @@ def _instrument(out: pd.DataFrame, rows: np.ndarray, findings: list[Finding]) ->
     sel = lambda x: np.where(rows, x, np.nan)  # noqa: E731
     est = pool_joint(sel(lat), sel(lat_u), sel(c) if correction else np.full(len(out), np.nan),
                      sel(c_u), sel(rho))
+    # what the campaign's estimate misses beyond its statistics (process options)
+    est = with_model_error(est, _first(_num(out, "correvit_latency_model_u_s"), rows),
+                           _first(_num(out, "correvit_height_model_u_per_m"), rows))
     n_rows = int(rows.sum())
     at_bound = int(np.nansum(_num(out, "correvit_latency_run_at_bound")[rows]))
     if n_rows and at_bound / n_rows > AT_BOUND_SHARE:

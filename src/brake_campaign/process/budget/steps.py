@@ -166,6 +166,8 @@ def instrument_inputs(o: ProcessOptions, vehicle: VehicleConfig) -> Metrics:
         "correvit_latency_cal_s": l_cal.latency_s if l_cal is not None else NAN,
         "correvit_latency_cal_u_s": l_cal.latency_u_s if l_cal is not None else NAN,
         "correvit_latency_prior_u_s": latency_prior_u_s(o),
+        "correvit_latency_model_u_s": o.correvit_latency_model_u_s,
+        "correvit_height_model_u_per_m": o.correvit_height_model_u_per_m,
     }
 
 
