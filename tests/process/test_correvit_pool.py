@@ -95,3 +95,16 @@ def test_findings_travel_as_text_and_come_back():
     assert findings_of(pd.DataFrame({"run_id": ["a"]})) == []
     with pytest.raises(KeyError, match="unknown campaign QC code"):
         Finding("no_such_code", "", "", "")
+
+
+def test_the_model_error_adds_its_covariance_beside_the_statistics():
+    from brake_campaign.process.correvit_pool import with_model_error
+
+    est = pool_joint(*_draw(12, np.random.default_rng(8)))
+    more = with_model_error(est, 6e-4, 0.002, 0.8)
+    np.testing.assert_allclose(more.cov - est.cov,
+                               [[3.6e-7, 0.8 * 6e-4 * 0.002], [0.8 * 6e-4 * 0.002, 4e-6]])
+    assert more.latency_s == est.latency_s and more.height_per_m == est.height_per_m
+    one = pool_joint(np.array([1e-3, 2e-3]), np.full(2, 1e-3), np.full(2, np.nan),
+                     np.full(2, np.nan), np.full(2, np.nan))
+    assert with_model_error(one, 6e-4, 0.002, 0.8).cov[0, 1] == 0    # no sensitivity estimated

@@ -14,8 +14,8 @@ dimension the same way.
 
 What the runs share beyond their statistics (the height model's shape, the vehicle's own
 parameters) no scatter shows: a model error estimated on simulated campaigns is added to the
-covariance (:func:`with_model_error`; the process options ``correvit_latency_model_u_s`` and
-``correvit_height_model_u_per_m``).
+covariance (:func:`with_model_error`; the process options ``correvit_latency_model_u_s``,
+``correvit_height_model_u_per_m`` and their correlation ``correvit_model_error_corr``).
 
 Where the lab measured one of the two (``vehicle.toml``), the measurement is used with its own
 uncertainty and the other is the campaign's estimate conditional on it: for a calibrated
@@ -136,15 +136,20 @@ def pool_joint(latency_s: np.ndarray, latency_u_s: np.ndarray, height_per_m: np.
     return JointEstimate(float(mean[0]), float(mean[1]), cov, birge, int(n), keep)
 
 
-def with_model_error(est: JointEstimate, latency_u_s: float, height_u_per_m: float
-                     ) -> JointEstimate:
-    """``est`` with a model error added to its covariance, independent of its statistics
-    (NaN or absent terms add nothing)."""
+def with_model_error(est: JointEstimate, latency_u_s: float, height_u_per_m: float,
+                     correlation: float = 0.0) -> JointEstimate:
+    """``est`` with a model error added to its covariance, independent of its statistics,
+    its two parts correlated by ``correlation`` (NaN or absent terms add nothing)."""
     cov = np.array(est.cov, dtype=np.float64)
-    if math.isfinite(est.latency_s) and math.isfinite(latency_u_s):
+    has_l = math.isfinite(est.latency_s) and math.isfinite(latency_u_s)
+    has_c = math.isfinite(est.height_per_m) and math.isfinite(height_u_per_m)
+    if has_l:
         cov[0, 0] += latency_u_s**2
-    if math.isfinite(est.height_per_m) and math.isfinite(height_u_per_m):
+    if has_c:
         cov[1, 1] += height_u_per_m**2
+    if has_l and has_c and math.isfinite(correlation):
+        cov[0, 1] += correlation * latency_u_s * height_u_per_m
+        cov[1, 0] = cov[0, 1]
     return JointEstimate(est.latency_s, est.height_per_m, cov, est.birge, est.n_used, est.used)
 
 

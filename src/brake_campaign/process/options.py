@@ -126,6 +126,7 @@ OPTION_RANGES: dict[str, OptionRange] = {
     "correvit_height_model_u": FRACTION,
     "correvit_latency_model_u_s": _closed(0.0, 0.01),
     "correvit_height_model_u_per_m": _closed(0.0, 1.0),
+    "correvit_model_error_corr": _closed(-1.0, 1.0),
     "initial_speed_slope_window_s": _positive(10.0),
     "rim_newton_lowpass_hz": CUTOFF_HZ,
 }
@@ -238,17 +239,19 @@ class ProcessOptions:
     # estimated on simulated campaigns, where the model follows the true height to 4 %)
     # correvit_height_assumed_nil: the sensor is taken to have no height sensitivity at all
     # (ideal sensors, analytic runs): no correction and nothing carried, and the source says so
-    # correvit_latency_model_u_s, correvit_height_model_u_per_m: what the campaign's joint
-    # estimate misses beyond its statistics, shared by its runs (the height model's shape, the
-    # vehicle's own parameters): on 16 simulated campaigns the estimates scattered about the
-    # truth by 0.84 ms and 0.0032 per metre rms against a stated 0.55 ms and 0.0020 per metre
-    # (benchmarks/accuracy_realistic.py --worlds); the excess, added to the campaign's
-    # covariance where it estimates them
+    # correvit_latency_model_u_s, correvit_height_model_u_per_m, correvit_model_error_corr:
+    # what the campaign's joint estimate misses beyond its statistics, shared by its runs (the
+    # height model's shape, the vehicle's own parameters): on 31 simulated campaigns of 12-16
+    # runs the estimates scattered about the truth by 0.82 ms and 0.0030 per metre rms, against
+    # a stated 0.55 ms and 0.0022 per metre, the two errors correlated by +0.84
+    # (benchmarks/accuracy_realistic.py --worlds); the excess, with its correlation, is added
+    # to the campaign's covariance where it estimates them
     correvit_height_correction: bool = True
     correvit_height_model_u: float = 0.02
     correvit_height_assumed_nil: bool = False
     correvit_latency_model_u_s: float = 0.6e-3
-    correvit_height_model_u_per_m: float = 0.0025
+    correvit_height_model_u_per_m: float = 0.002
+    correvit_model_error_corr: float = 0.8
 
     # braking kinematics: crossings are found on the speed smoothed at speed_smoothing_hz and
     # refined by lines fitted over ±crossing_fit_half_window_s; standstill is extrapolated from

@@ -311,7 +311,8 @@ def _instrument(out: pd.DataFrame, rows: np.ndarray, findings: list[Finding]) ->
                      sel(c_u), sel(rho))
     # what the campaign's estimate misses beyond its statistics (process options)
     est = with_model_error(est, _first(_num(out, "correvit_latency_model_u_s"), rows),
-                           _first(_num(out, "correvit_height_model_u_per_m"), rows))
+                           _first(_num(out, "correvit_height_model_u_per_m"), rows),
+                           _first(_num(out, "correvit_model_error_corr"), rows))
     n_rows = int(rows.sum())
     at_bound = int(np.nansum(_num(out, "correvit_latency_run_at_bound")[rows]))
     if n_rows and at_bound / n_rows > AT_BOUND_SHARE:

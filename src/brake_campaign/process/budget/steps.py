@@ -168,6 +168,7 @@ def instrument_inputs(o: ProcessOptions, vehicle: VehicleConfig) -> Metrics:
         "correvit_latency_prior_u_s": latency_prior_u_s(o),
         "correvit_latency_model_u_s": o.correvit_latency_model_u_s,
         "correvit_height_model_u_per_m": o.correvit_height_model_u_per_m,
+        "correvit_model_error_corr": o.correvit_model_error_corr,
     }
 
 
