@@ -219,3 +219,17 @@ def test_switching_the_height_correction_off_keeps_the_pitch_correction():
         errs_blind.append(abs(m_blind["correvit_latency_run_s"] - 0.002))
     assert max(errs) < 3
     assert np.median(errs_blind) > 1e-3          # gravity of the pitch looks like a latency
+
+
+def test_a_vbox_beside_the_correvit_joins_the_estimate_and_is_checked(runs):
+    est = _estimates(runs, c=0.02, seed=4)
+    alone = pool_runs(est)
+    gnss = est.assign(correvit_scale_vs_gnss=1.0, correvit_scale_vs_gnss_u=1e-3,
+                      correvit_latency_vs_gnss_s=0.002, correvit_latency_vs_gnss_u_s=3e-4,
+                      correvit_height_vs_gnss_per_m=0.02, correvit_height_vs_gnss_per_m_u=0.004)
+    both = pool_runs(gnss)
+    assert both["correvit_latency_u_s"].iloc[0] < alone["correvit_latency_u_s"].iloc[0]
+    assert "with a VBOX" in both["correvit_latency_source"].iloc[0]
+    assert findings_of(both) == []
+    off = pool_runs(gnss.assign(correvit_latency_vs_gnss_s=0.012))       # 10 ms apart
+    assert "vbox_disagrees" in {f.code for f in findings_of(off)}

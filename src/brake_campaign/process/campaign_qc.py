@@ -33,6 +33,8 @@ FINDING_CODES: dict[str, str] = {
     "light_barrier_prior_off": "the pulses of most runs contradict the light barrier's "
                                "calibration",
     "stop_position_check": "the taped stop positions and the measured distances disagree",
+    "vbox_disagrees": "the accelerometer's and the VBOX's estimates of the Correvit's latency "
+                      "and height sensitivity disagree",
 }
 COLUMN = "campaign_qc"
 

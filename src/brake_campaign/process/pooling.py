@@ -53,9 +53,11 @@ braking distance from the trigger, taped to ±0.01 m), each run's distance is ch
 it (``stop_position_residual_m`` and its standard uncertainty), and with several runs the
 campaign's braking scale ``stop_position_scale_rel`` (the weighted mean of ``(taped −
 measured) / measured``) is estimated: a finding when it differs from 0 beyond its
-uncertainty. The same check takes any other independent distance of the run from the columns
-``<source>_braking_distance_m`` and ``<source>_braking_distance_u_m`` (a VBOX beside the
-Correvit: :data:`INDEPENDENT_DISTANCES`).
+uncertainty. The same check takes the GNSS distance of a VBOX beside the Correvit
+(``gnss_distance_m`` from the Autobox's trigger, :mod:`brake_campaign.process.speed
+.vbox_compare`; :data:`INDEPENDENT_DISTANCES`), and the VBOX's own estimates of the Correvit's
+latency and height sensitivity against the GNSS speed (:mod:`brake_campaign.process.speed
+.vbox_reference`) are combined with the accelerometer's.
 
 A pure function of the runs table: a run's pooled result depends on every run of its day (the
 factor) and of its campaign (the latency and sensitivity), so it is recomputed whenever the
@@ -93,6 +95,8 @@ from brake_campaign.process.correvit_pool import (
 )
 from brake_campaign.process.forces.campaign import lag_symmetry_columns, pooled_peak_columns
 from brake_campaign.process.forces.levers import lever_columns
+from brake_campaign.process.random_effects import random_effects_mean
+from brake_campaign.process.speed.vbox_reference import reference_from_runs
 
 #: a run's own factor this many standard uncertainties off its day's is flagged
 DEVIATION_LIMIT_U = 3.0
@@ -108,9 +112,9 @@ STOP_POSITION_U_M = 0.01 / math.sqrt(3.0)
 #: independent distances from the trigger to standstill a run may carry: column stem ->
 #: what they are (the run sheet's taped stop; a VBOX beside the Correvit, once its distance
 #: is a column of the runs table)
-INDEPENDENT_DISTANCES: dict[str, str] = {
-    "stop_position": "taped stop position",
-    "vbox": "VBOX GNSS distance",
+INDEPENDENT_DISTANCES: dict[str, tuple[str, str, str]] = {
+    "stop_position": ("stop_position_m", "", "taped stop position"),
+    "gnss": ("gnss_distance_m", "gnss_distance_u_m", "VBOX GNSS distance"),
 }
 
 
@@ -136,20 +140,6 @@ def _usable(runs: pd.DataFrame) -> np.ndarray:
     if "qc_status" in runs.columns:
         ok &= _text(runs, "qc_status", "") != "fail"
     return ok
-
-
-def random_effects_mean(x: np.ndarray, u: np.ndarray) -> tuple[float, float, float]:
-    """DerSimonian-Laird mean of ``x`` with standard uncertainties ``u``: mean, its standard
-    uncertainty and the between-item standard deviation ``τ``."""
-    w = 1.0 / u**2
-    mean_fixed = float(np.sum(w * x) / np.sum(w))
-    n = x.size
-    q = float(np.sum(w * (x - mean_fixed) ** 2))
-    denom = float(np.sum(w) - np.sum(w**2) / np.sum(w))
-    tau2 = max(0.0, (q - (n - 1)) / denom) if n > 1 and denom > 0 else 0.0
-    ws = 1.0 / (u**2 + tau2)
-    return float(np.sum(ws * x) / np.sum(ws)), float(1.0 / math.sqrt(np.sum(ws))), \
-        math.sqrt(tau2)
 
 
 def _day_factors(k: np.ndarray, u: np.ndarray, usable: np.ndarray
@@ -313,6 +303,7 @@ def _instrument(out: pd.DataFrame, rows: np.ndarray, findings: list[Finding]) ->
     est = with_model_error(est, _first(_num(out, "correvit_latency_model_u_s"), rows),
                            _first(_num(out, "correvit_height_model_u_per_m"), rows),
                            _first(_num(out, "correvit_model_error_corr"), rows))
+    est, with_gnss = _with_gnss(est, out[rows], correction, findings)
     n_rows = int(rows.sum())
     at_bound = int(np.nansum(_num(out, "correvit_latency_run_at_bound")[rows]))
     if n_rows and at_bound / n_rows > AT_BOUND_SHARE:
@@ -357,7 +348,8 @@ def _instrument(out: pd.DataFrame, rows: np.ndarray, findings: list[Finding]) ->
         h_source = _first_text(out, "correvit_height_source", rows)
         model = model_u if math.isfinite(model_u) else 0.0
     elif correction and math.isfinite(est.height_per_m):
-        h_source = f"estimated from the campaign ({n_est} runs, jointly with the latency)"
+        h_source = (f"estimated from the campaign ({n_est} runs, jointly with the latency"
+                    + (", with a VBOX beside the Correvit)" if with_gnss else ")"))
         model = 0.0
     else:
         # not corrected: held at 0 within the runs' own account of it (the data sheet's bound,
@@ -395,7 +387,8 @@ def _instrument(out: pd.DataFrame, rows: np.ndarray, findings: list[Finding]) ->
                                 est.birge, est.n_used, est.used)
         lat_source = _first_text(out, "correvit_latency_source", rows)
     elif math.isfinite(est.latency_s):
-        lat_source = f"estimated from the campaign ({n_est} runs)"
+        lat_source = (f"estimated from the campaign ({n_est} runs"
+                      + (", with a VBOX beside the Correvit)" if with_gnss else ")"))
     else:
         lat_source = "not estimated: the search's prior range (uniform)"
         cov = np.array(est.cov, dtype=np.float64)
@@ -428,6 +421,49 @@ def _instrument(out: pd.DataFrame, rows: np.ndarray, findings: list[Finding]) ->
         height_u_per_m=est.height_u_per_m if np.isfinite(est.cov[1, 1]) else math.nan,
         correlation=est.correlation, birge=est.birge, n_used=est.n_used, model_u=model,
         latency_source=lat_source, height_source=h_source)
+
+
+def _with_gnss(est: JointEstimate, runs: pd.DataFrame, correction: bool,
+               findings: list[Finding]) -> tuple[JointEstimate, bool]:
+    """The accelerometer's joint estimate combined with the VBOX's reference of the Correvit
+    (:func:`brake_campaign.process.speed.vbox_reference.reference_from_runs`: its latency and,
+    where the correction is on, its height sensitivity against the GNSS speed, each the runs'
+    random-effects mean) by generalised least squares, the two taken independent; a finding
+    where they disagree beyond three standard uncertainties. Unchanged without a VBOX."""
+    ref = reference_from_runs(runs)
+    x_g = np.array([ref.latency_s, ref.height_per_m if correction else math.nan])
+    u_g = np.array([ref.latency_u_s, ref.height_per_m_u if correction else math.nan])
+    has = np.isfinite(x_g) & np.isfinite(u_g) & (u_g > 0)
+    x_a = np.array([est.latency_s, est.height_per_m])
+    cov_a = np.array(est.cov, dtype=np.float64)
+    has_a = np.isfinite(x_a) & np.isfinite(np.diag(cov_a))
+    if not (has & has_a).any():
+        return est, False
+    idx = np.flatnonzero(has_a)
+    sub_cov = cov_a[np.ix_(idx, idx)]
+    w_a = np.zeros((2, 2))
+    w_a[np.ix_(idx, idx)] = np.linalg.inv(sub_cov)
+    w_g = np.diag(np.where(has, 1.0 / np.where(has, u_g, 1.0) ** 2, 0.0))
+    both = has & has_a
+    diff = (x_a - x_g)[both]
+    d_cov = (cov_a[np.ix_(both, both)] + np.diag(u_g[both] ** 2))
+    chi2 = float(diff @ np.linalg.solve(d_cov, diff))
+    if chi2 > 9.0 * both.sum():
+        findings.append(Finding(
+            "vbox_disagrees", f"the accelerometer's estimate (latency {est.latency_s * 1e3:.2f} "
+            f"ms, sensitivity {est.height_per_m * 100:.3g} % per m) and the VBOX's (latency "
+            f"{ref.latency_s * 1e3:.2f} ms, sensitivity {ref.height_per_m * 100:.3g} % per m) "
+            f"disagree (chi-square {chi2:.1f} on {int(both.sum())})", "the height model, the "
+            "VBOX's alignment on the Autobox clock, or the accelerometer's pitch correction",
+            "The two are combined as they are"))
+    cov = np.linalg.inv(w_a + w_g) if np.all(np.diag(w_a + w_g) > 0) else cov_a
+    x_a0, x_g0 = np.nan_to_num(x_a), np.nan_to_num(x_g)
+    mean = cov @ (w_a @ x_a0 + w_g @ x_g0)
+    if not has_a[1]:            # no sensitivity from the accelerometer: the latency only
+        cov = np.array([[1.0 / (w_a[0, 0] + w_g[0, 0]), 0.0], [0.0, np.nan]])
+        mean = np.array([cov[0, 0] * (w_a[0, 0] * x_a0[0] + w_g[0, 0] * x_g0[0]), np.nan])
+    return JointEstimate(float(mean[0]), float(mean[1]), cov, est.birge, est.n_used,
+                         est.used), True
 
 
 def _correct(out: pd.DataFrame, ratio: np.ndarray, latency_s: np.ndarray,
@@ -536,17 +572,16 @@ def _independent_distances(out: pd.DataFrame, usable: np.ndarray,
     s = _num(out, "braking_distance_m")
     u_own = _num(out, "braking_distance_u_own_m")
     u_total = _num(out, "braking_distance_uncertainty_m")
-    for stem, label in INDEPENDENT_DISTANCES.items():
-        col = "stop_position_m" if stem == "stop_position" else f"{stem}_braking_distance_m"
+    for stem, (col, u_col, label) in INDEPENDENT_DISTANCES.items():
         if col not in out.columns:
             continue
         ref = _num(out, col)
-        ref_u = (np.full(len(out), STOP_POSITION_U_M) if stem == "stop_position"
-                 else _num(out, f"{stem}_braking_distance_u_m"))
+        ref_u = _num(out, u_col) if u_col else np.full(len(out), STOP_POSITION_U_M)
         ok = usable & np.isfinite(ref) & np.isfinite(ref_u) & np.isfinite(s)
         resid = np.where(ok, ref - s, np.nan)
-        out[f"{stem}_residual_m"] = resid
-        out[f"{stem}_residual_u_m"] = np.where(ok, np.hypot(u_total, ref_u), np.nan)
+        if stem == "stop_position":     # the GNSS one is the VBOX comparison's own column
+            out[f"{stem}_residual_m"] = resid
+            out[f"{stem}_residual_u_m"] = np.where(ok, np.hypot(u_total, ref_u), np.nan)
         if ok.sum() < 2:
             continue
         # the scale: the runs' own errors and the reference's are independent between runs,

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brake_campaign.process.pooling import random_effects_mean
+from brake_campaign.process.random_effects import random_effects_mean
 
 
 @dataclass(frozen=True)
