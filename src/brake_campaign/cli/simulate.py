@@ -124,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
         if args.ideal_sensors:
             raise ConfigError(describe("--sensors sets the realistic sensors; it cannot be "
                                        "combined with --ideal-sensors"))
+        # start-up: 1 ms more than simulate_campaign's import above (python -X importtime)
         from brake_campaign.synthetic.physical.sensor_file import load_sensor_ranges
 
         ranges = load_sensor_ranges(args.sensors)

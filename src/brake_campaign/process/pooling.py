@@ -96,6 +96,7 @@ from brake_campaign.process.correvit_pool import (
 from brake_campaign.process.forces.campaign import lag_symmetry_columns, pooled_peak_columns
 from brake_campaign.process.forces.levers import lever_columns
 from brake_campaign.process.random_effects import random_effects_mean
+from brake_campaign.process.speed.vbox_compare import COVERAGE_FACTOR
 from brake_campaign.process.speed.vbox_reference import reference_from_runs
 
 #: a run's own factor this many standard uncertainties off its day's is flagged
@@ -253,6 +254,7 @@ def pool_runs(runs: pd.DataFrame) -> pd.DataFrame:
     out["correvit_height_source"] = np.where(lat_rows, inst.height_source,
                                              _text(out, "correvit_height_source", ""))
     _independent_distances(out, usable, findings)
+    _gnss_check(out, ~own)
     _flag_deviations(out, dev)
     if own.any():
         out.loc[own, kept.columns] = kept
@@ -421,6 +423,38 @@ def _instrument(out: pd.DataFrame, rows: np.ndarray, findings: list[Finding]) ->
         height_u_per_m=est.height_u_per_m if np.isfinite(est.cov[1, 1]) else math.nan,
         correlation=est.correlation, birge=est.birge, n_used=est.n_used, model_u=model,
         latency_source=lat_source, height_source=h_source)
+
+
+def _gnss_check(out: pd.DataFrame, rows: np.ndarray) -> None:
+    """The VBOX's check of the Correvit distance (:mod:`brake_campaign.process.speed
+    .vbox_compare`) on the pooled distance, in place: the run's processing compared the GNSS
+    distance with the distance before the campaign's corrections; its QC flag follows."""
+    if "gnss_distance_m" not in out.columns:
+        return
+    gnss, gnss_u = _num(out, "gnss_distance_m"), _num(out, "gnss_distance_u_m")
+    s, u_s = _num(out, "braking_distance_m"), _num(out, "braking_distance_uncertainty_m")
+    ok = rows & np.isfinite(gnss)
+    diff = np.where(ok, gnss - s, _num(out, "gnss_minus_correvit_distance_m"))
+    u = np.where(ok, np.where(np.isfinite(u_s), np.hypot(gnss_u, u_s), gnss_u),
+                 _num(out, "gnss_minus_correvit_distance_u_m"))
+    out["gnss_minus_correvit_distance_m"] = diff
+    out["gnss_minus_correvit_distance_u_m"] = u
+    if "qc_flags" not in out.columns:
+        return
+    flags = out["qc_flags"].fillna("").astype(str).to_list()
+    for i in np.flatnonzero(ok):
+        lines = [f for f in flags[i].split("\n")
+                 if f and qc.flag_code(f) != "gnss_correvit_distance"]
+        if math.isfinite(diff[i]) and u[i] > 0 and abs(diff[i]) > COVERAGE_FACTOR * u[i]:
+            lines.append(qc.flag("gnss_correvit_distance",
+                                 f"GNSS minus Correvit distance {diff[i]:+.3f} m, beyond "
+                                 f"{COVERAGE_FACTOR:g} x {u[i]:.3f} m"))
+        flags[i] = "\n".join(lines)
+    status = out["qc_status"].to_list() if "qc_status" in out.columns else [None] * len(out)
+    for i in np.flatnonzero(ok):
+        status[i] = qc.qc_status(flags[i].split("\n")) if flags[i] else "ok"
+    out["qc_flags"] = flags
+    out["qc_status"] = status
 
 
 def _with_gnss(est: JointEstimate, runs: pd.DataFrame, correction: bool,
