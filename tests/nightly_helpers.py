@@ -18,8 +18,8 @@ from brake_campaign.synthetic.example_campaign import autobox_signals, write_exa
 from brake_campaign.synthetic.writers.mdf4 import write_autobox_mdf4
 
 #: Tables compared file by file; the logs are compared by each run's last attempt.
-SNAPSHOT_TABLES = ("signals", "derived", "runs", "events", "comparisons", "nightly_state",
-                   "nightly_steps", "nightly_files")
+SNAPSHOT_TABLES = ("signals", "derived", "runs", "events", "campaign_qc", "comparisons",
+                   "nightly_state", "nightly_steps", "nightly_files")
 #: JSON keys inside nightly_state.fields_json that hold wall-clock facts
 VOLATILE_FIELDS = ("ingest_seconds", "process_seconds")
 

@@ -271,7 +271,9 @@ def build_campaign_report(
     say(f"{len(runs)} runs read")
     analysis = analyse(runs, config=config, comparison=comparison, responses=responses,
                        primary=primary, better=better, n_resamples=n_resamples)
-    if analysis.findings:       # the pooling's, carried in the runs table
+    if analysis.findings and not len(recorded):
+        # the pooling's findings travel in the runs table too: where the warehouse holds no
+        # readable campaign_qc part (written before the table, or the part is broken), those
         findings = pd.concat([f for f in (findings, findings_frame(analysis.findings))
                               if f is not None and len(f)], ignore_index=True)
     say("statistics done")

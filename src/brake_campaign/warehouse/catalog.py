@@ -26,7 +26,7 @@ from brake_campaign.warehouse.layout import TABLES
 DESCRIBE_COLUMNS: tuple[str, ...] = ("column", "label", "unit", "dtype", "description")
 
 #: tables read with the registry's nullable pandas dtypes (the per-run ones keep NumPy's)
-FRAME_TABLES: tuple[str, ...] = ("runs", "events", "ingest_log")
+FRAME_TABLES: tuple[str, ...] = ("runs", "events", "ingest_log", "campaign_qc")
 
 
 def _stored_dtype(field: pa.Field) -> str:
@@ -77,7 +77,7 @@ def describe_columns(table: str, stored: pa.Schema | None = None) -> pd.DataFram
 
     Parameters
     ----------
-    table : {"runs", "events", "ingest_log", "signals", "derived"}
+    table : {"runs", "events", "ingest_log", "campaign_qc", "signals", "derived"}
         A warehouse table.
     stored : pyarrow.Schema, optional
         What a file of that table stores: then exactly its columns, in its order, the

@@ -7,6 +7,7 @@ Layout below the warehouse root (see ``data_schema/tables.toml``)::
     runs/campaign_id=<id>/part-0.parquet                   one row per run
     events/campaign_id=<id>/part-0.parquet                 one row per detected event
     ingest_log/campaign_id=<id>/part-<stamp>.parquet        one row per run and attempt
+    campaign_qc/campaign_id=<id>/part-0.parquet             one row per campaign-level QC finding
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from pathlib import Path
 from brake_campaign.errors import WarehouseError, describe, quote
 
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
-TABLES = ("signals", "derived", "runs", "events", "ingest_log")
+TABLES = ("signals", "derived", "runs", "events", "ingest_log", "campaign_qc")
 
 
 def is_safe_id(value: object) -> bool:

@@ -168,6 +168,17 @@ class Warehouse:
         """
         return self._read_partitioned("ingest_log", None)
 
+    @property
+    def campaign_qc(self) -> pd.DataFrame:
+        """One row per campaign-level QC finding of every campaign (pandas.DataFrame).
+
+        Columns ``campaign_id``, ``code`` (what the finding is about:
+        :data:`brake_campaign.process.campaign_qc.FINDING_CODES`), ``severity`` and
+        ``finding`` (what was seen, the cause it suggests, what the processing did); a
+        campaign without findings has no rows.
+        """
+        return self._read_partitioned("campaign_qc", None)
+
     def _run_file(self, table: str, run_id: str, campaign_id: str | None) -> Path:
         check_id(run_id, "run id")
         pattern = f"campaign_id={campaign_id}" if campaign_id else "campaign_id=*"
@@ -283,14 +294,15 @@ class Warehouse:
 
         Parameters
         ----------
-        table : {"runs", "events", "ingest_log", "signals", "derived"}
+        table : {"runs", "events", "ingest_log", "campaign_qc", "signals", "derived"}
             The table.
         run_id : str, optional
             For ``signals`` and ``derived``: the columns that run's file stores (its units
             from the field metadata). Without it, the registry's: every canonical channel
             for ``signals``.
         campaign_id : str, optional
-            For ``runs``, ``events`` and ``ingest_log``: that campaign's files only; with a
+            For ``runs``, ``events``, ``ingest_log`` and ``campaign_qc``: that campaign's
+            files only; with a
             ``run_id``, needed only where the run id exists in several campaigns.
 
         Returns

@@ -292,11 +292,12 @@ class WarehouseWriter:
         remove_file(self.derived_path(campaign_id, run_id))
 
     def write_table(self, table: str, campaign_id: str, frame: pd.DataFrame) -> Path:
-        """Replace a campaign's partition of ``runs`` or ``events`` with ``frame``.
+        """Replace a campaign's partition of ``runs``, ``events`` or ``campaign_qc`` with
+        ``frame``.
 
         Parameters
         ----------
-        table : {"runs", "events"}
+        table : {"runs", "events", "campaign_qc"}
             The table; it gets the registry's dtypes and units (``data_schema/tables.toml``),
             registry columns absent from ``frame`` as nulls. An event row's ``value_unit`` is
             its kind's (``data_schema/events.toml``).
@@ -315,8 +316,9 @@ class WarehouseWriter:
         WarehouseError
             Another table, an unsafe campaign id, or a column the registry dtype cannot hold.
         """
-        if table not in ("runs", "events"):
-            raise WarehouseError(f"write_table writes runs or events, not {table!r}")
+        if table not in ("runs", "events", "campaign_qc"):
+            raise WarehouseError(f"write_table writes runs, events or campaign_qc, not "
+                                 f"{table!r}")
         if table == "events" and "kind" in frame.columns:
             units = {k: spec.unit for k, spec in schema.event_kinds().items()}
             frame = frame.assign(value_unit=frame["kind"].map(units))
