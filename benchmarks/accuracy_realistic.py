@@ -76,7 +76,7 @@ from accuracy_worlds import run_worlds  # noqa: E402  (benchmarks/, beside this 
 from baseline_rev import extract_baseline  # noqa: E402
 
 #: the last revision that corrected every distance with a fixed 0.1 % per cm
-REFERENCE_REV = "9d4c0ec3021dff955ae6081ff11f6142b6240d70"
+REFERENCE_REV = "13a8eac06bf7d4dd05eef3c4439b997e56210c78"
 
 COMPARED = {"braking_distance_corrected_m": ("braking_distance_corrected_uncertainty_m", "m"),
             "velocity_integral_corrected_m2ps": ("velocity_integral_corrected_uncertainty_m2ps",
