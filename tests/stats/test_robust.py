@@ -1,3 +1,5 @@
+import warnings
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -148,3 +150,16 @@ def test_normality_and_variance_checks_flag_what_they_should():
     clean = compare_strategies(_groups(2, 0.0, n=20), covariates=[]).diagnostics
     clean = clean.set_index("check")
     assert not clean.loc["equal variance across strategies (Brown-Forsythe)", "flagged"]
+
+
+def test_two_runs_per_strategy_skip_the_variance_check_without_a_warning():
+    # With two runs a group, both absolute deviations from the group's median are equal, so
+    # the Brown-Forsythe statistic divides by a zero within-group variance.
+    runs = pd.DataFrame({
+        "strategy": ["hard", "hard", "wlc", "wlc"],
+        "braking_distance_corrected_m": [38.1, 38.4, 37.6, 37.9],
+    })
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        checks = compare_strategies(runs, covariates=[]).diagnostics
+    assert "equal variance across strategies (Brown-Forsythe)" not in set(checks["check"])

@@ -127,7 +127,9 @@ def model_checks(
             "t intervals tolerate mild departures",
         ))
     groups = [r[design.frame["strategy"].to_numpy() == s] for s in design.strategies]
-    if all(len(g) >= 2 for g in groups) and len(groups) >= 2 and np.ptp(r) > 0:
+    # Brown-Forsythe needs three runs a group: with two, both deviations from the group's
+    # median are equal and the statistic divides by a zero within-group variance.
+    if all(len(g) >= 3 for g in groups) and len(groups) >= 2 and np.ptp(r) > 0:
         stat, p = sps.levene(*groups, center="median")
         sds = ", ".join(f"{s} {np.std(g, ddof=1):.3g}"
                         for s, g in zip(design.strategies, groups, strict=True))
