@@ -103,7 +103,7 @@ def main() -> int:
             for d in ("rise", "fall"):
                 err = np.asarray(pooled[f"lag_{d}_err_s"]) * 1e3
                 u = np.asarray(pooled[f"lag_{d}_u_s"]) * 1e3
-                print(f"lag {d} error [ms] {np.round(err, 1).tolist()}, bootstrap u [ms] "
+                print(f"lag {d} error [ms] {np.round(err, 1).tolist()}, stated u [ms] "
                       f"{np.round(u, 1).tolist()}")
             print(f"rise = fall over the campaign: mean rise - fall "
                   f"{pooled['lag_asymmetry_s'][0] * 1e3:+.1f} ms, p = "

@@ -17,7 +17,8 @@ profile limits 1.0. The campaign's test of rise = fall rejects (truth: 9 ms agai
 tire neither fit assumes) holds the wheel-load and brake-factor goals; μ_max misses 5 % (worst
 10 %: Burckhardt's curve on a Magic Formula tire) and its interval says so (coverage 0.42); the
 lag is off by up to 11 ms (the carcass's lag is not the fit's model), its profile limits still
-hold the truth, and the test of rise = fall does not reject (truth: none).
+hold the truth (most of them open above: a bound only, with no uncertainty), and the test of
+rise = fall does not reject (truth: none).
 """
 
 import numpy as np
@@ -112,8 +113,10 @@ def test_the_lags_asymmetry_is_tested_over_the_campaign(own, default):
     # the estimators' world: 9 ms for a rising load, none for a falling one
     assert own["lag_asymmetry_true_s"][0] > 5e-3 and own["lag_asymmetry_p"][0] < 0.01
     assert own["lag_asymmetry_s"][0] == pytest.approx(own["lag_asymmetry_true_s"][0], abs=3e-3)
-    # the carcass's lag is the same both ways: the campaign does not reject rise = fall
-    assert default["lag_asymmetry_true_s"][0] == 0.0 and default["lag_asymmetry_p"][0] > 0.05
+    # the carcass's lag is the same both ways: the campaign does not reject rise = fall (with
+    # six runs none may bound both lags, and there is then no test: p NaN, not a rejection)
+    assert default["lag_asymmetry_true_s"][0] == 0.0
+    assert not default["lag_asymmetry_p"][0] <= 0.05
 
 
 def test_in_the_default_world_the_intervals_say_what_the_fit_cannot_know(default):

@@ -28,8 +28,9 @@ truth, 0 where not (NaN where none is stated):
 * ``slip_opt_pooled_abs``, ``covered_slip_opt_pooled``: per wheel and strategy, the pooled peak
   slip against the mean of its runs' true ones;
 * ``lag_rise_err_s``, ``lag_fall_err_s``: the Fz -> F_B lags at FL against the tire's;
-  ``covered_lag_*_profile`` (the profile's 95 % interval), ``covered_lag_*_bootstrap``
-  (within 1.96 of the bootstrap's u); ``lag_asymmetry_p`` the campaign's p of rise = fall and
+  ``covered_lag_*_profile`` (the profile's 95 % interval), ``covered_lag_*_u`` (within 1.96
+  of the stated u: the profile's, or the block bootstrap's where larger; NaN where the lag is
+  a bound only); ``lag_asymmetry_p`` the campaign's p of rise = fall and
   ``lag_asymmetry_true_s`` the truth's rise − fall;
 * ``dlc_steady_abs``: each wheel's dynamic load coefficient in steady driving against the same
   of the true contact-patch load, ``dlc_steady_true``;
@@ -197,7 +198,7 @@ def run_errors(frame: pd.DataFrame, truth: pd.Series, true_signals: pd.DataFrame
         out[f"lag_{dname}_u_s"] = [m[f"fz_to_fb_lag_{dname}_u_s"]]
         out[f"covered_lag_{dname}_profile"] = [_covered(true_lag, m[f"fz_to_fb_lag_{dname}_lo_s"],
                                                         m[f"fz_to_fb_lag_{dname}_hi_s"])]
-        out[f"covered_lag_{dname}_bootstrap"] = [_within(err, m[f"fz_to_fb_lag_{dname}_u_s"])]
+        out[f"covered_lag_{dname}_u"] = [_within(err, m[f"fz_to_fb_lag_{dname}_u_s"])]
     out["can_latency_err_s"] = [m["can_latency_s"] - true_can_latency_s(truth, latency_s)]
     metrics = {**r.metrics, "run_id": truth.name, "strategy": truth["strategy"]}
     return out, metrics

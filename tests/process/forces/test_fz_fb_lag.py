@@ -50,13 +50,23 @@ def test_fz_fb_lag_recovers_a_known_asymmetric_lag(sigma_rise, sigma_fall):
     # without the carcass-damping term part of the slip swings pass for a lag of the load
     blind = fz_fb_lag(fb, fz, shape, v, dt)
     assert abs(blind.sigma_rise_m - sigma_rise) > 2e-3 > abs(lag.sigma_rise_m - sigma_rise)
-    # with noise: the estimate within three of its stated (bootstrap) uncertainties, and
-    # inside its profile interval
+    # with noise: the estimate within three of its stated uncertainties, inside its profile
+    # interval, and the uncertainty the larger of that interval's half-widths over 1.96
+    # (3.5 blocks of three ABS cycles: too few for the bootstrap)
     fb, fz, shape, v, dt, rate = _lagged_force(sigma_rise, sigma_fall, noise_n=60.0, seed=0)
     noisy = fz_fb_lag(fb, fz, shape, v, dt, slip_rate_ps=rate, abs_period_s=1 / 7)
-    assert 0 < noisy.rise_u_s < 1e-3 and noisy.blocks >= 3
+    assert 0 < noisy.rise_u_s < 1e-3 and noisy.blocks == 0
     assert abs(noisy.rise_s - sigma_rise / v.mean()) <= 3 * noisy.rise_u_s
     assert noisy.rise_lo_s <= sigma_rise / v.mean() <= noisy.rise_hi_s
+    half = max(noisy.rise_hi_s - noisy.rise_s, noisy.rise_s - noisy.rise_lo_s) / 1.96
+    assert noisy.rise_u_s == pytest.approx(max(half, 0.01 / math.sqrt(12) / v.mean()),
+                                           rel=1e-3)
+    assert abs(noisy.rise_s - noisy.fall_s - (sigma_rise - sigma_fall) / v.mean()) \
+        <= 3 * noisy.diff_u_s
+    # with short ABS cycles the window holds 12 blocks: the bootstrap runs, and can only
+    # raise the profile's uncertainties
+    fast = fz_fb_lag(fb, fz, shape, v, dt, slip_rate_ps=rate, abs_period_s=0.04)
+    assert fast.blocks >= 10 and fast.rise_u_s >= noisy.rise_u_s * (1 - 1e-9)
 
 
 def test_a_lag_at_its_bound_gets_a_one_sided_limit():
@@ -66,10 +76,15 @@ def test_a_lag_at_its_bound_gets_a_one_sided_limit():
     assert lag.fall_s == 0.0 and lag.fall_lo_s == 0.0
     assert 0.0 < lag.fall_hi_s < lag.rise_s
     assert lag.fall_u_s >= 0.02 / math.sqrt(12) / v.mean()       # never below the grid's step
-    # a window shorter than two blocks of three ABS cycles gets no bootstrap
-    short = fz_fb_lag(fb[:300], fz[:300], shape[:300], v[:300], dt, slip_rate_ps=rate[:300],
-                      abs_period_s=0.25)
-    assert short.blocks == 0 and math.isnan(short.rise_u_s) and math.isfinite(short.rise_s)
+    # one-sided: the upper limit is 1.645 of its uncertainties
+    assert lag.fall_u_s == pytest.approx(max(lag.fall_hi_s / 1.645,
+                                             0.02 / math.sqrt(12) / v.mean()), rel=1e-3)
+    # a lag the grid does not bound above (its end, 0.1 m, short of the 0.15 m): no
+    # uncertainty, the lag a lower bound only
+    open_ = fz_fb_lag(fb, fz, shape, v, dt, slip_rate_ps=rate, abs_period_s=1 / 7,
+                      sigma_max_m=0.1)
+    assert math.isnan(open_.rise_hi_s) and math.isnan(open_.rise_u_s)
+    assert math.isnan(open_.diff_u_s) and open_.rise_lo_s > 0
 
 
 def test_the_campaign_tests_rise_against_fall():

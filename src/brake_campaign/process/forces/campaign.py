@@ -11,7 +11,8 @@ after the runs are processed:
   group gets the group's ``slip_opt_pooled_{w}`` with its 95 % interval (NaN on a side the
   pooled data do not bound) and the number of runs pooled.
 * **rise = fall** (:func:`lag_symmetry_columns`): per run the difference of the two lags
-  ``d = rise − fall`` with the bootstrap's uncertainty of the difference; the campaign's
+  ``d = rise − fall`` with the uncertainty of the difference (its profile's; runs whose lags
+  the data bound on one side only have none and are left out); the campaign's
   weighted mean of ``d`` (weights ``1 / u²``), its uncertainty inflated by the Birge ratio
   where the runs scatter beyond their uncertainties, and the two-sided p-value of ``d = 0``
   (normal). The seed (2.3.2) expects the force to follow a falling load faster; a small p says

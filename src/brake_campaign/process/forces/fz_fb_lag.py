@@ -28,14 +28,23 @@ How well the window knows them:
   .integrated_autocorrelation`). The 95 % interval is ``Δχ² ≤ 3.84``; a length whose minimum
   sits at its bound 0 gets the one-sided 95 % upper limit (``Δχ² ≤ 2.71``) and 0 as its lower
   end: the data say it is short, not that it is exactly zero.
-* **Block bootstrap.** The window cut into circular moving blocks of at least three ABS cycles
-  (:data:`BOOTSTRAP_CYCLES`; the residual's structure is the cycle's; a window shorter than two
-  blocks gets no bootstrap, and NaN uncertainties), resampled with
-  replacement :data:`BOOTSTRAP_SAMPLES` times from the blocks' sums of the fine grid (no new
-  effective loads), the fit repeated on each: the standard deviations of the two lengths and of
-  their difference over the resamples, over ``v̄``, are the uncertainties reported (never below
-  the fine grid's resolution ``step / √12 / v̄``). The generator is seeded, so a run gives the
-  same figures every time.
+* **Uncertainties from the profile.** A length's standard uncertainty is the larger of its
+  profile interval's half-widths over 1.96 (one-sided at the bound 0: the upper limit over
+  1.645); that of ``rise − fall`` the same of the profile of the difference, the SSR on both grids
+  minimised along each line ``σ_rise − σ_fall = d``. NaN where the grid (to ``sigma_max_m``)
+  does not reach a limit: the data bound the length on one side only, and the lag is a bound
+  (and so is the difference, whose grid the open length cuts off).
+  The profile's ``τ`` counts the residual's correlation; the fit's windows hold two to five
+  blocks of three ABS cycles, too few for a block bootstrap's variance (with two blocks a
+  resample has three distinct values; on simulated campaigns its standard deviations covered
+  the truth in 25-83 % of the runs where the profile's intervals covered 92-100 %).
+* **Block bootstrap.** Where the window holds at least :data:`BOOTSTRAP_MIN_BLOCKS` circular
+  moving blocks of at least three ABS cycles (:data:`BOOTSTRAP_CYCLES`; the residual's
+  structure is the cycle's), the fit is repeated on :data:`BOOTSTRAP_SAMPLES` resamples of the
+  blocks' sums of both grids (no new effective loads; a resample whose minimum lies off the
+  fine grid takes the coarse grid's): an uncertainty below the bootstrap's standard deviation
+  is raised to it. The generator is seeded, so a run gives the same figures every time.
+  Uncertainties are never below the fine grid's resolution ``step / √12 / v̄``.
 """
 
 from __future__ import annotations
@@ -52,6 +61,12 @@ from brake_campaign.process.forces.peak_profile import integrated_autocorrelatio
 BOOTSTRAP_CYCLES = 3
 #: resamples of the block bootstrap
 BOOTSTRAP_SAMPLES = 200
+#: fewest blocks a window must hold for the block bootstrap (Hall, Horowitz & Jing 1995,
+#: Biometrika 82, 561: its variance estimate needs many blocks; with a handful it is biased low)
+BOOTSTRAP_MIN_BLOCKS = 10
+#: normal quantiles of a two-sided and a one-sided 95 % interval
+Z95_TWO_SIDED = 1.959964
+Z95_ONE_SIDED = 1.644854
 #: Δχ² of a one-sided 95 % limit
 CHI2_95_ONE_SIDED = 2.706
 
@@ -61,8 +76,10 @@ class FzFbLag:
     """Rise and fall lags [s], their uncertainties [s], the lengths [m] and the mean speed.
 
     ``*_lo_s`` / ``*_hi_s`` the profile's 95 % limits (``lo`` 0 and ``hi`` one-sided where the
-    length sits at its bound 0; NaN where the grid does not reach the limit); ``diff_u_s`` the
-    bootstrap's uncertainty of ``rise − fall``; ``blocks`` the bootstrap's blocks per resample.
+    length sits at its bound 0; NaN where the grid does not reach the limit); ``*_u_s`` and
+    ``diff_u_s`` (of ``rise − fall``) the profile's standard uncertainties, raised to the block
+    bootstrap's where it runs (NaN where the profile is open on a side); ``blocks`` the
+    bootstrap's blocks per resample (0 where the window holds too few).
     """
 
     rise_s: float = math.nan
@@ -207,23 +224,34 @@ def fz_fb_lag(fb_n: np.ndarray, fz_n: np.ndarray, mu_shape: np.ndarray, speed_mp
         prof = np.concatenate((fine_p, coarse_p[keep]))
         order = np.argsort(x)
         limits.append(_profile_limits(x[order], (prof[order] - float(ssr[i, j])) / scale))
-    # block bootstrap over blocks of three ABS cycles
+    d_lo, d_hi = _difference_limits(((rise, fall, ssr), (coarse_r, coarse_f, ssr_c)),
+                                    float(ssr[i, j]), scale)
+    floor = np.array([rise_step_m, fall_step_m]) / math.sqrt(12.0)
+    u_rise, u_fall = (max(_profile_u(est, *lim), fl) / v_mean
+                      for est, lim, fl in zip((s_rise, s_fall), limits, floor, strict=True))
+    d_hat = s_rise - s_fall
+    u_diff = max(max(d_hi - d_hat, d_hat - d_lo) / Z95_TWO_SIDED, float(np.hypot(*floor))) \
+        / v_mean
+    if not (math.isfinite(u_rise) and math.isfinite(u_fall)):
+        u_diff = math.nan              # the grid's end would bound the difference, not the data
+    # block bootstrap over blocks of three ABS cycles, where the window holds enough of them
     period = abs_period_s if math.isfinite(abs_period_s) and abs_period_s > 0 else 1 / 8.8
     block = max(int(math.ceil(BOOTSTRAP_CYCLES * period / dt_s)), 1)
-    boot = _bootstrap(per_sample, rise, fall, block, seed)
-    floor = np.array([rise_step_m, fall_step_m]) / math.sqrt(12.0)
-    u_rise = u_fall = u_diff = math.nan
-    if boot.size:
-        sd = boot.std(axis=0, ddof=1)
-        u_rise, u_fall = (float(x) / v_mean for x in np.maximum(sd, floor))
-        u_diff = max(float(np.std(boot[:, 0] - boot[:, 1], ddof=1)),
-                     float(np.hypot(*floor))) / v_mean
+    blocks = int(math.ceil(fb.size / block))
+    if blocks >= BOOTSTRAP_MIN_BLOCKS:
+        coarse_sums = _block_sums(regressors(coarse_r, coarse_f), fb, 1, fb.size)
+        boot = _bootstrap(per_sample, rise, fall, coarse_sums, coarse_r, coarse_f, block, seed)
+        sd = boot.std(axis=0, ddof=1) / v_mean
+        u_rise, u_fall = max(u_rise, float(sd[0])), max(u_fall, float(sd[1]))
+        u_diff = max(u_diff, float(np.std(boot[:, 0] - boot[:, 1], ddof=1)) / v_mean)
+    else:
+        blocks = 0
     (r_lo, r_hi), (f_lo, f_hi) = limits
     return FzFbLag(rise_s=s_rise / v_mean, fall_s=s_fall / v_mean, rise_u_s=u_rise,
                    fall_u_s=u_fall, sigma_rise_m=s_rise, sigma_fall_m=s_fall,
                    speed_mps=v_mean, rise_lo_s=r_lo / v_mean, rise_hi_s=r_hi / v_mean,
                    fall_lo_s=f_lo / v_mean, fall_hi_s=f_hi / v_mean, diff_u_s=u_diff,
-                   blocks=int(math.ceil(fb.size / block)) if boot.size else 0)
+                   blocks=blocks)
 
 
 def _best_residual_tau(fb: np.ndarray, fz: np.ndarray, mu: np.ndarray,
@@ -235,6 +263,40 @@ def _best_residual_tau(fb: np.ndarray, fz: np.ndarray, mu: np.ndarray,
     x = np.column_stack(cols)
     coef, *_ = np.linalg.lstsq(x, fb, rcond=None)
     return integrated_autocorrelation(fb - x @ coef)
+
+
+def _profile_u(estimate: float, lo: float, hi: float) -> float:
+    """A standard uncertainty [m] from a 95 % profile interval: the larger of its two
+    half-widths about the estimate over 1.96 (so that ±1.96 u holds the interval, which a
+    likelihood over a lag is seldom symmetric about), the one-sided upper limit over 1.645
+    where the estimate sits at the bound 0; NaN where the interval is open."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return math.nan
+    if estimate <= 1e-12:
+        return hi / Z95_ONE_SIDED
+    return max(hi - estimate, estimate - lo) / Z95_TWO_SIDED
+
+
+def _difference_limits(grids: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...],
+                       ssr_min: float, scale: float) -> tuple[float, float]:
+    """The 95 % profile interval of ``σ_rise − σ_fall`` [m] from the SSR on grids of the two
+    lengths (each ``(rise, fall, ssr)``): the least Δχ² along each value of the difference;
+    NaN ends where the set reaches the grids' range."""
+    d = np.concatenate([np.subtract.outer(r, f).ravel() for r, f, _ in grids])
+    chi = np.concatenate([(np.asarray(q).ravel() - ssr_min) / scale for _, _, q in grids])
+    key = np.round(d, 9)
+    values, inverse = np.unique(key, return_inverse=True)
+    prof = np.full(values.size, np.inf)
+    np.minimum.at(prof, inverse, chi)
+    inside = np.flatnonzero(prof <= 3.841)
+    if inside.size == 0:
+        return math.nan, math.nan
+    a, b = int(inside[0]), int(inside[-1])
+    lo = math.nan if a == 0 else float(values[a - 1] + (values[a] - values[a - 1])
+                                       * (prof[a - 1] - 3.841) / (prof[a - 1] - prof[a]))
+    hi = math.nan if b == values.size - 1 else float(
+        values[b] + (values[b + 1] - values[b]) * (3.841 - prof[b]) / (prof[b + 1] - prof[b]))
+    return lo, hi
 
 
 def _profile_limits(x: np.ndarray, dchi2: np.ndarray) -> tuple[float, float]:
@@ -259,23 +321,36 @@ def _profile_limits(x: np.ndarray, dchi2: np.ndarray) -> tuple[float, float]:
     return lo, hi
 
 
-def _bootstrap(per_sample: np.ndarray, rise: np.ndarray, fall: np.ndarray, block: int,
-               seed: int) -> np.ndarray:
-    """Circular moving-block bootstrap of the fine grid's fit: (resamples, 2) lengths [m]."""
-    q, cols, n = per_sample.shape
-    if n <= block:                     # at least two blocks to a resample
-        return np.empty((0, 2))
+def _bootstrap(per_sample: np.ndarray, rise: np.ndarray, fall: np.ndarray,
+               coarse_sums: np.ndarray, coarse_r: np.ndarray, coarse_f: np.ndarray,
+               block: int, seed: int) -> np.ndarray:
+    """Circular moving-block bootstrap of the fit: (resamples, 2) lengths [m]; the same blocks
+    summed on the fine and on the coarse grid, the coarse grid's estimate where a resample's
+    minimum lies off the fine grid (which would hold it at its edge)."""
+    n = per_sample.shape[2]
     k = int(math.ceil(n / block))
-    wrap = np.concatenate((per_sample, per_sample[:, :, :block]), axis=2)
-    prefix = np.concatenate((np.zeros((q, cols, 1)), np.cumsum(wrap, axis=2)), axis=2)
     rng = np.random.default_rng(seed)
     starts = rng.integers(0, n, size=(BOOTSTRAP_SAMPLES, k))
-    sums = (prefix[:, :, starts + block] - prefix[:, :, starts]).sum(axis=3)   # (q, cols, B)
-    ssr = _ssr(sums).T.reshape(BOOTSTRAP_SAMPLES, rise.size, fall.size)
+
+    def resampled(sums: np.ndarray) -> np.ndarray:
+        q, cols, _ = sums.shape
+        wrap = np.concatenate((sums, sums[:, :, :block]), axis=2)
+        prefix = np.concatenate((np.zeros((q, cols, 1)), np.cumsum(wrap, axis=2)), axis=2)
+        return _ssr((prefix[:, :, starts + block] - prefix[:, :, starts]).sum(axis=3)).T
+
+    ssr = resampled(per_sample).reshape(BOOTSTRAP_SAMPLES, rise.size, fall.size)
+    ssr_c = resampled(coarse_sums).reshape(BOOTSTRAP_SAMPLES, coarse_r.size, coarse_f.size)
     out = np.empty((BOOTSTRAP_SAMPLES, 2))
     for b in range(BOOTSTRAP_SAMPLES):
+        ic, jc = (int(x) for x in np.unravel_index(int(np.argmin(ssr_c[b])), ssr_c[b].shape))
         ib, jb = (int(x) for x in np.unravel_index(int(np.argmin(ssr[b])), ssr[b].shape))
-        out[b] = (_refine(rise, ssr[b][:, jb], ib)[0], _refine(fall, ssr[b][ib, :], jb)[0])
+        on_fine = (rise[0] - 1e-12 <= coarse_r[ic] <= rise[-1] + 1e-12
+                   and fall[0] - 1e-12 <= coarse_f[jc] <= fall[-1] + 1e-12)
+        if on_fine:
+            out[b] = (_refine(rise, ssr[b][:, jb], ib)[0], _refine(fall, ssr[b][ib, :], jb)[0])
+        else:
+            out[b] = (_refine(coarse_r, ssr_c[b][:, jc], ic)[0],
+                      _refine(coarse_f, ssr_c[b][ic, :], jc)[0])
     return out
 
 

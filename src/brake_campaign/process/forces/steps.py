@@ -829,7 +829,8 @@ def lag_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: Abs, share
              forces: WheelForces, mu_slip: MuSlip, *, vehicle: VehicleConfig) -> Part:
     """The FL braking force (rim) behind the FL contact-patch wheel load (rim), per direction
     (:mod:`~brake_campaign.process.forces.fz_fb_lag`), on FL's μ-slip curve, with its profile
-    limits and a block bootstrap over three of FL's ABS cycles."""
+    limits and uncertainties (a block bootstrap over three of FL's ABS cycles where the
+    window holds enough of them)."""
     fit, fb_rim, fz_rim = mu_slip.fit_fl, shared.fb_rim_fl_n, shared.fz_rim_fl_n
     if fit is None or not fit.ok or fb_rim is None or fz_rim is None:
         return Part()
