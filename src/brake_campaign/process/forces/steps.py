@@ -460,10 +460,6 @@ def wheel_forces_step(inp: RunInputs, cal: Calibration, shared: ForceInputs,
                        fb_n=tuple(fbs), omega_dot_fl=om_dot[0])
 
 
-#: length of a block of the anti-roll rate's jackknife [s]
-ANTI_ROLL_BLOCK_S = 0.25
-
-
 def _anti_roll(inp: RunInputs, shared: ForceInputs, fzs: list[np.ndarray | None],
                travels: list[np.ndarray | None], vehicle: VehicleConfig
                ) -> tuple[tuple[float, float], Metrics, list[str]]:
@@ -492,10 +488,8 @@ def _anti_roll(inp: RunInputs, shared: ForceInputs, fzs: list[np.ndarray | None]
                 d_parts.append(diff[sel])
             if r_parts:
                 # each window band-limited on its own, then one slope over both
-                block = max(1, int(round(ANTI_ROLL_BLOCK_S * inp.fs)))
                 front, u_front, _ = estimate_rate(np.concatenate(r_parts),
                                                   np.concatenate(d_parts), inp.fs,
-                                                  block_samples=block,
                                                   segments=[r.size for r in r_parts])
                 method_front = "rim" if math.isfinite(front) else "none"
     if rear is None:
