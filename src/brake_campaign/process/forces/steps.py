@@ -92,7 +92,8 @@ class ForceInputs:
         Where the clutch is coupled (before its measured uncoupling; everywhere where the
         clutch channel is absent in gear; nowhere in neutral).
     pressures_bar : tuple of ndarray or None
-        Wheel-brake pressures [bar] per wheel, gaps filled.
+        Wheel-brake pressures [bar] per wheel, gaps filled, zeroed on steady driving
+        (:func:`zeroed_pressure`).
     fb_rim_fl_n, fz_rim_fl_n : ndarray or None
         The rim's FL braking force (-F_x) and contact-patch wheel load [N], gaps filled; the
         braking force only where it is finite over the ABS phase.
@@ -224,7 +225,8 @@ def force_inputs(inp: RunInputs, cal: Calibration, kin: Kinematics, rim: Rim, dr
     abs_sel = (usable & (t > kin.braking_from_s + o.abs_settle_s)
                & (v <= o.mu_fit_speed_high_fraction * v0) & (v >= o.mu_fit_speed_low_fraction
                                                                  * v0)) if usable else steady
-    pressures = tuple(_filled(inp.signals.get(f"p_wbc_{w}_bar"), t) for w in WHEELS)
+    pressures = tuple(zeroed_pressure(_filled(inp.signals.get(f"p_wbc_{w}_bar"), t), steady)
+                      for w in WHEELS)
     fx_c = rim.derived.get("fx_contact_fl_n")
     fb_rim = None
     if fx_c is not None and abs_sel.any() and np.isfinite(fx_c[abs_sel]).all():
@@ -237,6 +239,17 @@ def force_inputs(inp: RunInputs, cal: Calibration, kin: Kinematics, rim: Rim, dr
                        engine_inertia_kgm2=engine, coupled=coupled,
                        pressures_bar=pressures, fb_rim_fl_n=fb_rim,
                        fz_rim_fl_n=_filled(rim.derived.get("fz_contact_fl_n"), t))
+
+
+def zeroed_pressure(p_bar: np.ndarray | None, steady: np.ndarray) -> np.ndarray | None:
+    """A wheel-brake pressure [bar] less its mean over steady driving before the trigger,
+    where the brake is released and the line holds no pressure: a transducer's zero offset
+    (0.1 bar is 0.1-0.2 % of the ABS phase's pressure, and every braking force and the brake
+    factors' fit through the origin carried it; on simulated runs it moved the front factor
+    by -0.2 to +0.24 %). Unchanged where there is no steady window."""
+    if p_bar is None or not steady.any() or not np.isfinite(p_bar[steady]).all():
+        return p_bar
+    return p_bar - float(np.mean(p_bar[steady]))
 
 
 def _abs_period_samples(abs_: Abs, wheels: tuple[str, ...], fs: float) -> float:
