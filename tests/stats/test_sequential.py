@@ -38,7 +38,13 @@ from brake_campaign.stats.sequential import (
     probabilities,
     sequential_status,
 )
-from brake_campaign.stats.sequential.inference import stagewise_estimate, stagewise_p, z_from_t
+from brake_campaign.stats.sequential.inference import (
+    stagewise_estimate,
+    stagewise_p,
+    t_information_ratio,
+    t_target_information,
+    z_from_t,
+)
 from brake_campaign.stats.sequential.integration import START, advance, cdf
 from brake_campaign.synthetic.stats_campaign import synthetic_campaign
 
@@ -164,6 +170,52 @@ def test_z_from_t_keeps_the_tail_chance():
     z = z_from_t(2.5, 8)
     assert sps.norm.sf(z) == pytest.approx(sps.t.sf(2.5, 8), rel=1e-10)
     assert z_from_t(-2.5, np.inf) == -2.5
+
+
+@pytest.mark.parametrize("df", [5.0, 10.0, 30.0])
+@pytest.mark.parametrize("power", [0.8, 0.95])
+def test_t_information_gives_the_t_test_its_power(df, power):
+    # the exact power of a two-sided t-test (noncentral t) at the information I_z / r(df)
+    delta, alpha = 1.0, 0.05
+    i_z = ((sps.norm.isf(alpha / 2) + sps.norm.ppf(power)) / delta) ** 2
+    ncp = delta * np.sqrt(i_z / t_information_ratio(df, alpha, power))
+    q = sps.t.isf(alpha / 2, df)
+    exact = sps.nct.sf(q, df, ncp) + sps.nct.cdf(-q, df, ncp)
+    assert exact == pytest.approx(power, abs=0.01)
+    # the z-test's information falls short
+    short = sps.nct.sf(q, df, delta * np.sqrt(i_z))
+    assert short < power - 0.005
+
+
+def test_t_target_information_foresees_the_df_at_the_end():
+    assert t_target_information(3.0, np.inf, 10.0, alpha=0.05, power=0.8) == 10.0
+    targets = [t_target_information(3.0, df, 10.0, alpha=0.05, power=0.8)
+               for df in (4.0, 8.0, 30.0)]
+    assert targets[0] > targets[1] > targets[2] > 10.0
+    # the target is reached exactly where the df foreseen give the t-test its power
+    info, df = 3.0, 8.0
+    target = t_target_information(info, df, 10.0, alpha=0.05, power=0.8)
+    u = target / info
+    assert target * t_information_ratio(df * u, 0.05, 0.8) == pytest.approx(10.0, rel=1e-8)
+    # a look already past it asks for its own df's share
+    late = t_target_information(20.0, 40.0, 10.0, alpha=0.05, power=0.8)
+    assert late == pytest.approx(10.0 / t_information_ratio(40.0, 0.05, 0.8))
+
+
+def test_analyse_contrast_aims_at_the_t_tests_information():
+    d = design([1 / 3, 2 / 3, 1.0], power=0.8)
+    c = np.array([3 / 10, 3 / 20, 3 / 30])
+    args = ([0.3, 0.35, 0.3], [0.5, 0.33, 0.26])
+    normal = analyse_contrast(*args, [np.inf] * 3, c, [0.9] * 3, design=d, difference=0.6,
+                              final=False)
+    few = analyse_contrast(*args, [6.0, 14.0, 22.0], c, [0.9] * 3, design=d,
+                           difference=0.6, final=False)
+    i_max = d.max_information(0.6)
+    assert normal.looks["target_information"].tolist() == pytest.approx([i_max] * 3)
+    assert np.all(few.looks["target_information"] > i_max)
+    assert few.looks["fraction"].to_numpy() == pytest.approx(
+        (few.looks["information"] / few.looks["target_information"]).to_numpy())
+    assert np.all(few.looks["fraction"] < normal.looks["fraction"])
 
 
 def test_analyse_contrast_decides_once_and_reports_the_repeated_ci():

@@ -5,6 +5,13 @@
   ``z = Phi^-1(F_t(t; df))``, and each z bound into the t quantile with the same tail chance,
   so a look rejects at the nominal level its bound allows (Jennison & Turnbull 2000,
   section 3.8, the "significance level" approach for an estimated variance).
+- **Information for a t-test.** Turning t into z keeps the level, not the power: with few
+  degrees of freedom a t-statistic of mean ``delta sqrt(I)`` gives a smaller z. A fixed
+  t-test on ``nu`` df reaches the power of the z-test with the information ``I / r(nu)``,
+  ``r(nu) = ((z_{1-alpha/2} + z_{power}) / (t_{1-alpha/2; nu} + t_{power; nu}))^2``, the usual
+  t substitution in the sample-size formula (Julious 2004, *Statistics in Medicine* 23,
+  1921-1986, eq. 2); :func:`t_target_information` asks the same of the sequential test at
+  the degrees of freedom it will have when it gets there.
 - **Repeated confidence intervals** (Jennison & Turnbull 1989; 2000, ch. 9): at look ``k``,
   ``estimate_k +- q_k se_k`` with ``q_k`` the efficacy bound of look ``k`` on the t scale.
   They hold the effect *simultaneously* over all looks with chance at least ``1 - alpha``,
@@ -69,6 +76,86 @@ def t_quantile(bound: float, df: float) -> float:
     if not np.isfinite(df):
         return float(bound)
     return float(sps.t.isf(sps.norm.sf(bound), df))
+
+
+def t_information_ratio(df: float, alpha: float, power: float) -> float:
+    """Share of the z-test's power-giving information a t-test on ``df`` df has at a level.
+
+    Parameters
+    ----------
+    df : float
+        Degrees of freedom of the t-test (``inf``: normal, ratio 1).
+    alpha : float
+        Two-sided level [1].
+    power : float
+        Power [1].
+
+    Returns
+    -------
+    float
+        ``r = ((z_{1-alpha/2} + z_power) / (t_{1-alpha/2; df} + t_{power; df}))^2`` [1], in
+        (0, 1]: the t-test needs ``1 / r`` times the information for the same power.
+
+    Examples
+    --------
+    >>> from brake_campaign.stats.sequential.inference import t_information_ratio
+    >>> round(t_information_ratio(10.0, 0.05, 0.8), 3), t_information_ratio(float("inf"), 0.05, 0.8)
+    (0.813, 1.0)
+    """
+    if not np.isfinite(df):
+        return 1.0
+    z = sps.norm.isf(alpha / 2.0) + sps.norm.ppf(power)
+    t = sps.t.isf(alpha / 2.0, df) + sps.t.ppf(power, df)
+    return float((z / t) ** 2)
+
+
+def t_target_information(information: float, df: float, max_information: float, *,
+                         alpha: float, power: float) -> float:
+    """The information a sequential t-test must reach, as foreseen at a look.
+
+    The design's ``I_max`` holds for known variance. A look with the information ``I`` and
+    ``nu`` df foresees the df growing with the information, ``nu u`` at ``u I``, and asks for
+    the smallest ``u >= 1`` with ``u I r(nu u) >= I_max`` (:func:`t_information_ratio`); the
+    target is then ``I_max / r(nu u)``. Re-estimated at every look, like the scatter.
+
+    Parameters
+    ----------
+    information : float
+        The look's information [1/unit^2].
+    df : float
+        Its degrees of freedom (``inf``: the target is ``I_max``).
+    max_information : float
+        The design's ``I_max`` [1/unit^2].
+    alpha, power : float
+        The design's two-sided level and power [1].
+
+    Returns
+    -------
+    float
+        The target information [1/unit^2], at least ``max_information``.
+
+    Examples
+    --------
+    Half of ``I_max`` on 8 df: the df foreseen at the end, about 18, cost about 12 %:
+
+    >>> from brake_campaign.stats.sequential.inference import t_target_information
+    >>> round(t_target_information(5.0, 8.0, 10.0, alpha=0.05, power=0.8), 2)
+    11.19
+    """
+    if not np.isfinite(df):
+        return float(max_information)
+
+    def short(u: float) -> float:
+        return u * information * t_information_ratio(df * u, alpha, power) - max_information
+
+    if short(1.0) >= 0.0:
+        u = 1.0
+    else:
+        hi = 2.0
+        while short(hi) < 0.0:
+            hi *= 2.0
+        u = float(optimize.brentq(short, 1.0, hi, xtol=1e-10))
+    return float(max_information / t_information_ratio(df * u, alpha, power))
 
 
 def repeated_ci(estimate: float, se: float, df: float, bound: float) -> tuple[float, float]:

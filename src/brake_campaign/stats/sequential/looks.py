@@ -9,8 +9,14 @@ scale is the current, best estimate of the scatter, which re-estimates the earli
 (so their fractions stay in order and the recursion's correlations ``sqrt(I_j / I_k) =
 sqrt(c_k / c_j)`` are those of the model). The fraction ``I_j / I_max`` of the design's
 maximum ``I_max = (drift / m)^2``, for the smallest difference that matters ``m``, sets what
-each look may spend; the boundaries are recomputed at every look at these fractions (Lan &
-DeMets spending: the looks need not fall where they were planned). The z-statistic of a look
+each look may spend. ``I_max`` is the known-variance design's; the looks test t-statistics on
+few degrees of freedom, which need more information for the same power, so each look aims
+at the target :func:`~brake_campaign.stats.sequential.inference.t_target_information`
+foresees from its information and df (``I_max`` for a normal statistic): without it the
+campaign stopped at the known-variance information and fell short of the power (0.77
+instead of 0.80 in ``benchmarks/sequential_campaign.py``). The boundaries are recomputed at
+every look at these fractions (Lan & DeMets spending: the looks need not fall where they
+were planned). The z-statistic of a look
 is its model's t-statistic turned into z
 (:func:`~brake_campaign.stats.sequential.inference.z_from_t`):
 
@@ -41,6 +47,7 @@ from brake_campaign.stats.sequential.inference import (
     repeated_ci,
     stagewise_estimate,
     t_quantile,
+    t_target_information,
     z_from_t,
 )
 
@@ -55,8 +62,8 @@ NO_DECISION = "no_decision"
 NO_GROWTH_STEP = 1e-3
 
 LOOK_COLUMNS: tuple[str, ...] = (
-    "look", "estimate", "se", "df", "variance_factor", "scatter", "information", "fraction",
-    "t", "z", "efficacy_z",
+    "look", "estimate", "se", "df", "variance_factor", "scatter", "information",
+    "target_information", "fraction", "t", "z", "efficacy_z",
     "futility_z", "efficacy_t", "futility_t", "rci_low", "rci_high", "final", "decision",
     "note",
 )
@@ -70,10 +77,10 @@ class ContrastLooks:
     ----------
     looks : DataFrame
         One row per look (columns :data:`LOOK_COLUMNS`): the estimate, its standard error
-        and df [unit], variance factor [1] and scatter [unit], information [1/unit^2] and
-        fraction [1] as seen at that look, the t- and z-statistics,
-        the bounds on both scales, the repeated CI [unit], whether it is the last look, the
-        decision and a note.
+        and df [unit], variance factor [1] and scatter [unit], information and the target
+        information for the t-test [1/unit^2] and fraction [1] as seen at that look, the t-
+        and z-statistics, the bounds on both scales, the repeated CI [unit], whether it is
+        the last look, the decision and a note.
     decision : str
         :data:`CONTINUE`, :data:`STOP_DIFFERENCE` or :data:`STOP_NO_DIFFERENCE`.
     stop_look : int
@@ -82,7 +89,8 @@ class ContrastLooks:
         At the deciding look: the model's estimate, the median-unbiased estimate and the
         stage-wise interval [unit]; while continuing the latest estimate and NaN.
     max_information : float
-        ``I_max`` [1/unit^2].
+        The target information of the last analysed look [1/unit^2] (the design's
+        ``I_max`` for a normal statistic).
     """
 
     looks: pd.DataFrame
@@ -164,6 +172,7 @@ def analyse_contrast(
     last = n - 1
     beta_spending = design.futility_spending
     info = np.full(n, np.nan)
+    target = np.full(n, np.nan)
     frac = np.full(n, np.nan)
     eff = np.full(n, np.nan)
     fut = np.full(n, np.nan)
@@ -174,8 +183,11 @@ def analyse_contrast(
     stop = -1
     history: tuple[np.ndarray, np.ndarray] = (np.array([]), np.array([]))
     for k in range(n):
-        seen = 1.0 / (sc[k] ** 2 * vf) / i_max  # every look's fraction as seen at look k
-        info[k] = seen[k] * i_max
+        raw = 1.0 / (sc[k] ** 2 * vf)  # every look's information as seen at look k
+        target[k] = t_target_information(raw[k], df[k], i_max, alpha=design.alpha,
+                                         power=design.power)
+        seen = raw / target[k]
+        info[k] = raw[k]
         frac[k] = seen[k]
         grew = not used or vf[k] < vf[used[-1]]
         if not grew and not (k == last and final):
@@ -220,7 +232,8 @@ def analyse_contrast(
            (-np.inf, np.inf) for k in range(n)]
     looks = pd.DataFrame({
         "look": np.arange(1, n + 1), "estimate": est, "se": se, "df": df,
-        "variance_factor": vf, "scatter": sc, "information": info, "fraction": frac,
+        "variance_factor": vf, "scatter": sc, "information": info,
+        "target_information": target, "fraction": frac,
         "t": tstat, "z": z, "efficacy_z": eff, "futility_z": fut,
         "efficacy_t": [t_quantile(e, d) if np.isfinite(e) else np.nan
                        for e, d in zip(eff, df, strict=True)],
@@ -229,16 +242,17 @@ def analyse_contrast(
         "rci_low": [r[0] for r in rci], "rci_high": [r[1] for r in rci],
         "final": is_final, "decision": decision, "note": notes,
     }, columns=list(LOOK_COLUMNS))
+    i_reached = float(target[used[-1]]) if used else i_max
     if stop < 0:
         return ContrastLooks(looks=looks, decision=CONTINUE, stop_look=0,
                              naive=float(est[last]), adjusted=np.nan, adjusted_low=np.nan,
-                             adjusted_high=np.nan, max_information=i_max)
+                             adjusted_high=np.nan, max_information=i_reached)
     t_hist, b_hist = history
     # the information on the scale of the estimate itself (z / estimate at the stop), so
     # that a stop at the first look gives back the naive estimate
-    scale = (z[stop] / est[stop]) ** 2 / t_hist[-1] if est[stop] != 0 else i_max
+    scale = (z[stop] / est[stop]) ** 2 / t_hist[-1] if est[stop] != 0 else i_reached
     mue, lo, hi = stagewise_estimate(float(z[stop]), t_hist * scale, b_hist,
                                      alpha=design.alpha)
     return ContrastLooks(
         looks=looks, decision=decision[stop], stop_look=stop + 1, naive=float(est[stop]),
-        adjusted=mue, adjusted_low=lo, adjusted_high=hi, max_information=i_max)
+        adjusted=mue, adjusted_low=lo, adjusted_high=hi, max_information=i_reached)
