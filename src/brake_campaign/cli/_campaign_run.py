@@ -8,6 +8,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from brake_campaign.core.gc_pause import collector_paused
+
 
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("campaign_dir", type=Path, metavar="CAMPAIGN_DIR",
@@ -21,10 +23,11 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_and_report(args: argparse.Namespace, *, process: bool) -> int:
     """Run the campaign; print every failed run with its reason. Exit 0 all ok, 1 some failed."""
-    # start-up: +707 ms CPU if at the top (bench_startup.py --lazy-imports)
-    from brake_campaign.pipeline.campaign import (
-        run_campaign,  # heavy: imported when the command runs
-    )
+    with collector_paused():  # brake_campaign.core.gc_pause: 0.23 s of CPU less
+        # start-up: +707 ms CPU if at the top (bench_startup.py --lazy-imports)
+        from brake_campaign.pipeline.campaign import (
+            run_campaign,  # heavy: imported when the command runs
+        )
 
     bar = tqdm(unit="run", disable=args.quiet or not sys.stderr.isatty(), file=sys.stderr)
 

@@ -28,7 +28,6 @@ campaigns run side by side and beside the runs of others, and the driver only re
 
 from __future__ import annotations
 
-import gc
 import multiprocessing
 import os
 import threading
@@ -36,7 +35,6 @@ import time
 from collections.abc import Callable, Generator, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
@@ -103,29 +101,6 @@ def die_with_parent(nightly_pid: int, interval_s: float = 0.5) -> None:
 
 #: what the fork server imports before it forks the first worker (the per-run code, warmed)
 PRELOAD = "brake_campaign.nightly.preload"
-
-
-@contextmanager
-def collector_paused() -> Iterator[None]:
-    """Pause Python's cyclic garbage collector while a process loads the code it keeps, then
-    freeze what is loaded.
-
-    The imports of a worker's code (pandas, scipy, asammdf, numba, the package) allocate a few
-    hundred thousand objects that live as long as the process; each full collection during
-    the imports walks all of them and frees nothing (0.45 s of the fork server's 1.7 s of CPU,
-    ``benchmarks/bench_nightly.py``). Frozen (:func:`gc.freeze`), they are left out of every
-    later collection, in this process and in the workers forked from it, which then do not
-    write to the pages that hold them either (the copy-on-write sharing CPython's
-    documentation of :func:`gc.freeze` describes for a pre-forking server).
-    """
-    was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        gc.freeze()
-        if was_enabled:
-            gc.enable()
 
 
 def _mp_context() -> multiprocessing.context.BaseContext:

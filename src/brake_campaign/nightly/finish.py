@@ -32,10 +32,11 @@ from typing import Any
 
 from brake_campaign.core.atomic import remove_file
 from brake_campaign.core.failpoints import failpoint
+from brake_campaign.core.gc_pause import collector_paused
 from brake_campaign.errors import WarehouseError
 from brake_campaign.nightly.cache import sha256_json
 from brake_campaign.nightly.code import code_version
-from brake_campaign.nightly.executor import StepPool, collector_paused, die_with_parent
+from brake_campaign.nightly.executor import StepPool, die_with_parent
 from brake_campaign.nightly.plan import CampaignPlan, step_key, tables_key
 from brake_campaign.nightly.report_step import run_index, run_report
 from brake_campaign.nightly.result import CampaignRecord, StepResult
