@@ -341,3 +341,38 @@ def test_two_nights_in_the_same_second_keep_two_summaries():
     assert len(set(ids)) == len(ids)
     stamps = [i.split("Z-")[0] for i in ids]
     assert stamps == sorted(stamps)  # the names sort in the order the nights started
+
+
+#: a night in a fresh process: the per-run libraries the driver loaded, and each campaign's
+#: status and error
+DRIVER_PROBE = """
+import json, sys, warnings
+warnings.simplefilter("ignore")
+from brake_campaign.nightly.batch import run_nightly
+result = run_nightly(sys.argv[1], sys.argv[2], jobs=1, pipeline=sys.argv[3])
+print(json.dumps({
+    "loaded": [m for m in ("asammdf", "cantools", "can", "numba", "brake_campaign.process.run",
+                           "brake_campaign.ingest.mdf.reader") if m in sys.modules],
+    "campaigns": {c.campaign_id: [c.status, c.error] for c in result.campaigns},
+    "done": sorted(f"{r.campaign_id}/{r.run_id}" for r in result.runs if r.action == "done")}))
+"""
+
+
+def test_a_campaign_whose_dbc_cannot_be_read_fails_whole_and_the_driver_loads_no_reader(
+        tmp_path, no_report):
+    import subprocess
+    import sys
+
+    root = tmp_path / "root"
+    example_root(root, n_runs=2, seed=3, campaign_id="good")
+    example_root(root, n_runs=2, seed=5, campaign_id="bad_dbc")
+    dbc = next((root / "bad_dbc" / "can").glob("*.dbc"))
+    dbc.write_text("BO_ this is not a DBC\n", encoding="utf-8")
+    out = subprocess.run([sys.executable, "-c", DRIVER_PROBE, str(root), str(tmp_path / "wh"),
+                          str(no_report)], capture_output=True, text=True, check=True)
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    assert seen["loaded"] == []  # the workers read the files; the driver only records
+    assert seen["campaigns"]["good"] == ["ok", ""]
+    status, error = seen["campaigns"]["bad_dbc"]
+    assert status == "failed" and dbc.name in error
+    assert seen["done"] == ["good/r001", "good/r002"]  # none of the bad campaign's runs sent

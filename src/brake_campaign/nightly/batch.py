@@ -47,6 +47,7 @@ from brake_campaign.nightly.executor import (
 )
 from brake_campaign.nightly.finish import JOB_STEPS, CampaignSteps, init_step_worker
 from brake_campaign.nightly.plan import CampaignPlan, plan_campaign
+from brake_campaign.nightly.remote import context_problem, run_task
 from brake_campaign.nightly.result import CampaignRecord, NightlyResult, RunRecord
 from brake_campaign.nightly.state import (
     RunState,
@@ -58,6 +59,8 @@ from brake_campaign.nightly.state import (
     write_json,
     write_run_states,
 )
+from brake_campaign.nightly.tables import state_of
+from brake_campaign.nightly.task import RunReport, RunTask, error_report
 from brake_campaign.pipeline.config import PipelineConfig, load_pipeline
 from brake_campaign.process.options import ProcessOptions
 from brake_campaign.warehouse.layout import check_id
@@ -180,14 +183,14 @@ class _Night:
 
     # running ------------------------------------------------------------------------------
     def _prepare(self, plan: CampaignPlan) -> list[Any]:
-        """Load what the driver needs of a campaign with work; the tasks of its runs."""
-        # start-up: +640 ms CPU if at the top (bench_startup.py --lazy-imports)
-        from brake_campaign.nightly.worker import RunTask
-
-        # start-up: +329 ms CPU if at the top (bench_startup.py --lazy-imports)
-        from brake_campaign.pipeline.context import load_context
-
-        plan.ctx = load_context(plan.folder)
+        """The tasks of a campaign's runs, once a worker has loaded what they share (its DBC,
+        channel map, vehicle and rim response: a campaign whose shared inputs cannot be used
+        fails as a whole, before any of its runs is sent). The worker that checks keeps
+        them for its runs; the driver loads none of them (:mod:`.task`)."""
+        assert self.executor is not None  # started when the plan found runs to redo
+        problem = self.executor.call(context_problem, (str(plan.folder), plan.campaign_key))
+        if problem:
+            raise BrakeCampaignError(problem)
         options = self._process_options(plan)
         versions = tuple((s, v["code"]) for s, v in plan.run_steps.items()
                          if isinstance(v, dict))
@@ -254,9 +257,6 @@ class _Night:
 
     def _execute(self, executor: Executor, tasks: list[Any], idle: list[CampaignPlan]) -> None:
         """Run the tasks; campaigns without runs to redo are finished while they run."""
-        # start-up: +640 ms CPU if at the top (bench_startup.py --lazy-imports)
-        from brake_campaign.nightly.worker import RunReport, error_report, run_task
-
         self.result.executor = executor.description
         logger.info("%d run(s) to do on %s", len(tasks), executor.description)
         if self.on_start is not None:
@@ -310,9 +310,6 @@ class _Night:
                          "does them")
 
     def _record(self, plan: CampaignPlan, report: Any) -> None:
-        # start-up: +623 ms CPU if at the top (bench_startup.py --lazy-imports)
-        from brake_campaign.nightly.tables import state_of
-
         key = plan.keys[report.run_id]
         produced = report.outcome.fields
         expected = plan.file_hashes.get(report.run_id, {})

@@ -53,6 +53,9 @@ class Executor(Protocol):
     def start(self, n_tasks: int) -> None:
         """Get ready for ``n_tasks`` tasks (start the workers)."""
 
+    def call(self, fn: Callable[[Any], T], arg: Any) -> T:
+        """``fn(arg)`` on a worker, waited for (the task's exception is raised)."""
+
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Sequence[Any]
                       ) -> Iterator[Outcome]:
         """Run ``fn`` on every task; yield each outcome as it comes."""
@@ -145,6 +148,22 @@ class LocalExecutor:
         for _ in range(min(self.workers, n_tasks)):  # a submit starts a process if none idle
             pool.submit(_ready)
         self._started = pool
+
+    def call(self, fn: Callable[[Any], T], arg: Any) -> T:
+        """``fn(arg)`` on a worker of the started pool (started now for one task if it is
+        not), waited for; the task's exception is raised. A worker that dies meanwhile
+        raises :class:`~brake_campaign.errors.WorkerDiedError`, and the runs then go to a
+        new pool."""
+        if self._started is None:
+            self.start(1)
+        assert self._started is not None
+        try:
+            return self._started.submit(fn, arg).result()
+        except BrokenProcessPool as err:
+            self._started.shutdown(wait=False, cancel_futures=True)
+            self._started = None
+            raise WorkerDiedError("the worker process died (killed, out of memory or crashed "
+                                  "in a native library)") from err
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Sequence[Any]
                       ) -> Iterator[Outcome]:
@@ -300,6 +319,12 @@ class DaskExecutor:
 
     def start(self, n_tasks: int) -> None:
         """Nothing to start: the cluster's workers are up."""
+
+    def call(self, fn: Callable[[Any], T], arg: Any) -> T:
+        """``fn(arg)`` on a worker of the cluster, waited for; the task's exception is
+        raised."""
+        result: T = self.client.submit(fn, arg, pure=False).result()
+        return result
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Sequence[Any]
                       ) -> Iterator[Outcome]:

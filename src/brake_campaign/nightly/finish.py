@@ -49,6 +49,7 @@ from brake_campaign.nightly.state import (
     write_step_states,
 )
 from brake_campaign.nightly.stats_step import remove_stats, run_stats
+from brake_campaign.nightly.tables import outcome_of, write_tables
 from brake_campaign.warehouse.reader import open_warehouse, part_problem
 from brake_campaign.warehouse.writer import WarehouseWriter
 
@@ -293,17 +294,9 @@ class CampaignSteps:
         return part_problem(path) if path.suffix == ".parquet" else None
 
     def _write_tables(self, plan: CampaignPlan) -> None:
-        # start-up: +560 ms CPU if at the top (bench_startup.py --lazy-imports)
-        from brake_campaign.nightly.tables import outcome_of, write_tables
-
-        # start-up: +283 ms CPU if at the top (bench_startup.py --lazy-imports)
-        from brake_campaign.pipeline.context import load_context
-
         plan.load_full_states(self.warehouse)
-        if plan.ctx is None:
-            plan.ctx = load_context(plan.folder)
         outcomes = [outcome_of(plan.states[r]) for r in plan.order if r in plan.states]
-        write_tables(self.writer, plan.ctx, outcomes)
+        write_tables(self.writer, plan.layout, outcomes)
 
     def _remove_step_output(self, step: str, cid: str) -> None:
         if step == "stats":

@@ -60,7 +60,6 @@ class CampaignPlan:
     full_loaded: bool = False  # also when the state could not be read: nothing to load
     log_rows: list[dict[str, Any]] = field(default_factory=list)
     attempt_rows: list[dict[str, Any]] = field(default_factory=list)
-    ctx: Any = None
 
     @property
     def campaign_id(self) -> str:

@@ -12,11 +12,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pandas as pd
+
+from brake_campaign.campaign.layout import CampaignLayout
+from brake_campaign.campaign.weather import read_weather
+from brake_campaign.errors import InputFileError
 from brake_campaign.nightly.codec import dumps_record, dumps_records, loads_record, loads_records
 from brake_campaign.nightly.state import RunState
-from brake_campaign.nightly.worker import RunReport
-from brake_campaign.pipeline.campaign import RunOutcome, campaign_runs, runsheet_fields
-from brake_campaign.pipeline.context import CampaignContext
+from brake_campaign.nightly.task import RunReport
+from brake_campaign.pipeline.outcome import RunOutcome
+from brake_campaign.pipeline.runs_table import campaign_runs, runsheet_table
 from brake_campaign.warehouse.campaign_tables import write_campaign_tables
 from brake_campaign.warehouse.writer import WarehouseWriter
 
@@ -37,9 +42,21 @@ def outcome_of(state: RunState) -> RunOutcome:
                       loads_record(state.fields_json), loads_records(state.events_json or "[]"))
 
 
-def write_tables(writer: WarehouseWriter, ctx: CampaignContext, outcomes: list[RunOutcome]
+def campaign_weather(layout: CampaignLayout) -> pd.DataFrame | None:
+    """The campaign's weather log, None where it has none or it cannot be read (the runs
+    then have no weather values, as when they were processed:
+    :func:`brake_campaign.pipeline.context.load_context`)."""
+    if layout.weather_path is None:
+        return None
+    try:
+        return read_weather(layout.weather_path)
+    except InputFileError:
+        return None
+
+
+def write_tables(writer: WarehouseWriter, layout: CampaignLayout, outcomes: list[RunOutcome]
                  ) -> Path:
     """Write the campaign's runs and events tables (:func:`~brake_campaign.warehouse
     .campaign_tables.write_campaign_tables`, as ``ingest`` and ``process`` do)."""
-    runs = campaign_runs(runsheet_fields(ctx), outcomes)
-    return write_campaign_tables(writer, ctx.layout, runs, [e for o in outcomes for e in o.events])
+    runs = campaign_runs(runsheet_table(layout, campaign_weather(layout)), outcomes)
+    return write_campaign_tables(writer, layout, runs, [e for o in outcomes for e in o.events])

@@ -1,8 +1,10 @@
 """The per-run work, as one picklable function that a process pool or a Dask worker runs.
 
-:func:`run_task` gets a :class:`RunTask` (plain paths and keys, nothing that holds a file
-open), ingests and processes the run with :func:`brake_campaign.pipeline.campaign.do_run`,
-which writes the run's signal tables into the warehouse, and returns a :class:`RunReport`.
+:func:`run_task` gets a :class:`~brake_campaign.nightly.task.RunTask` (plain paths and keys,
+nothing that holds a file open), ingests and processes the run with
+:func:`brake_campaign.pipeline.campaign.do_run`, which writes the run's signal tables into the
+warehouse, and returns a :class:`~brake_campaign.nightly.task.RunReport`; the driver sends
+it through :mod:`brake_campaign.nightly.task`, which does not import this module.
 It never raises: a run whose data are bad comes back ``quarantined`` with the reason (a file
 that cannot be read, a run-sheet problem, a processing error, or a QC check that fails the
 run, e.g. no reflector pulse; such a run keeps its signals for inspection), and a
@@ -16,9 +18,8 @@ import os
 import socket
 import time
 import traceback
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from functools import lru_cache
-from typing import Any
 
 import numpy as np
 
@@ -27,49 +28,30 @@ from brake_campaign.core.atomic import remove_file
 from brake_campaign.core.failpoints import failpoint
 from brake_campaign.errors import BrakeCampaignError, WarehouseWriteError, WorkerMismatchError
 from brake_campaign.nightly.code import code_version
-from brake_campaign.pipeline.campaign import RunOutcome, do_run
+from brake_campaign.nightly.task import RunReport, RunTask, error_report
+from brake_campaign.pipeline.campaign import do_run
 from brake_campaign.pipeline.context import CampaignContext, load_context
+from brake_campaign.pipeline.outcome import RunOutcome
 from brake_campaign.process.options import ProcessOptions
 from brake_campaign.process.qc import QC_CODES, flag_code
 from brake_campaign.warehouse.writer import WarehouseWriter
-
-
-@dataclass(frozen=True)
-class RunTask:
-    """One run to redo. Paths must be valid on the worker (a shared folder)."""
-
-    campaign_dir: str
-    campaign_id: str
-    run_id: str
-    warehouse: str
-    cache_key: str
-    campaign_key: str
-    process: bool
-    process_options: dict[str, Any] | None = None
-    code_versions: tuple[tuple[str, str], ...] = ()
-    low_memory: bool = False
-
-
-@dataclass
-class RunReport:
-    """What became of one run."""
-
-    campaign_id: str
-    run_id: str
-    cache_key: str
-    status: str  # ok, quarantined, error
-    outcome: RunOutcome
-    duration_s: float
-    step: str = ""
-    error: str = ""
-    file: str = ""
-    worker: str = field(default_factory=lambda: f"{socket.gethostname()}:{os.getpid()}")
 
 
 @lru_cache(maxsize=4)
 def _context(campaign_dir: str, campaign_key: str) -> CampaignContext:
     # campaign_key is part of the cache key: a changed campaign is loaded afresh
     return load_context(campaign_dir)
+
+
+def context_problem(campaign_dir: str, campaign_key: str) -> str:
+    """Why the campaign's shared inputs (DBC, channel map, vehicle, rim response) cannot be
+    loaded here, or ``""``: the driver's check before it sends the campaign's runs. The
+    context stays loaded for the runs this worker then does."""
+    try:
+        _context(campaign_dir, campaign_key)
+    except BrakeCampaignError as err:
+        return str(err)
+    return ""
 
 
 @lru_cache(maxsize=4)
@@ -126,15 +108,6 @@ def qc_failure(outcome: RunOutcome) -> str:
     failing = [f for f in flags if QC_CODES.get(flag_code(f), ("warn",))[0] == "fail"]
     return ("QC failed, the braking metrics cannot be trusted and the run is not compared: "
             + "; ".join(failing or flags))
-
-
-def error_report(task: RunTask, message: str, duration_s: float, step: str = "worker"
-                 ) -> RunReport:
-    """The report of a run that failed outside its data (the run is retried next night)."""
-    outcome = RunOutcome(task.run_id, "failed",
-                         {"ingest_status": "failed", "ingest_error": message})
-    return RunReport(task.campaign_id, task.run_id, task.cache_key, "error", outcome,
-                     duration_s, step=step, error=message)
 
 
 def run_task(task: RunTask) -> RunReport:

@@ -30,23 +30,19 @@ from __future__ import annotations
 
 import logging
 import time
-import warnings as _warnings
 from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
-from brake_campaign.campaign.weather import run_weather
 from brake_campaign.errors import (
     BrakeCampaignError,
     WarehouseError,
     WarehouseWriteError,
-    WeatherCoverageWarning,
     defect_message,
     describe,
 )
@@ -60,6 +56,7 @@ from brake_campaign.pipeline.runs import (
     log_row,
     start_ingest,
 )
+from brake_campaign.pipeline.runs_table import campaign_runs, runsheet_table
 from brake_campaign.process.options import ProcessOptions
 from brake_campaign.warehouse.campaign_tables import write_campaign_tables
 from brake_campaign.warehouse.lock import WarehouseLock, clean_temp_files
@@ -156,20 +153,9 @@ def _defect(run_id: str, err: Exception) -> RunOutcome:
 
 
 def runsheet_fields(ctx: CampaignContext) -> pd.DataFrame:
-    """Run-sheet columns plus test day, run order and the weather at each run start."""
-    table = ctx.layout.runsheet.table.copy()
-    start = pd.to_datetime(table["start_utc"], utc=True)
-    table["test_day"] = start.dt.strftime("%Y-%m-%d")
-    order = start.rank(method="first").sub(1)
-    table["run_order"] = order.fillna(-1).astype(np.int32)
-    if ctx.weather is not None and len(table):
-        with _warnings.catch_warnings():
-            _warnings.simplefilter("ignore", WeatherCoverageWarning)  # becomes a per-run note
-            weather = run_weather(ctx.weather, start,
-                                  track_heading_deg=ctx.config.track_heading_deg)
-        weather.index = table.index
-        table = pd.concat([table, weather], axis=1)
-    return table
+    """Run-sheet columns plus test day, run order and the weather at each run start
+    (:func:`~brake_campaign.pipeline.runs_table.runsheet_table` of the campaign's context)."""
+    return runsheet_table(ctx.layout, ctx.weather)
 
 
 def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLike[str], *,
@@ -323,25 +309,3 @@ def _run_locked(ctx: CampaignContext, writer: WarehouseWriter, *, process: bool,
                           log_rows=[row for o in outcomes for row in o.log])
     logger.info("campaign %s: runs, events and log tables written", ctx.campaign_id)
     return CampaignResult(ctx.campaign_id, runs, outcomes, ctx.notes, ctx.config)
-
-
-def assemble_runs(sheet: pd.DataFrame, outcomes: list[RunOutcome]) -> pd.DataFrame:
-    """One row per run: the run-sheet fields joined with what each run produced."""
-    produced = pd.DataFrame([{"run_id": o.run_id, **o.fields} for o in outcomes])
-    if produced.empty:
-        return sheet
-    # a run that failed before its row could be read keeps what the sheet says of it
-    runs = sheet.merge(produced, on="run_id", how="outer", suffixes=("", "_produced"))
-    order = {o.run_id: i for i, o in enumerate(outcomes)}
-    runs["_order"] = runs["run_id"].map(order)
-    return runs.sort_values("_order", kind="stable").drop(columns="_order").reset_index(drop=True)
-
-
-def campaign_runs(sheet: pd.DataFrame, outcomes: list[RunOutcome]) -> pd.DataFrame:
-    """The campaign's runs table: :func:`assemble_runs`, then what the runs know together (the
-    Correvit's factor per test day, its latency; :func:`brake_campaign.process.pooling
-    .pool_runs`), so that a run's row depends on its day's and its campaign's other runs."""
-    # start-up: +152 ms CPU if at the top (bench_startup.py --lazy-imports)
-    from brake_campaign.process.pooling import pool_runs
-
-    return pool_runs(assemble_runs(sheet, outcomes))

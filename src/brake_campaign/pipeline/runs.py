@@ -9,6 +9,9 @@ thread, so that the parse keeps a core of its own on a two-core machine. A run c
 only once its files are on disk, and a store that fails fails its run. ``low_memory=True``
 (:func:`helper_thread`) does the same work one thing after the other in the calling thread.
 
+What a run produced (:class:`~brake_campaign.pipeline.outcome.RunOutcome`, here for its users)
+lives in a module of its own, which the nightly's driver reads without this one's readers.
+
 Nothing here processes a run (:mod:`brake_campaign.pipeline.process_step` does), so the
 ingest step's code version (:mod:`brake_campaign.nightly.code`) does not change with the
 science of :mod:`brake_campaign.process`.
@@ -20,41 +23,17 @@ import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from contextlib import contextmanager
-from dataclasses import dataclass, field
-from datetime import UTC, datetime
+from dataclasses import dataclass
 
 import numpy as np
 
 from brake_campaign.errors import RunFailure, WarehouseWriteError, defect_message
 from brake_campaign.pipeline.context import CampaignContext
 from brake_campaign.pipeline.ingest_run import RunSignals, ingest_run, input_hashes
+from brake_campaign.pipeline.outcome import RunOutcome, log_row
 from brake_campaign.warehouse.writer import WarehouseWriter
 
-
-@dataclass
-class RunOutcome:
-    """What one run produced: its runs-table fields, its events, and the log rows."""
-
-    run_id: str
-    status: str  # "ok" or "failed"
-    fields: dict[str, object]
-    events: list[dict[str, object]] = field(default_factory=list)
-    log: list[dict[str, object]] = field(default_factory=list)
-    #: the message when the run failed by a defect of brake_campaign, not by its data
-    defect: str = ""
-
-    @property
-    def error(self) -> str:
-        """Why the run failed (ingestion's reason first), ``""`` for a run that is ok."""
-        return str(self.fields.get("ingest_error") or self.fields.get("process_error") or "")
-
-
-def log_row(run_id: str, step: str, status: str, seconds: float, error: str = "",
-            file: str = "") -> dict[str, object]:
-    """An ``ingest_log`` row: the run, when the attempt ended, its step and status, how long it
-    took [s], and the error and the file where it failed."""
-    return {"run_id": run_id, "time_utc": datetime.now(UTC), "step": step, "status": status,
-            "duration_s": seconds, "error": error, "file": file}
+__all__ = ["RunInFlight", "RunOutcome", "finish_run", "helper_thread", "log_row", "start_ingest"]
 
 
 class _Inline(Executor):
