@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-import statsmodels.api as sm
+from statsmodels.regression.linear_model import OLS
 
 from brake_campaign.errors import StatisticsError, describe
 
@@ -253,7 +253,7 @@ def fit_ols(
             expected="every covariate level and strategy in at least two runs",
             found=f"leverage 1 for {exact.size} run(s)",
         ))
-    res = sm.OLS(design.y, Xa).fit(cov_type=cov_type, use_t=True)
+    res = OLS(design.y, Xa).fit(cov_type=cov_type, use_t=True)
     names = list(X.columns)
     params = pd.Series(res.params, index=names)
     cov = pd.DataFrame(res.cov_params(), index=names, columns=names)

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-import statsmodels.api as sm
 from scipy import stats as sps
+from statsmodels.regression.linear_model import OLS
 
 from brake_campaign.stats._runs import (
     DEFAULT_RESPONSES,
@@ -164,7 +164,7 @@ def drift_table(runs: pd.DataFrame, columns: Sequence[str], response: str) -> pd
         X = np.column_stack([np.ones(ok.sum()), *parts, *[f.to_numpy() for f in frames]])
         if ok.sum() <= X.shape[1] or np.ptp(order[ok]) == 0:
             continue
-        res = sm.OLS(y[ok], X).fit()
+        res = OLS(y[ok], X).fit()
         slope, se = float(res.params[1]), float(res.bse[1])
         lo, hi = res.conf_int(0.05)[1]
         span = np.mean([np.ptp(order[ok][days[ok] == d]) for d in set(days[ok])])

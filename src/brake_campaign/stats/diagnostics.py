@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-import statsmodels.api as sm
 from scipy import stats as sps
+from statsmodels.regression.linear_model import OLS
 from statsmodels.stats.diagnostic import het_breuschpagan
 from statsmodels.stats.outliers_influence import OLSInfluence
 
@@ -62,7 +62,7 @@ def residual_table(design: ModelDesign, fit: LinearFit, *, alpha: float = 0.05) 
             out[col] = np.nan if col not in ("outlier", "influential", "flag") else False
         out["flag"] = ""
         return out[list(RESIDUAL_COLUMNS)]
-    infl = OLSInfluence(sm.OLS(design.y, X).fit())
+    infl = OLSInfluence(OLS(design.y, X).fit())
     t = np.asarray(infl.resid_studentized_external)
     p_raw = 2 * sps.t.sf(np.abs(t), n - p - 1)
     p_bonf = np.minimum(p_raw * n, 1.0)

@@ -34,7 +34,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
-import statsmodels.api as sm
+from statsmodels.regression.mixed_linear_model import MixedLM
 from statsmodels.tools.sm_exceptions import ConvergenceWarning
 
 from brake_campaign.stats._model import LinearFit, ModelDesign, day_dummies, fit_ols
@@ -169,7 +169,7 @@ def fit_mixed(design: ModelDesign) -> LinearFit:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            result = sm.MixedLM(ys, Xs, groups=groups).fit(reml=True, method=["powell", "lbfgs"])
+            result = MixedLM(ys, Xs, groups=groups).fit(reml=True, method=["powell", "lbfgs"])
             failure = None if result.converged else "the optimiser did not converge"
         except (np.linalg.LinAlgError, ValueError) as err:
             result, failure = None, f"{type(err).__name__}: {err}"

@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-import statsmodels.api as sm
 from scipy import stats as sps
+from statsmodels.regression.linear_model import OLS
 
 from brake_campaign.stats._model import day_dummies, fit_ols
 from brake_campaign.stats.compare import Comparison, holm
@@ -242,7 +242,7 @@ def robustness_table(
     unit = comparison.unit
     c = comparison.contrasts.set_index("strategy")
     X, names = _design(comparison)
-    hc3 = sm.OLS(d.y, X).fit(cov_type="HC3", use_t=True)
+    hc3 = OLS(d.y, X).fit(cov_type="HC3", use_t=True)
     hc3_ci = hc3.conf_int(0.05)
     boot = bootstrap_contrasts(comparison, n_resamples, seed).set_index("strategy")
     perm = permutation_test(comparison, n_resamples, seed).set_index("strategy")
