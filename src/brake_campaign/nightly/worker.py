@@ -32,6 +32,7 @@ from brake_campaign.nightly.task import RunReport, RunTask, error_report
 from brake_campaign.pipeline.campaign import do_run
 from brake_campaign.pipeline.context import CampaignContext, load_context
 from brake_campaign.pipeline.outcome import RunOutcome
+from brake_campaign.process.forces.fz_fb_lag import effective_load
 from brake_campaign.process.options import ProcessOptions
 from brake_campaign.process.qc import QC_CODES, flag_code
 from brake_campaign.warehouse.writer import WarehouseWriter
@@ -77,7 +78,8 @@ def _check_code(task: RunTask) -> None:
 
 def warm_up() -> None:
     """Pay the per-run path's first-use costs now, on inputs of a few bytes: numba and its
-    compiled kernels (the rim parse, the section and transfer-function filters) and
+    compiled kernels (the rim parse, the section and transfer-function filters, the tire's
+    effective load) and
     scipy.optimize (the mu-slip fit of the process step). The fork server calls it
     (:mod:`brake_campaign.nightly.preload`) so that every worker starts warm."""
     # start-up: +185 ms CPU if at the top (bench_startup.py --lazy-imports)
@@ -91,6 +93,7 @@ def warm_up() -> None:
     sos = iir.butter_sos(2, 10.0, 100.0)
     iir.sosfiltfilt(sos, np.zeros(40), padlen=9)
     iir.lfilter([0.5], [1.0, -0.5], np.zeros(4), [0.0])
+    effective_load(np.zeros(4), np.ones(4), 0.002, np.ones(2), np.ones(2))
 
 
 def _failure_of(outcome: RunOutcome) -> tuple[str, str, str]:

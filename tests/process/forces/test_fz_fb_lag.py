@@ -23,6 +23,28 @@ def test_effective_load_rises_late_and_falls_at_once():
     assert eff[500] == 4000.0
 
 
+def test_effective_load_of_many_pairs_is_the_loop_of_each_pair():
+    # the compiled recursion against the loop written out in numpy, pair by pair, on a
+    # noisy load that rises and falls: the same operations, so the same bits
+    rng = np.random.default_rng(3)
+    n = 700
+    fz = 5000 + np.cumsum(rng.normal(0, 60, n))
+    v = 25.0 - 20.0 * np.arange(n) / n
+    rise, fall = np.meshgrid(np.arange(0.0, 0.5, 0.05), np.arange(0.0, 0.5, 0.1), indexing="ij")
+    got = effective_load(fz, v, 2e-3, rise.ravel(), fall.ravel())
+    a_rise = -np.expm1(-np.outer(v * 2e-3, 1.0 / np.maximum(rise.ravel(), 1e-9)))
+    a_fall = -np.expm1(-np.outer(v * 2e-3, 1.0 / np.maximum(fall.ravel(), 1e-9)))
+    x = np.full(rise.size, fz[0])
+    want = np.empty((n, rise.size))
+    for i in range(n):
+        x = x + np.where(fz[i] > x, a_rise[i], a_fall[i]) * (fz[i] - x)
+        want[i] = x
+    np.testing.assert_array_equal(got, want)
+    # and a pair alone gives its column of the grid (the one-pair path, plain floats)
+    one = effective_load(fz, v, 2e-3, rise.ravel()[7:8], fall.ravel()[7:8])[:, 0]
+    np.testing.assert_allclose(one, want[:, 7], rtol=1e-13)
+
+
 def _lagged_force(sigma_rise_m, sigma_fall_m, *, noise_n, seed=0):
     """A braking force behind a known asymmetric lag of the wheel load, with ABS-like slip
     swings and a carcass-damping term, at 500 Hz over 1.5 s."""

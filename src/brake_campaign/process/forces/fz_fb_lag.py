@@ -45,12 +45,20 @@ How well the window knows them:
   fine grid takes the coarse grid's): an uncertainty below the bootstrap's standard deviation
   is raised to it. The generator is seeded, so a run gives the same figures every time.
   Uncertainties are never below the fine grid's resolution ``step / √12 / v̄``.
+
+The effective loads of the grid's pairs are one recursion per pair over the samples, a loop
+no numpy or scipy function does (the lag switches with the sign of the input's step): it is
+compiled by numba (cached on disk, as :mod:`brake_campaign.core.iir`'s filters) and does the
+same floating-point operations in the same order as the numpy loop it replaced, so the lags
+are the same to the last bit.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -108,13 +116,39 @@ def effective_load(fz_n: np.ndarray, speed_mps: np.ndarray, dt_s: float,
         return _effective_load_1(fz.tolist(), v.tolist(), dt_s, float(sr[0]),
                                  float(sf[0]))[:, None]
     out = np.empty((fz.size, sr.size))
-    x = np.full(sr.size, fz[0])
     a_rise = -np.expm1(-np.outer(v * dt_s, 1.0 / sr))     # 1 - exp(-v dt / sigma)
     a_fall = -np.expm1(-np.outer(v * dt_s, 1.0 / sf))
-    for i in range(fz.size):
-        x = x + np.where(fz[i] > x, a_rise[i], a_fall[i]) * (fz[i] - x)
-        out[i] = x
+    if fz.size:
+        _compiled_lag()(fz, a_rise, a_fall, out)
     return out
+
+
+@cache
+def _compiled_lag() -> Callable[..., None]:
+    """:func:`_lag_kernel` compiled (and cached on disk) by numba, imported at the first
+    call as :mod:`brake_campaign.core.iir` does."""
+    # start-up: +140 ms CPU if at the top (numba's import, median of 5 fresh processes)
+    from numba import njit
+
+    return njit(cache=True, nogil=True)(_lag_kernel)
+
+
+def _lag_kernel(fz: np.ndarray, a_rise: np.ndarray, a_fall: np.ndarray, out: np.ndarray
+                ) -> None:
+    """``out[i, j]``: the effective load of pair ``j`` after sample ``i``, from ``fz[0]``;
+    per sample ``x += a (f - x)``, ``a`` the rise or the fall coefficient as ``f > x``."""
+    n, m = a_rise.shape
+    x = np.empty(m)
+    for j in range(m):
+        x[j] = fz[0]
+    for i in range(n):
+        f = fz[i]
+        for j in range(m):
+            xj = x[j]
+            a = a_rise[i, j] if f > xj else a_fall[i, j]
+            xj = xj + a * (f - xj)
+            x[j] = xj
+            out[i, j] = xj
 
 
 def _effective_load_1(fz: list[float], v: list[float], dt: float, sr: float, sf: float
