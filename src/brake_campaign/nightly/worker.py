@@ -33,6 +33,7 @@ from brake_campaign.pipeline.campaign import do_run
 from brake_campaign.pipeline.context import CampaignContext, load_context
 from brake_campaign.pipeline.outcome import RunOutcome
 from brake_campaign.process.forces.fz_fb_lag import effective_load
+from brake_campaign.process.forces.peak_profile import mu_profile
 from brake_campaign.process.options import ProcessOptions
 from brake_campaign.process.qc import QC_CODES, flag_code
 from brake_campaign.warehouse.writer import WarehouseWriter
@@ -79,7 +80,7 @@ def _check_code(task: RunTask) -> None:
 def warm_up() -> None:
     """Pay the per-run path's first-use costs now, on inputs of a few bytes: numba and its
     compiled kernels (the rim parse, the section and transfer-function filters, the tire's
-    effective load) and
+    effective load, the profile of the μ-slip peak) and
     scipy.optimize (the mu-slip fit of the process step). The fork server calls it
     (:mod:`brake_campaign.nightly.preload`) so that every worker starts warm."""
     # start-up: +185 ms CPU if at the top (bench_startup.py --lazy-imports)
@@ -94,6 +95,7 @@ def warm_up() -> None:
     iir.sosfiltfilt(sos, np.zeros(40), padlen=9)
     iir.lfilter([0.5], [1.0, -0.5], np.zeros(4), [0.0])
     effective_load(np.zeros(4), np.ones(4), 0.002, np.ones(2), np.ones(2))
+    mu_profile(np.ones(2), np.ones(2), np.ones(2), np.ones(2), 1.0)
 
 
 def _failure_of(outcome: RunOutcome) -> tuple[str, str, str]:

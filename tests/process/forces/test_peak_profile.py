@@ -8,6 +8,7 @@ from brake_campaign.process.forces.mu_slip import burckhardt, burckhardt_peak
 from brake_campaign.process.forces.peak_profile import (
     POOLED_GRID,
     integrated_autocorrelation,
+    mu_profile,
     peak_profile,
     pooled_interval,
 )
@@ -60,3 +61,19 @@ def test_pooled_profiles_add_and_narrow_the_interval():
     assert six.slip_hi - six.slip_lo < one.slip_hi - one.slip_lo
     assert six.slip_lo <= 0.17 <= six.slip_hi
     assert pooled_interval(np.full((3, len(POOLED_GRID)), np.nan)).runs == 0
+
+
+def test_mu_profile_is_the_least_ssr_numpy_gives():
+    # the compiled loop against the one-line numpy expression it replaced, on pairs as the
+    # profile makes them: the same operations per pair and an exact minimum, so the same bits
+    rng = np.random.default_rng(5)
+    h = rng.uniform(0.2, 1.0, 3000)
+    gg = rng.uniform(50.0, 400.0, h.size)
+    gy = gg * rng.uniform(0.5, 1.2, h.size) * h
+    yy = 900.0
+    grid = np.linspace(0.8, 1.2, 201)
+    q = grid[:, None] / h[None, :]
+    want = np.min(yy - 2.0 * q * gy[None, :] + q * q * gg[None, :], axis=1)
+    np.testing.assert_array_equal(mu_profile(grid, h, gy, gg, yy), want)
+    gy[17] = np.nan                       # a NaN pair makes every minimum NaN, as in numpy
+    assert np.isnan(mu_profile(grid, h, gy, gg, yy)).all()

@@ -28,12 +28,18 @@ the coarse grid :data:`POOLED_GRID` that the runs table carries.
 
 Written by hand: profile likelihoods of a three-parameter curve on a grid are a few numpy
 lines; statsmodels and scipy give Wald intervals, which a flat-topped curve makes meaningless.
+The profile of μ_max, the least SSR over some 18,000 (λ*, c2) pairs for each of 201 values, is
+one loop compiled by numba (cached on disk, as :mod:`brake_campaign.core.iir`'s filters)
+rather than 3.6 million-element numpy temporaries: the same operations in the same order for
+each pair, and a minimum is exact in any order, so the figures are the same to the last bit.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -156,11 +162,52 @@ def peak_profile(slip: np.ndarray, mu: np.ndarray, *, max_points: int = 800) -> 
     finite = np.isfinite(ssr) & (h > 0)
     grid = mu_best + np.linspace(-0.25, 0.25, 201) * max(abs(mu_best), 0.1)
     hh, gyv, ggv = h[finite], gy[finite], gg[finite]
-    q = grid[:, None] / hh[None, :]                      # c1 per μ_max and pair
-    ssr_mu = np.min(yy - 2.0 * q * gyv[None, :] + q * q * ggv[None, :], axis=1)
+    ssr_mu = mu_profile(grid, hh, gyv, ggv, yy)
     mu_lo, mu_hi = _interval(grid, (ssr_mu - ssr_min) / scale, CHI2_95)
     at = np.interp(np.asarray(POOLED_GRID), SLIP_GRID, dchi2)
     return PeakProfile(slip_lo, slip_hi, mu_lo, mu_hi, tuple(float(x) for x in at), tau)
+
+
+def mu_profile(mu_max: np.ndarray, h: np.ndarray, gy: np.ndarray, gg: np.ndarray, yy: float
+               ) -> np.ndarray:
+    """The least SSR over the (λ*, c2) pairs for each μ_max [1]: with ``c1 = μ_max / h`` the
+    SSR of a pair is ``yy − 2 c1 gy + c1² gg`` (``h``, ``gy``, ``gg`` one value per pair, finite,
+    ``h > 0``); NaN where a pair's SSR is NaN, as :func:`numpy.min`."""
+    grid = np.ascontiguousarray(mu_max, dtype=np.float64)
+    hh = np.ascontiguousarray(h, dtype=np.float64)
+    if hh.size == 0:                 # numpy's error for a minimum over nothing
+        return np.min(np.empty((grid.size, 0)), axis=1)
+    out = np.empty(grid.size)
+    _compiled_mu_profile()(grid, hh, np.ascontiguousarray(gy, dtype=np.float64),
+                           np.ascontiguousarray(gg, dtype=np.float64), float(yy), out)
+    return out
+
+
+@cache
+def _compiled_mu_profile() -> Callable[..., None]:
+    """:func:`_mu_profile_kernel` compiled (and cached on disk) by numba, imported at the
+    first call as :mod:`brake_campaign.core.iir` does."""
+    # start-up: +140 ms CPU if at the top (numba's import, median of 5 fresh processes)
+    from numba import njit
+
+    return njit(cache=True, nogil=True)(_mu_profile_kernel)
+
+
+def _mu_profile_kernel(grid: np.ndarray, hh: np.ndarray, gy: np.ndarray, gg: np.ndarray,
+                       yy: float, out: np.ndarray) -> None:
+    # per pair the operations of yy - 2.0 * q * gy + q * q * gg, in numpy's order
+    for i in range(grid.size):
+        g = grid[i]
+        best = np.inf
+        for j in range(hh.size):
+            q = g / hh[j]
+            v = (yy - (2.0 * q) * gy[j]) + (q * q) * gg[j]
+            if v != v:
+                best = np.nan
+                break
+            if v < best:
+                best = v
+        out[i] = best
 
 
 @dataclass(frozen=True)
