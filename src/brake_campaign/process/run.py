@@ -38,6 +38,7 @@ from brake_campaign.process.forces.steps import (
 from brake_campaign.process.options import ProcessOptions
 from brake_campaign.process.speed.steps import (
     calibration_step,
+    force_calibration,
     kinematics_step,
     latency_step,
     light_barrier_step,
@@ -166,11 +167,14 @@ def process_run(
     pressure = pressure_step(inp, kin)
     onset = onset_step(inp, cal, kin, pressure, nominal_speed_mps=nominal_speed_mps)
     latency = latency_step(inp, cal, kin, pressure)
+    # the kinematics and budgets stay the run's own (the campaign's pooling corrects them);
+    # the slips, the rim and the forces read the speed corrected for the Correvit's height
+    cal_f = force_calibration(inp, cal, latency, vehicle=veh)
     abs_ = abs_step(inp, kin)
-    slip = slip_step(inp, cal, kin)
+    slip = slip_step(inp, cal_f, kin)
     dampers = damper_step(inp, kin, strategy=str(runsheet_row.get("strategy") or ""),
                           damper_ratios=tuple(float(x) for x in veh.damper_ratios()))
-    rim = rim_step(inp, cal, kin, rim_frf=rim_frf)
+    rim = rim_step(inp, cal_f, kin, rim_frf=rim_frf)
     budget = uncertainty_step(inp, edges, cal, kin, pressure, abs_, latency,
                               reflector_gap_m=reflector_gap_m,
                               nominal_speed_mps=nominal_speed_mps, vehicle=veh)
@@ -182,18 +186,18 @@ def process_run(
                              held_constant=held_constant, track_heading_deg=track_heading_deg)
     parts.append(nuisance)
     metrics.update(nuisance.metrics)
-    shared = force_inputs(inp, cal, kin, rim, driver, vehicle=veh, runsheet_row=runsheet_row)
+    shared = force_inputs(inp, cal_f, kin, rim, driver, vehicle=veh, runsheet_row=runsheet_row)
     speeds = wheel_speed_step(inp, shared, front_brake_factor_step(inp, shared, abs_, None,
                                                                    vehicle=veh), vehicle=veh)
     brakes = front_brake_factor_step(inp, shared, abs_, speeds, vehicle=veh)
-    forces = wheel_forces_step(inp, cal, shared, speeds, dampers, brakes, vehicle=veh,
+    forces = wheel_forces_step(inp, cal_f, shared, speeds, dampers, brakes, vehicle=veh,
                                runsheet_row=runsheet_row, conditions=metrics)
-    mu_slip = mu_slip_step(inp, cal, kin, abs_, shared, forces, vehicle=veh)
+    mu_slip = mu_slip_step(inp, cal_f, kin, abs_, shared, forces, vehicle=veh)
     force_parts: list[Part] = [
-        brakes, speeds, forces, load_dynamics_step(inp, cal, shared, forces, vehicle=veh),
+        brakes, speeds, forces, load_dynamics_step(inp, cal_f, shared, forces, vehicle=veh),
         rim_check_step(inp, shared, forces, vehicle=veh),
-        force_balance_step(inp, cal, shared, forces, vehicle=veh, conditions=metrics),
-        mu_slip, lag_step(inp, cal, kin, abs_, shared, forces, mu_slip, vehicle=veh),
+        force_balance_step(inp, cal_f, shared, forces, vehicle=veh, conditions=metrics),
+        mu_slip, lag_step(inp, cal_f, kin, abs_, shared, forces, mu_slip, vehicle=veh),
         levers_step(kin, onset, pressure.features.t_rise_s)]
     parts += force_parts
     for part in force_parts:

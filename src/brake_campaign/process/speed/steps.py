@@ -490,3 +490,30 @@ def latency_step(inp: RunInputs, cal: Calibration, kin: Kinematics, pressure: Pr
                                     "correvit_latency_height_corr_run":
                                         finite_or_nan(est.correlation)},
                            flags=flags, estimate=est)
+
+
+def force_calibration(inp: RunInputs, cal: Calibration, latency: CorrevitLatency, *,
+                      vehicle: VehicleConfig) -> Calibration:
+    """The calibrated speed [m/s] and deceleration [m/s²] the wheel-force steps use: corrected
+    for the Correvit's height with the run's own joint estimate of the sensitivity where the
+    campaign estimates it (``cal`` as it is where the vehicle's calibration corrected it, where
+    the correction is off or assumed nil, or where the run gave no estimate).
+
+    The campaign's pooled sensitivity corrects the runs table's responses after every run is
+    processed (:mod:`brake_campaign.process.pooling`), too late for the forces: without a
+    correction here the deceleration read the body's pitch, ``1 − c Δh`` with Δh 7-8 cm
+    during the braking, and Σ F_B = m a came out 0.7-1.0 % low on simulated runs (c 0.084 per
+    m). One run's estimate scatters by about 0.005 per metre, 0.04 % of the deceleration.
+    """
+    o, est = inp.options, latency.estimate
+    on = o.correvit_height_correction and not o.correvit_height_assumed_nil
+    if (not on or vehicle.correvit_height_calibration is not None or not est.joint
+            or not cal.height_change_m.size or not cal.finite_speed):
+        return cal
+    c_run = cal.height_per_m + est.height_per_m
+    dh = cal.height_change_m
+    speed = cal.speed_mps * (1.0 - cal.height_per_m * dh) / (1.0 - c_run * dh)
+    smoothed = lowpass(speed, inp.fs, o.speed_smoothing_hz)
+    return dataclasses.replace(cal, speed_mps=speed, smoothed_mps=smoothed,
+                               deceleration_mps2=-derivative(smoothed, inp.t),
+                               height_per_m=c_run)
