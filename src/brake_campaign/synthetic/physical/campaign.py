@@ -746,7 +746,9 @@ def simulate_campaign(
     if real_campaign is not None:   # the delay is the front end's, common to Sync and forces
         dynamics = dataclasses.replace(dynamics, delay_s=0.0)
     rig = rig_measurement(dynamics, rim_rng)
-    rim_model = sensors.RimModel(outboard_mass_kg=dynamics.outboard_mass_kg, transfer=dynamics)
+    # the rim turns with the FL wheel: its torque is the force times that wheel's radius
+    rim_model = sensors.RimModel(outboard_mass_kg=dynamics.outboard_mass_kg, transfer=dynamics,
+                                 r_eff_m=car.r_eff_m)
     if write_frf:
         (campaign_dir / "transfer").mkdir()
         with atomic_path(campaign_dir / "transfer" / "rim_fz_frf.csv") as tmp:

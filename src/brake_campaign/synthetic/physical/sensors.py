@@ -245,7 +245,7 @@ class RimModel:
 
     outboard_mass_kg: float = 16.0        # rim and tire outboard of the sensor
     outboard_inertia_kgm2: float = 1.0    # their inertia about the wheel axis
-    r_eff_m: float = 0.305
+    r_eff_m: float = 0.305                # radius of the wheel it turns with (a campaign's car's)
     transfer: RimForceTransfer = field(default_factory=TwoMassRimDynamics)
     noise: Mapping[str, float] = field(default_factory=lambda: {
         "fx_rim_fl_n": 8.0, "fy_rim_fl_n": 6.0, "fz_rim_fl_n": 8.0, "mx_rim_fl_nm": 1.0,
