@@ -51,3 +51,14 @@ def test_damper_lines_reproduce_the_simulator_and_interpolate_in_the_current():
                for x in v]
         ours = lines.force_n(v, current / 1.6)
         np.testing.assert_allclose(ours, sim, atol=1e-3)
+
+
+def test_the_relaxation_length_lies_within_its_range():
+    v = default_vehicle()
+    assert (v.tire_relaxation_length_lo_m <= v.tire_relaxation_length_m
+            <= v.tire_relaxation_length_hi_m)
+    with pytest.raises(ConfigError, match="tire_relaxation_length_m lies within its range"):
+        parse_vehicle_config({"tire_relaxation_length_m": 0.4}, file="vehicle.toml")
+    one = parse_vehicle_config({"tire_relaxation_length_lo_m": 0.15,
+                                "tire_relaxation_length_hi_m": 0.15}, file="vehicle.toml")
+    assert one.tire_relaxation_length_hi_m == one.tire_relaxation_length_m

@@ -15,7 +15,9 @@ profile limits 1.0. The campaign's test of rise = fall rejects (truth: 9 ms agai
 
 **The simulator's default world** (a Magic Formula set with its carcass's force dynamics, a
 tire neither fit assumes) holds the wheel-load and brake-factor goals; μ_max misses 5 % (worst
-10 %: Burckhardt's curve on a Magic Formula tire) and its interval says so (coverage 0.42); the
+10 %: Burckhardt's curve on a Magic Formula tire), and the intervals of μ_max and the peak slip,
+which span the relaxation lengths the data cannot decide (``vehicle.toml``'s range), hold the
+truth (at the nominal length alone μ_max's held it for about half the wheels); the
 lag is off by up to 11 ms (the carcass's lag is not the fit's model), its profile limits still
 hold the truth (most of them open above: a bound only, with no uncertainty), and the test of
 rise = fall does not reject (truth: none).
@@ -120,11 +122,12 @@ def test_the_lags_asymmetry_is_tested_over_the_campaign(own, default):
 
 
 def test_in_the_default_world_the_intervals_say_what_the_fit_cannot_know(default):
-    # a Magic Formula tire: Burckhardt's peak misses by more than the goal and the interval
-    # does not hold the truth for most wheels; the lag's profile limits still do
+    # a Magic Formula tire: Burckhardt's peak misses by more than the goal, but the intervals
+    # span the relaxation lengths the data cannot decide and hold the truth (at the nominal
+    # σ alone they held it for about half the wheels); the lag's profile limits hold it too
     assert _abs(default, "mu_max_rel").max() > GOALS["mu_max_rel"]
     cov = _coverage(default)
-    assert cov["mu_max"] < 0.9
+    assert cov["mu_max"] >= 0.9 and cov["slip_opt"] >= 0.85
     assert cov["lag_rise_profile"] >= 0.8 and cov["lag_fall_profile"] >= 0.8
 
 

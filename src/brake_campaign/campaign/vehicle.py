@@ -247,6 +247,10 @@ class VehicleConfig(BaseModel):
     frontal_area_m2: float = Field(default=_default("frontal_area_m2"), ge=0.0, lt=20.0)
     tire_relaxation_length_m: float = Field(default=_default("tire_relaxation_length_m"), ge=0.0,
                                             lt=2.0)
+    tire_relaxation_length_lo_m: float = Field(default=_default("tire_relaxation_length_lo_m"),
+                                               ge=0.0, lt=2.0)
+    tire_relaxation_length_hi_m: float = Field(default=_default("tire_relaxation_length_hi_m"),
+                                               ge=0.0, lt=2.0)
     tire_vertical_stiffness_npm: float = Field(default=_default("tire_vertical_stiffness_npm"),
                                                gt=0.0)
     correvit_behind_rear_axle_m: float = Field(default=_default("correvit_behind_rear_axle_m"),
@@ -282,6 +286,14 @@ class VehicleConfig(BaseModel):
                           f"mass_kg must lie within a factor {WHEEL_LOAD_MASS_FACTOR:g} of "
                           f"them, {low:g} to {high:g} kg, found {self.mass_kg:g}",
                 "path": "mass_kg"})
+        if not (self.tire_relaxation_length_lo_m <= self.tire_relaxation_length_m
+                <= self.tire_relaxation_length_hi_m):
+            raise PydanticCustomError("vehicle", "{detail}", {
+                "detail": f"tire_relaxation_length_m lies within its range: lo <= nominal <= hi, "
+                          f"found {self.tire_relaxation_length_lo_m:g} <= "
+                          f"{self.tire_relaxation_length_m:g} <= "
+                          f"{self.tire_relaxation_length_hi_m:g}",
+                "path": "tire_relaxation_length_m"})
         if self.damper_current_soft_a == self.damper_current_hard_a:
             raise PydanticCustomError("vehicle", "{detail}", {
                 "detail": "damper_current_soft_a must differ from damper_current_hard_a",

@@ -52,3 +52,17 @@ def test_phi_is_one_half_for_a_constant_deceleration_from_the_onset():
     assert m["mean_deceleration_onset_mps2"] == pytest.approx(spec.deceleration_mps2, rel=1e-3)
     # from the trigger the braking machine's 0.2 s push it above
     assert m["deceleration_centroid_ratio_trigger"] > 0.52
+
+
+def test_the_relaxation_lengths_profiles_give_the_union_of_their_intervals():
+    from brake_campaign.process.forces.peak_profile import PeakProfile
+    from brake_campaign.process.forces.steps import _union_profile
+
+    nominal = PeakProfile(0.12, 0.20, 1.00, 1.04, (0.0, 2.0, 9.0), 5.0)
+    low = PeakProfile(0.10, 0.18, 0.97, 1.01, (1.0, 0.5, 4.0), 6.0)
+    high = PeakProfile(0.13, np.nan, 1.02, 1.08, (3.0, 0.0, 12.0), 4.0)
+    u = _union_profile([nominal, low, high])
+    assert (u.slip_lo, u.mu_lo, u.mu_hi) == (0.10, 0.97, 1.08)
+    assert np.isnan(u.slip_hi) and not u.bracketed       # open at any σ: open
+    assert u.dchi2 == (0.0, 0.0, 4.0) and u.tau == 5.0    # the envelope; the nominal's τ
+    assert _union_profile([nominal]) == nominal

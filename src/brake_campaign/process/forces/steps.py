@@ -5,7 +5,7 @@ dynamics per band, and the two levers of the braking distance (seed 2.3, 2.4, 3.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -743,6 +743,11 @@ def mu_slip_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: Abs,
     once, seed 2.3.2): μ = F_B / F_z,eff against the transient slip is the steady curve. The
     wheel load and the slip are low-passed like the braking force (one call for all wheels)
     and the fit runs at 500 Hz, ten times the band.
+
+    The relaxation length σ is a nominal point the data cannot decide (the residual is flat
+    over a range of it): the peak is fitted at the nominal σ, its profile at the nominal and at
+    both ends of the vehicle's range, and the stated intervals (and the profile Δχ² kept for
+    the pooling) are their union (:func:`_union_profile`).
     """
     o, t, fs = inp.options, inp.t, inp.fs
     abs_sel, mfdd_sel = shared.abs_sel, shared.mfdd_sel
@@ -754,7 +759,10 @@ def mu_slip_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: Abs,
     step = max(1, int(round(fs / FIT_RATE_HZ)))
     dt = step * inp.dt
     vx = cal.smoothed_mps[lo:hi:step]
-    sigma = vehicle.tire_relaxation_length_m
+    # the nominal σ first, then the ends of its range (the effective loads in one pass)
+    sigmas = np.array(list(dict.fromkeys((vehicle.tire_relaxation_length_m,
+                                          vehicle.tire_relaxation_length_lo_m,
+                                          vehicle.tire_relaxation_length_hi_m))))
     mfdd = np.zeros(inp.n, dtype=bool)
     mfdd[mfdd_sel] = True
     usable = [k for k in range(len(WHEELS))
@@ -773,11 +781,13 @@ def mu_slip_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: Abs,
     for j, k in enumerate(usable):
         w = WHEELS[k]
         fb = np.asarray(fbs[k])[lo:hi:step]
-        ks = transient_slip(low[len(usable) + j], vx, dt, sigma)
-        fz_eff = effective_load(low[j], vx, dt, np.array([sigma]), np.array([0.0]))[:, 0]
-        mu_eff = friction_coefficient(fb, fz_eff, o.friction_min_wheel_load_n)
-        fit = fit_mu_slip(ks[sel], mu_eff[sel], max_points=o.mu_fit_max_points)
-        prof = peak_profile(ks[sel], mu_eff[sel], max_points=o.mu_fit_max_points)
+        fz_eff = effective_load(low[j], vx, dt, sigmas, np.zeros(sigmas.size))
+        pairs = [(transient_slip(low[len(usable) + j], vx, dt, float(sigma))[sel],
+                  friction_coefficient(fb, fz_eff[:, i], o.friction_min_wheel_load_n)[sel])
+                 for i, sigma in enumerate(sigmas)]
+        fit = fit_mu_slip(*pairs[0], max_points=o.mu_fit_max_points)
+        prof = _union_profile([peak_profile(*pair, max_points=o.mu_fit_max_points)
+                               for pair in pairs])
         metrics.update(_peak_metrics(w, fit, prof, forces.metrics.get(f"fb_{w}_u_rel")))
         if fit.ok and not prof.bracketed:
             unbracketed.append(w.upper())
@@ -814,6 +824,29 @@ def mu_slip_step(inp: RunInputs, cal: Calibration, kin: Kinematics, abs_: Abs,
                          "slips do not bound the peak slip on both sides; its interval is a "
                          "bound only (slip_opt_lo / slip_opt_hi NaN on the open side)"),)
     return MuSlip(metrics=metrics, flags=flags, fit_fl=fit_fl)
+
+
+def _union_profile(profs: list[PeakProfile]) -> PeakProfile:
+    """The union of the profile intervals of one wheel at several relaxation lengths; the
+    first the nominal's.
+
+    σ is a systematic the data do not decide, with no distribution to weigh its values by: the
+    interval holds every peak some σ of the range allows (an end open, NaN, where any is open;
+    a failed profile counts as open), and the profile Δχ² at each grid slip is the least over
+    the σ's, the envelope a pooling over runs adds up (wider than the profile of a σ shared by
+    the runs, never narrower).
+    """
+    def ends(values: list[float], pick: Callable[[list[float]], float]) -> float:
+        return pick(values) if all(math.isfinite(x) for x in values) else NAN
+
+    dchi2 = profs[0].dchi2
+    if dchi2 and all(len(p.dchi2) == len(dchi2) for p in profs):
+        dchi2 = tuple(float(x) for x in np.fmin.reduce(np.array([p.dchi2 for p in profs]), axis=0))
+    return PeakProfile(slip_lo=ends([p.slip_lo for p in profs], min),
+                       slip_hi=ends([p.slip_hi for p in profs], max),
+                       mu_lo=ends([p.mu_lo for p in profs], min),
+                       mu_hi=ends([p.mu_hi for p in profs], max),
+                       dchi2=dchi2, tau=profs[0].tau)
 
 
 def _peak_metrics(w: str, fit: MuSlipFit, prof: PeakProfile, fb_u_rel: Any) -> Metrics:
