@@ -45,7 +45,11 @@ def snapshot(warehouse: Path) -> dict[str, object]:
         for path in sorted((warehouse / table).rglob("*.parquet")):
             out[str(path.relative_to(warehouse))] = _frame(path, table)
     for table in ("ingest_log", "nightly_log"):
+        # Each part's categories are the values it holds, so parts appended in another
+        # order (as the workers finish) concatenate to another dtype: compare the text.
         parts = [pq.read_table(p).to_pandas().assign(part=p.parent.name)
+                 .pipe(lambda f: f.astype({c: "string" for c in f.columns
+                                           if isinstance(f[c].dtype, pd.CategoricalDtype)}))
                  for p in sorted((warehouse / table).rglob("*.parquet"))]
         if parts:
             log = pd.concat(parts, ignore_index=True)
