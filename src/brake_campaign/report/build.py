@@ -22,7 +22,7 @@ from typing import Any
 import pandas as pd
 
 from brake_campaign import __version__
-from brake_campaign.errors import WarehouseError, describe, did_you_mean
+from brake_campaign.errors import WarehouseError
 from brake_campaign.process.campaign_qc import findings_frame
 from brake_campaign.report.analysis import analyse, config_value
 from brake_campaign.report.answer import add_answer
@@ -255,12 +255,7 @@ def build_campaign_report(
 
     check_id(campaign_id, "campaign id")  # it names folders: a 300-character id is no path
     wh = open_warehouse(warehouse_root)
-    runs = wh.runs_of(campaign_id)
-    if runs.empty:
-        known = wh.campaigns
-        raise WarehouseError(describe(
-            f"campaign {campaign_id!r} has no runs table{did_you_mean(campaign_id, known)}",
-            file=warehouse_root, expected=f"one of {known}", found=repr(campaign_id)))
+    runs = wh.campaign_runs(campaign_id)
     # the campaign's own parts only; one that cannot be read is named in the report, not
     # fatal (another campaign's broken part never concerns this report)
     events, bad_events = wh.read_parts("events", campaign_id)

@@ -33,10 +33,8 @@ from brake_campaign.core.atomic import atomic_write_bytes, atomic_write_text
 from brake_campaign.errors import (
     BrakeCampaignError,
     ReportError,
-    WarehouseError,
     WarehouseWriteError,
     describe,
-    did_you_mean,
 )
 from brake_campaign.report.labels import header, unit_text
 from brake_campaign.report.results import RESULT_COLUMNS, results_frame
@@ -163,12 +161,7 @@ def export_campaign(warehouse_root: str | PathLike[str], campaign_id: str,
         raise ReportError(describe("cannot export to this kind of file", file=out,
                                    expected=" or ".join(SUFFIXES), found=repr(out.suffix)))
     wh = open_warehouse(warehouse_root)
-    runs = wh.runs_of(campaign_id)
-    if runs.empty:
-        known = wh.campaigns
-        raise WarehouseError(describe(
-            f"campaign {campaign_id!r} has no runs table{did_you_mean(campaign_id, known)}",
-            file=warehouse_root, expected=f"one of {known}", found=repr(campaign_id)))
+    runs = wh.campaign_runs(campaign_id)
     table = runs_export(runs)
     try:
         if out.suffix.lower() == ".csv":

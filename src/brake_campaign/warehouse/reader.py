@@ -25,7 +25,13 @@ import pyarrow.parquet as pq
 
 from brake_campaign.core import schema
 from brake_campaign.core.display import html_block, size_text
-from brake_campaign.errors import ConfigError, WarehouseError, describe, os_error_text
+from brake_campaign.errors import (
+    ConfigError,
+    WarehouseError,
+    describe,
+    did_you_mean,
+    os_error_text,
+)
 from brake_campaign.warehouse.catalog import describe_columns, last_night, table_sizes, union_schema
 from brake_campaign.warehouse.layout import check_id
 
@@ -127,6 +133,33 @@ class Warehouse:
             runs table.
         """
         return self._read_partitioned("runs", campaign_id)
+
+    def campaign_runs(self, campaign_id: str) -> pd.DataFrame:
+        """The runs table of a campaign that must have one (a report's or an export's).
+
+        Parameters
+        ----------
+        campaign_id : str
+            The campaign (one of :attr:`campaigns`).
+
+        Returns
+        -------
+        pandas.DataFrame
+            As :meth:`runs_of`, never empty.
+
+        Raises
+        ------
+        WarehouseError
+            The campaign has no runs table: the message names the warehouse, the campaigns
+            it holds and the nearest id.
+        """
+        runs = self.runs_of(campaign_id)
+        if runs.empty:
+            known = self.campaigns
+            raise WarehouseError(describe(
+                f"campaign {campaign_id!r} has no runs table{did_you_mean(campaign_id, known)}",
+                file=self.root, expected=f"one of {known}", found=repr(campaign_id)))
+        return runs
 
     @property
     def events(self) -> pd.DataFrame:
