@@ -129,9 +129,20 @@ def grid(mean: float, lo: float, hi: float, r: int = GRID_R) -> tuple[np.ndarray
     return z, w
 
 
-def _scaled(prev: Stage, info: float, theta: float) -> tuple[np.ndarray, float, float]:
+def _check_increasing(prev: Stage, info: float) -> None:
     if not info > prev.info:
         raise ValueError(f"information must increase from look to look: {prev.info} then {info}")
+
+
+def _standardised(prev: Stage, info: float, theta: float,
+                  x: np.ndarray) -> tuple[np.ndarray, float]:
+    """The increment's standard normal argument at each (x, previous z), and d(arg)/dx."""
+    shift, sd, root = _scaled(prev, info, theta)
+    return (x[:, None] * root - shift[None, :]) / sd, root / sd
+
+
+def _scaled(prev: Stage, info: float, theta: float) -> tuple[np.ndarray, float, float]:
+    _check_increasing(prev, info)
     delta = info - prev.info
     return prev.z * np.sqrt(prev.info) + theta * delta, np.sqrt(delta), np.sqrt(info)
 
@@ -155,9 +166,7 @@ def cdf(prev: Stage, info: float, theta: float, x: np.ndarray | float) -> np.nda
     ndarray
         ``P(continued to this look, Z <= x)`` [1], shaped like ``x``.
     """
-    shift, sd, root = _scaled(prev, info, theta)
-    xs = np.atleast_1d(np.asarray(x, dtype=float))
-    arg = (xs[:, None] * root - shift[None, :]) / sd
+    arg, _ = _standardised(prev, info, theta, np.atleast_1d(np.asarray(x, dtype=float)))
     out = _norm_cdf(arg) @ prev.mass
     return out.reshape(np.shape(x))
 
@@ -180,10 +189,8 @@ def density(prev: Stage, info: float, theta: float, x: np.ndarray | float) -> np
     ndarray
         ``h_k(x)`` [1], shaped like ``x``: the derivative of :func:`cdf` in ``x``.
     """
-    shift, sd, root = _scaled(prev, info, theta)
-    xs = np.atleast_1d(np.asarray(x, dtype=float))
-    arg = (xs[:, None] * root - shift[None, :]) / sd
-    out = (_norm_pdf(arg) @ prev.mass) * (root / sd)
+    arg, slope = _standardised(prev, info, theta, np.atleast_1d(np.asarray(x, dtype=float)))
+    out = (_norm_pdf(arg) @ prev.mass) * slope
     return out.reshape(np.shape(x))
 
 
@@ -207,7 +214,7 @@ def advance(prev: Stage, info: float, theta: float, region: Region, r: int = GRI
     -------
     Stage
     """
-    shift, sd, root = _scaled(prev, info, theta)
+    _check_increasing(prev, info)
     mean = theta * np.sqrt(info)
     zs, ws = [], []
     for lo, hi in region:
@@ -219,9 +226,7 @@ def advance(prev: Stage, info: float, theta: float, region: Region, r: int = GRI
         return Stage(z=np.zeros(1), mass=np.zeros(1), info=info)
     z = np.concatenate(zs)
     w = np.concatenate(ws)
-    arg = (z[:, None] * root - shift[None, :]) / sd
-    density = (_norm_pdf(arg) @ prev.mass) * (root / sd)
-    return Stage(z=z, mass=density * w, info=info)
+    return Stage(z=z, mass=density(prev, info, theta, z) * w, info=info)
 
 
 def crossing(prev: Stage, info: float, theta: float, lower: float, upper: float
