@@ -512,7 +512,8 @@ def force_calibration(inp: RunInputs, cal: Calibration, latency: CorrevitLatency
         return cal
     c_run = cal.height_per_m + est.height_per_m
     dh = cal.height_change_m
-    speed = cal.speed_mps * (1.0 - cal.height_per_m * dh) / (1.0 - c_run * dh)
+    # undo the applied sensitivity, then correct with the run's (the module's one model)
+    speed = height_corrected_speed(cal.speed_mps * (1.0 - cal.height_per_m * dh), dh, c_run)
     smoothed = lowpass(speed, inp.fs, o.speed_smoothing_hz)
     return dataclasses.replace(cal, speed_mps=speed, smoothed_mps=smoothed,
                                deceleration_mps2=-derivative(smoothed, inp.t),
