@@ -6,8 +6,13 @@ import pytest
 
 from brake_campaign.process.forces.mu_slip import burckhardt, burckhardt_peak
 from brake_campaign.process.forces.peak_profile import (
+    C2_GRID,
+    CHI2_95,
     POOLED_GRID,
+    SLIP_GRID,
+    _interval,
     integrated_autocorrelation,
+    mu_interval,
     mu_profile,
     peak_profile,
     pooled_interval,
@@ -77,3 +82,46 @@ def test_mu_profile_is_the_least_ssr_numpy_gives():
     np.testing.assert_array_equal(mu_profile(grid, h, gy, gg, yy), want)
     gy[17] = np.nan                       # a NaN pair makes every minimum NaN, as in numpy
     assert np.isnan(mu_profile(grid, h, gy, gg, yy)).all()
+
+
+def _full_interval(grid, h, gy, gg, yy, ssr_min, scale):
+    return _interval(grid, (mu_profile(grid, h, gy, gg, yy) - ssr_min) / scale, CHI2_95)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_mu_interval_is_the_full_profiles_to_the_last_bit(seed):
+    # pairs as a profile makes them, from noisy Burckhardt data with and without a bracketed
+    # peak: the pruned minimum gives the same interval ends as every pair's
+    rng = np.random.default_rng(seed)
+    n = 800
+    top = rng.uniform(0.08, 0.6)
+    s = np.abs(rng.normal(0.5 * top, rng.uniform(0.02, 0.3), n)).clip(0.0, 1.0)
+    c1, c2 = rng.uniform(0.8, 1.3), rng.uniform(10.0, 60.0)
+    y = c1 * (1 - np.exp(-c2 * s)) - c1 * c2 * np.exp(-c2 * top) * s
+    y = y + rng.normal(0.0, rng.uniform(0.005, 0.1), n)
+    a = 1.0 - np.exp(-np.outer(s, C2_GRID))
+    ay, aa, a_s = a.T @ y, np.einsum("ij,ij->j", a, a), a.T @ s
+    sy, ss, yy = float(s @ y), float(s @ s), float(y @ y)
+    b = C2_GRID[None, :] * np.exp(-np.outer(SLIP_GRID, C2_GRID))
+    gy = ay[None, :] - b * sy
+    gg = aa[None, :] - 2.0 * b * a_s[None, :] + b * b * ss
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = gy / gg
+        ssr = np.where((c > 0) & (gg > 0), yy - gy * c, np.inf)
+    e = np.exp(-np.outer(SLIP_GRID, C2_GRID))
+    h = (1.0 - e) - C2_GRID[None, :] * SLIP_GRID[:, None] * e
+    finite = np.isfinite(ssr) & (h > 0)
+    ssr_min = float(ssr.min())
+    scale = ssr_min / (n - 3) * rng.uniform(1.0, 80.0)
+    i0, j0 = np.unravel_index(np.argmin(ssr), ssr.shape)
+    mu_best = float(c[i0, j0] * h[i0, j0])
+    grid = mu_best + np.linspace(-0.25, 0.25, 201) * max(abs(mu_best), 0.1)
+    args = (h[finite], gy[finite], gg[finite], yy)
+    want = _full_interval(grid, *args, ssr_min, scale)
+    got = mu_interval(grid, *args, ssr[finite], ssr_min, scale)
+    assert np.array_equal(np.array(got), np.array(want), equal_nan=True)
+    # a narrow grid whose every point lies inside, and one far outside the interval
+    for g in (mu_best + np.linspace(-1e-4, 1e-4, 21), mu_best + 5.0 + np.linspace(0, 1, 11)):
+        assert np.array_equal(np.array(mu_interval(g, *args, ssr[finite], ssr_min, scale)),
+                              np.array(_full_interval(g, *args, ssr_min, scale)),
+                              equal_nan=True)

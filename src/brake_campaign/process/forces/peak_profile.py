@@ -32,6 +32,10 @@ The profile of μ_max, the least SSR over some 18,000 (λ*, c2) pairs for each o
 one loop compiled by numba (cached on disk, as :mod:`brake_campaign.core.iir`'s filters)
 rather than 3.6 million-element numpy temporaries: the same operations in the same order for
 each pair, and a minimum is exact in any order, so the figures are the same to the last bit.
+Only the pairs whose own least SSR lies within the interval's level can decide a point inside
+the interval (:func:`mu_interval`): some 1,000 of the 15,000 on a simulated campaign's runs,
+with the full minimum at the two points just outside; the interval's ends are again the same
+bits.
 """
 
 from __future__ import annotations
@@ -161,11 +165,45 @@ def peak_profile(slip: np.ndarray, mu: np.ndarray, *, max_points: int = 800) -> 
     mu_best = float(c1[i0, j0] * h[i0, j0])
     finite = np.isfinite(ssr) & (h > 0)
     grid = mu_best + np.linspace(-0.25, 0.25, 201) * max(abs(mu_best), 0.1)
-    hh, gyv, ggv = h[finite], gy[finite], gg[finite]
-    ssr_mu = mu_profile(grid, hh, gyv, ggv, yy)
-    mu_lo, mu_hi = _interval(grid, (ssr_mu - ssr_min) / scale, CHI2_95)
+    mu_lo, mu_hi = mu_interval(grid, h[finite], gy[finite], gg[finite], yy, ssr[finite],
+                               ssr_min, scale)
     at = np.interp(np.asarray(POOLED_GRID), SLIP_GRID, dchi2)
     return PeakProfile(slip_lo, slip_hi, mu_lo, mu_hi, tuple(float(x) for x in at), tau)
+
+
+def mu_interval(mu_max: np.ndarray, h: np.ndarray, gy: np.ndarray, gg: np.ndarray, yy: float,
+                ssr: np.ndarray, ssr_min: float, scale: float) -> tuple[float, float]:
+    """The 95 % interval of μ_max [1] on the grid ``mu_max``: the ends of
+    ``_interval(mu_max, (mu_profile(...) − ssr_min) / scale, CHI2_95)`` to the last bit, from
+    the pairs that can reach the interval only.
+
+    ``ssr`` is each pair's least SSR over c1 (``yy − gy²/gg``): no μ_max makes a pair's SSR
+    smaller, so a pair whose ``ssr`` lies above the interval's SSR level (with a margin far
+    above the rounding of either expression) decides no grid point inside the interval; the
+    minimum over the other pairs is then exact there, and outside it is above the level, as
+    the full minimum. The full minimum is needed at the two points just outside the interval,
+    for the linear crossing. Where the SSR could overflow (and a pair give NaN), every pair is
+    used, as in :func:`mu_profile`.
+    """
+    grid = np.asarray(mu_max, dtype=np.float64)
+    if h.size == 0 or not np.isfinite(scale):
+        return _interval(grid, (mu_profile(grid, h, gy, gg, yy) - ssr_min) / scale, CHI2_95)
+    q_max = float(np.max(np.abs(grid))) / h
+    size = abs(yy) + 2.0 * q_max * np.abs(gy) + q_max * q_max * gg + np.abs(gy * (gy / gg))
+    if not (np.isfinite(size).all() and float(size.max()) < 1e300):
+        return _interval(grid, (mu_profile(grid, h, gy, gg, yy) - ssr_min) / scale, CHI2_95)
+    level_ssr = ssr_min + CHI2_95 * scale
+    level_ssr += 1e-12 * (abs(ssr_min) + CHI2_95 * abs(scale))
+    near = ssr - 1e-12 * size <= level_ssr
+    if not near.any():
+        return math.nan, math.nan
+    dchi2 = (mu_profile(grid, h[near], gy[near], gg[near], yy) - ssr_min) / scale
+    inside = np.flatnonzero(dchi2 <= CHI2_95)
+    if inside.size == 0:
+        return math.nan, math.nan
+    ends = [k for k in (int(inside[0]) - 1, int(inside[-1]) + 1) if 0 <= k < grid.size]
+    dchi2[ends] = (mu_profile(grid[ends], h, gy, gg, yy) - ssr_min) / scale
+    return _interval(grid, dchi2, CHI2_95)
 
 
 def mu_profile(mu_max: np.ndarray, h: np.ndarray, gy: np.ndarray, gg: np.ndarray, yy: float
