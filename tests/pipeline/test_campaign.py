@@ -213,6 +213,31 @@ def test_do_run_returns_once_the_signals_are_on_disk(example, tmp_path):
     assert outcome.log[0]["duration_s"] > 0
 
 
+def test_a_run_is_read_and_processed_on_one_blas_thread(example, tmp_path, monkeypatch):
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from brake_campaign.pipeline import process_step, runs
+
+    seen = {}
+
+    def blas_threads(step):
+        seen[step] = {lib["num_threads"] for lib in threadpool_info()
+                      if lib["user_api"] == "blas"}
+
+    ingest, process = runs.ingest_run, process_step.process_run
+    monkeypatch.setattr(runs, "ingest_run",
+                        lambda *a, **k: (blas_threads("ingest"), ingest(*a, **k))[1])
+    monkeypatch.setattr(process_step, "process_run",
+                        lambda *a, **k: (blas_threads("process"), process(*a, **k))[1])
+    root, _ = example
+    with threadpool_limits(limits=2, user_api="blas"):
+        result = run_campaign(root, tmp_path / "wh")
+        after = {lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"}
+    assert not result.failed
+    assert seen == {"ingest": {1}, "process": {1}}
+    assert after == {2}
+
+
 def test_example_with_sensor_noise_has_no_constant_channel_and_the_same_truth(tmp_path):
     plain_root, plain = write_example_campaign(tmp_path / "plain", n_runs=2, duration_s=6.0,
                                                seed=9)

@@ -39,6 +39,7 @@ from pathlib import Path
 import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
+from brake_campaign.core.blas_threads import one_blas_thread
 from brake_campaign.errors import (
     BrakeCampaignError,
     WarehouseError,
@@ -119,7 +120,17 @@ def start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter,
               process: bool = True, process_options: ProcessOptions | None = None
               ) -> RunInFlight:
     """:func:`do_run` up to the store of the run's signals, which goes on in ``helper``;
-    :func:`~brake_campaign.pipeline.runs.finish_run` waits for it and gives the outcome."""
+    :func:`~brake_campaign.pipeline.runs.finish_run` waits for it and gives the outcome.
+    Numpy's and scipy's BLAS run on one thread meanwhile
+    (:func:`~brake_campaign.core.blas_threads.one_blas_thread`)."""
+    with one_blas_thread():
+        return _start_run(ctx, run_id, writer, helper, process=process,
+                          process_options=process_options)
+
+
+def _start_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter,
+               helper: Executor, *, process: bool, process_options: ProcessOptions | None
+               ) -> RunInFlight:
     run, sig = start_ingest(ctx, run_id, writer, helper)
     if sig is None:  # not ingested: failed already
         return run
