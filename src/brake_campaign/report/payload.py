@@ -36,8 +36,8 @@ from functools import cache, partial
 from typing import Any
 
 import numpy as np
-import plotly.graph_objects as go
 import plotly.offline
+from _plotly_utils.utils import convert_to_base64
 from plotly.io.json import to_json_plotly
 
 from brake_campaign.core.resources import resource_dir
@@ -170,6 +170,30 @@ class SeriesBuffer:
 _json = partial(json.dumps, allow_nan=False, separators=(",", ":"))
 
 
+def figure_json(fig: Any) -> dict[str, Any]:
+    """A figure as the page carries it: ``{"data", "layout"}`` with every numeric array a
+    typed-array spec (``{"dtype", "bdata"}``), as plotly's ``Figure.to_dict`` writes them.
+
+    ``fig`` is plotly's JSON schema as plain dicts
+    (:data:`brake_campaign.report.figures.Figure`, left as it is; a property set to None is
+    left out, as plotly leaves it unset) or a plotly ``Figure``.
+    """
+    if not isinstance(fig, Mapping):
+        return dict(fig.to_dict())
+    d = _unset_none(dict(fig))  # new dicts: the caller's figure is left as it is
+    convert_to_base64(d)
+    return d
+
+
+def _unset_none(obj: Any) -> Any:
+    """``obj`` without the properties set to None, which plotly leaves unset."""
+    if isinstance(obj, dict):
+        return {k: _unset_none(v) for k, v in obj.items() if v is not None}
+    if isinstance(obj, list):
+        return [_unset_none(v) if isinstance(v, dict) else v for v in obj]
+    return obj
+
+
 @dataclass(frozen=True)
 class Payload:
     """The data blocks of a compressed page, as text.
@@ -207,9 +231,9 @@ class PageData:
         self._series = SeriesBuffer()
         self.trace_types: set[str] = set()
 
-    def add_figure(self, div_id: str, fig: go.Figure, config: Mapping[str, Any]) -> None:
-        """A top-level figure, drawn into the ``<div id=div_id>`` when the page loads."""
-        d = fig.to_dict()
+    def add_figure(self, div_id: str, d: Mapping[str, Any], config: Mapping[str, Any]) -> None:
+        """A top-level figure (as :func:`figure_json` writes it), drawn into the
+        ``<div id=div_id>`` when the page loads."""
         self.trace_types.update(str(t.get("type", "scatter")) for t in d["data"])
         self._figures.append(f'{{"id":{_json(div_id)},"data":{to_json_plotly(d["data"])},'
                              f'"layout":{to_json_plotly(d["layout"])},"config":{_json(config)}}}')

@@ -39,7 +39,7 @@ from urllib.parse import quote
 
 import jinja2
 import pandas as pd
-import plotly.graph_objects as go
+import plotly.io
 import plotly.offline
 from jinja2.utils import htmlsafe_json_dumps
 from markupsafe import Markup
@@ -51,7 +51,7 @@ from brake_campaign.errors import ReportError, WarehouseWriteError, describe
 from brake_campaign.report.codec import DEFAULT_ENCODING, ENCODINGS
 from brake_campaign.report.downsample import Packed16
 from brake_campaign.report.figures import TEMPLATE, printable
-from brake_campaign.report.payload import PageData, Payload
+from brake_campaign.report.payload import PageData, Payload, figure_json
 from brake_campaign.report.run_figures import RunFigure, run_layout
 from brake_campaign.report.tables import TableData, table_from_frame, table_from_mapping
 
@@ -163,11 +163,10 @@ def _packed_json(obj: object) -> object:
     raise TypeError(f"cannot write {type(obj).__name__} as JSON")
 
 
-def _figure_div(fig: go.Figure, div_id: str) -> str:
+def _figure_div(fig: Mapping[str, Any], div_id: str) -> str:
     """The empty ``<div>`` the figure is drawn into, sized as plotly's own ``to_html`` does."""
-    height = fig.layout.height
-    if height is None and fig.layout.template is not None:
-        height = fig.layout.template.layout.height
+    layout = fig.get("layout", {})
+    height = layout.get("height", layout.get("template", {}).get("layout", {}).get("height"))
     size = "100%" if height is None else f"{float(height):g}px"
     return (f'<div id="{div_id}" class="plotly-graph-div" style="height:{size}; width:100%;">'
             "</div>")
@@ -232,17 +231,22 @@ class Report:
             raise ReportError(f"unknown report section {key!r}; one of {list(self.sections)}")
         return self.sections[key]
 
-    def add_figure(self, fig: go.Figure, *, section: str, title: str,
+    def add_figure(self, fig: Any, *, section: str, title: str,
                    caption: str = "") -> None:
-        """A plotly figure, drawn at page load (plotly.js is not repeated per figure)."""
+        """A figure, drawn at page load (plotly.js is not repeated per figure).
+
+        ``fig`` is plotly's JSON schema as plain dicts
+        (:data:`brake_campaign.report.figures.Figure`) or a plotly ``Figure``.
+        """
         self._n_figures += 1
         div_id = f"fig-{self._n_figures}"
         if self.compress:
+            fig = figure_json(fig)
             html = _figure_div(fig, div_id)
             self._page.add_figure(div_id, fig, PLOTLY_CONFIG)
         else:
-            html = fig.to_html(full_html=False, include_plotlyjs=False, div_id=div_id,
-                               config=PLOTLY_CONFIG)
+            html = plotly.io.to_html(fig, full_html=False, include_plotlyjs=False,
+                                     div_id=div_id, config=PLOTLY_CONFIG)
         self._section(section).items.append(Item("figure", title, caption, html=Markup(html)))
 
     def add_table(self, frame: pd.DataFrame, *, section: str, title: str, caption: str = "",
@@ -338,7 +342,8 @@ class Report:
                       if s.items or s.key not in OPTIONAL_SECTIONS],
             payload=payload, plotly_js=None if payload else plotly_js(),
             css=static_text("report.css"), js=static_text("report.js"),
-            template_json=Markup(htmlsafe_json_dumps(TEMPLATE.to_plotly_json(), dumps=_json)),
+            template_json=Markup(htmlsafe_json_dumps(TEMPLATE,
+                                                     dumps=partial(_json, sort_keys=True))),
             run_layout_json=Markup(htmlsafe_json_dumps(run_layout(), dumps=_json)),
             generated=datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"), version=__version__,
         )

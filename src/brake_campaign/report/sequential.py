@@ -14,10 +14,9 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import plotly.graph_objects as go
 
 from brake_campaign.errors import StatisticsError
-from brake_campaign.report.figures import TEMPLATE
+from brake_campaign.report.figures import Figure, _new, add_trace, figure, update_axis
 from brake_campaign.report.report import Report
 from brake_campaign.stats._runs import column_unit
 from brake_campaign.stats.sequential import SequentialStatus, plan_from_config, sequential_status
@@ -31,7 +30,7 @@ _LOOK_LABELS = {
 }
 
 
-def progress_figure(looks: pd.DataFrame, *, strategy: str, baseline: str) -> go.Figure:
+def progress_figure(looks: pd.DataFrame, *, strategy: str, baseline: str) -> Figure:
     """The z-statistic of each look against its boundaries, by driven runs.
 
     Parameters
@@ -43,31 +42,33 @@ def progress_figure(looks: pd.DataFrame, *, strategy: str, baseline: str) -> go.
 
     Returns
     -------
-    plotly Figure
+    Figure
+        plotly's JSON schema as plain dicts (:data:`brake_campaign.report.figures.Figure`).
     """
-    fig = go.Figure()
+    fig = figure()
     ok = looks[np.isfinite(looks["efficacy_z"].to_numpy(dtype=float))]
     x = ok["runs"].to_numpy(dtype=float)
     b = ok["efficacy_z"].to_numpy(dtype=float)
     a = ok["futility_z"].to_numpy(dtype=float)
     for sign in (1, -1):
-        fig.add_trace(go.Scatter(x=x, y=sign * b, mode="lines+markers", name="efficacy bound",
-                                 line={"color": "#b2182b"}, showlegend=sign == 1,
-                                 hovertemplate="runs %{x}: %{y:.2f}<extra>efficacy</extra>"))
-        fig.add_trace(go.Scatter(x=x, y=sign * a, mode="lines+markers", name="futility bound",
-                                 line={"color": "#2166ac", "dash": "dash"},
-                                 showlegend=sign == 1,
-                                 hovertemplate="runs %{x}: %{y:.2f}<extra>futility</extra>"))
+        add_trace(fig, {"type": "scatter", "x": x, "y": sign * b, "mode": "lines+markers",
+                        "name": "efficacy bound", "line": {"color": "#b2182b"},
+                        "showlegend": sign == 1,
+                        "hovertemplate": "runs %{x}: %{y:.2f}<extra>efficacy</extra>"})
+        add_trace(fig, {"type": "scatter", "x": x, "y": sign * a, "mode": "lines+markers",
+                        "name": "futility bound", "line": {"color": "#2166ac", "dash": "dash"},
+                        "showlegend": sign == 1,
+                        "hovertemplate": "runs %{x}: %{y:.2f}<extra>futility</extra>"})
     seen = looks[np.isfinite(looks["z"].to_numpy(dtype=float))]
-    fig.add_trace(go.Scatter(
-        x=seen["runs"], y=seen["z"], mode="lines+markers", name=f"z: {strategy} - {baseline}",
-        line={"color": "#222222"}, marker={"size": 9},
-        customdata=seen["decision"].astype(str),
-        hovertemplate="runs %{x}: z = %{y:.2f} (%{customdata})<extra></extra>"))
-    fig.update_layout(template=TEMPLATE, height=360,
-                      xaxis_title="driven runs at the look",
-                      yaxis_title="z-statistic of the adjusted contrast")
-    return fig
+    add_trace(fig, {
+        "type": "scatter", "x": seen["runs"].to_numpy(), "y": seen["z"].to_numpy(),
+        "mode": "lines+markers", "name": f"z: {strategy} - {baseline}",
+        "line": {"color": "#222222"}, "marker": {"size": 9},
+        "customdata": seen["decision"].astype(str).to_numpy(),
+        "hovertemplate": "runs %{x}: z = %{y:.2f} (%{customdata})<extra></extra>"})
+    update_axis(fig, "x", title="driven runs at the look")
+    update_axis(fig, "y", title="z-statistic of the adjusted contrast")
+    return _new(fig, height=360)
 
 
 def estimates_table(status: SequentialStatus) -> pd.DataFrame:

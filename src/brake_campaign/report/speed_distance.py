@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-import plotly.graph_objects as go
 
-from brake_campaign.report.figures import _new, text
+from brake_campaign.report.figures import Figure, _new, add_trace, figure, text, update_axis
 
 #: grid of the curves along the distance [m]: 80 points over a 40 m braking
 GRID_STEP_M = 0.5
@@ -81,18 +80,19 @@ def strategy_mean(curves: Sequence[SpeedCurve]) -> np.ndarray:
 
 
 def speed_distance_figure(curves: Sequence[SpeedCurve], *, colors: Mapping[str, str],
-                          compared: set[str] | None = None) -> go.Figure:
+                          compared: set[str] | None = None) -> Figure:
     """Thin lines: every run; thick: each strategy's mean over its compared runs."""
-    fig = go.Figure()
+    fig = figure()
     seen: set[str] = set()
     for c in curves:
-        fig.add_trace(go.Scatter(
-            x=c.distance_m, y=c.speed_kmh, mode="lines", name=text(c.strategy),
-            legendgroup=text(c.strategy), showlegend=False,
-            line={"color": colors.get(c.strategy, "#888"), "width": 1,
-                  "dash": "solid" if compared is None or c.run_id in compared else "dot"},
-            opacity=0.45, hovertemplate=f"run {text(c.run_id)}: %{{y:.1f}} km/h at "
-                                        "%{x:.1f} m<extra>" + text(c.strategy) + "</extra>"))
+        add_trace(fig, {
+            "type": "scatter", "x": c.distance_m, "y": c.speed_kmh, "mode": "lines",
+            "name": text(c.strategy), "legendgroup": text(c.strategy), "showlegend": False,
+            "line": {"color": colors.get(c.strategy, "#888"), "width": 1,
+                     "dash": "solid" if compared is None or c.run_id in compared else "dot"},
+            "opacity": 0.45, "hovertemplate": f"run {text(c.run_id)}: %{{y:.1f}} km/h at "
+                                              "%{x:.1f} m<extra>" + text(c.strategy)
+                                              + "</extra>"})
         seen.add(c.strategy)
     for s in [s for s in colors if s in seen]:
         mine = [c for c in curves if c.strategy == s
@@ -100,13 +100,13 @@ def speed_distance_figure(curves: Sequence[SpeedCurve], *, colors: Mapping[str, 
         if not mine:
             continue
         mean = strategy_mean(mine)
-        fig.add_trace(go.Scatter(
-            x=np.arange(mean.size) * GRID_STEP_M, y=np.round(mean, 2), mode="lines",
-            name=f"{text(s)} (mean of {len(mine)})", legendgroup=text(s),
-            line={"color": colors.get(s, "#888"), "width": 3.5},
-            hovertemplate="mean: %{y:.1f} km/h at %{x:.1f} m<extra>" + text(s) + "</extra>"))
-    fig.update_xaxes(title_text="Distance from the trigger [m]", rangemode="tozero")
-    fig.update_yaxes(title_text="Speed [km/h]", rangemode="tozero")
+        add_trace(fig, {
+            "type": "scatter", "x": np.arange(mean.size) * GRID_STEP_M, "y": np.round(mean, 2),
+            "mode": "lines", "name": f"{text(s)} (mean of {len(mine)})", "legendgroup": text(s),
+            "line": {"color": colors.get(s, "#888"), "width": 3.5},
+            "hovertemplate": "mean: %{y:.1f} km/h at %{x:.1f} m<extra>" + text(s) + "</extra>"})
+    update_axis(fig, "x", title="Distance from the trigger [m]", rangemode="tozero")
+    update_axis(fig, "y", title="Speed [km/h]", rangemode="tozero")
     return _new(fig, height=380)
 
 
