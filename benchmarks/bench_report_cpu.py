@@ -9,8 +9,8 @@ Printed: the median and the minimum of each part per tree, and this tree's chang
 
 Beside the time, the two trees' pages are compared: the embedded figures, the run specs and
 the run series (decoded from the page's data blocks and compared as parsed JSON and bytes),
-and the page's HTML outside those blocks (the generation time masked). Any difference is
-listed.
+and the page's HTML outside those blocks (the generation time and the version masked). Any
+difference is listed.
 
     python benchmarks/bench_report_cpu.py [--runs 40] [--repeat 5] [--baseline-rev main]
                                           [--work DIR]
@@ -70,7 +70,9 @@ print("STEP " + json.dumps({"cpu_s": out, "page": step.output}))
 PARTS = ("import of statistics and report", "statistics", "report")
 BLOCK = re.compile(r'<script type="application/octet-stream" id="(payload-\w+)" '
                    r'data-encoding="deflate-raw\+(base85|base64)"([^>]*)>([^<]*)</script>')
-GENERATED = re.compile(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC")
+#: what differs between two builds of one page: the time, the version (a baseline extracted
+#: with git archive has none)
+GENERATED = re.compile(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC|brake_campaign [0-9][^<\"]*")
 
 
 def make_campaign(work: Path, n_runs: int) -> tuple[Path, Path]:
@@ -102,7 +104,7 @@ def step_once(campaign: Path, warehouse: Path, reports: Path, env: dict[str, str
 
 def page_content(path: Path) -> dict[str, Any]:
     """What a page shows: its figures and run specs (parsed), its series (bytes), its HTML
-    outside the data blocks (the generation time masked)."""
+    outside the data blocks (the generation time and the version masked)."""
     from brake_campaign.report.codec import decode
 
     html = path.read_text(encoding="utf-8")

@@ -160,17 +160,26 @@ def test_diagnostic_figures_flag_runs(runs):
     assert infl.layout.shapes[0].y0 == pytest.approx(4 / len(res))
 
 
-def test_subplots_are_plotly_s_grid_with_the_titles_in_place():
-    fig = F.subplots(2, 3, titles=["a", "", "c", "d"], horizontal_spacing=0.08,
-                     vertical_spacing=0.14)
-    ref = make_subplots(rows=2, cols=3, subplot_titles=["a", "", "c", "d"],
-                        horizontal_spacing=0.08, vertical_spacing=0.14).to_plotly_json()
+@pytest.mark.parametrize(("rows", "cols", "options"), [
+    (1, 1, {}), (1, 2, {"shared_yaxes": True, "horizontal_spacing": 0.06}),
+    (2, 3, {"shared_yaxes": True, "vertical_spacing": 0.16, "horizontal_spacing": 0.05}),
+    (3, 3, {"horizontal_spacing": 0.08, "vertical_spacing": 0.28 / 3}),
+    (4, 1, {"shared_xaxes": True, "vertical_spacing": 0.12 / 4 + 0.04}),
+    (3, 2, {"shared_xaxes": True, "shared_yaxes": True}),
+    (9, 1, {"vertical_spacing": 0.02, "row_heights": [1.3, 1, 1, 1, 1, 1, 1, 1, 2.2]}),
+    (7, 1, {"vertical_spacing": 0.16}),  # domains a rounding error outside [0, 1]
+])
+@pytest.mark.parametrize("titles", [(), ("a", "", "c <b>", "d")])
+def test_subplots_lay_out_the_grid_as_plotly_does(rows, cols, options, titles):
+    fig = F.subplots(rows, cols, titles=list(titles), **options)
+    ref = make_subplots(rows=rows, cols=cols, subplot_titles=list(titles) or None,
+                        **options).to_plotly_json()
     ref["layout"].pop("template")
-    assert fig == {"data": [], "layout": ref["layout"]}
-    fig["layout"]["xaxis"]["title"] = {"text": "changed"}  # a copy: the next one is clean
-    assert "title" not in F.subplots(2, 3, titles=["a", "", "c", "d"], horizontal_spacing=0.08,
-                                     vertical_spacing=0.14)["layout"]["xaxis"]
-    assert F.axis_ids(2, 3, cols=3) == ("x6", "y6") and F.axis_ids(1, 1) == ("x", "y")
+    assert json.loads(to_json_plotly(fig)) == json.loads(to_json_plotly(
+        {"data": [], "layout": ref["layout"]}))
+    last = "" if rows * cols == 1 else str(rows * cols)
+    assert F.axis_ids(rows, cols, cols) == (f"x{last}", f"y{last}")
+    assert f"xaxis{last}" in fig["layout"] and f"xaxis{rows * cols + 1}" not in fig["layout"]
 
 
 def test_day_lines_cross_every_drift_panel(runs):

@@ -3,9 +3,9 @@
 A figure is plotly's JSON schema as plain dicts (:data:`Figure`: ``{"data": [trace, ...],
 "layout": {...}}``, every trace with its ``type``), written straight into the page: building
 ``plotly.graph_objects`` validated every property on assignment, an eighth of the report
-step's CPU on a 40-run campaign (``benchmarks/bench_report_cpu.py``). The subplot grids still
-come from plotly's ``make_subplots`` (:func:`subplots`), once per grid shape; the tests
-validate every figure with ``plotly.graph_objects.Figure``.
+step's CPU on a 40-run campaign (``benchmarks/bench_report_cpu.py``). The subplot grids are
+computed as plotly's ``make_subplots`` computes them (:func:`subplots`; the tests compare the
+two); the tests validate every figure with ``plotly.graph_objects.Figure``.
 
 Every axis names its quantity and unit (``Braking distance [m]``). Strings that came from an
 input file (strategy names, run ids, test days) are HTML-escaped before plotly sees them:
@@ -23,13 +23,11 @@ import html
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import cache
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from markupsafe import Markup
-from plotly.subplots import make_subplots
 
 from brake_campaign.report.labels import unit_text
 
@@ -63,30 +61,69 @@ def figure(*traces: dict[str, Any]) -> Figure:
     return {"data": list(traces), "layout": {}}
 
 
-@cache
-def _grid_layout(rows: int, cols: int, titled: tuple[bool, ...],
-                 options: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
-    titles = [f"title {i}" if t else "" for i, t in enumerate(titled)] or None
-    fig = make_subplots(rows=rows, cols=cols, subplot_titles=titles, **dict(options))
-    layout = fig.to_plotly_json()["layout"]
-    layout.pop("template", None)
-    return layout
-
-
 def subplots(rows: int = 1, cols: int = 1, *, titles: Sequence[str] = (),
-             **options: Any) -> Figure:
-    """An empty figure on a grid of subplots, laid out by plotly's ``make_subplots``.
+             shared_xaxes: bool = False, shared_yaxes: bool = False,
+             horizontal_spacing: float | None = None, vertical_spacing: float | None = None,
+             row_heights: Sequence[float] | None = None) -> Figure:
+    """An empty figure on a grid of subplots, laid out as plotly's ``make_subplots`` lays it.
 
-    ``options`` are ``make_subplots``'s (``shared_xaxes``, ``vertical_spacing`` ...);
-    ``titles`` its ``subplot_titles``. The grid is made once per shape and copied.
+    The same arithmetic, written here because ``make_subplots`` builds the layout through
+    ``plotly.graph_objects``; the tests compare the two on many grids. Subplots are numbered
+    row by row from the top left (:func:`axis_ids`); shared x axes match the bottom row's,
+    shared y axes the first column's, and hide their tick labels; each title is centred above
+    its subplot.
+
+    Parameters
+    ----------
+    rows, cols : int
+    titles : sequence of str
+        One per subplot, in the order of the numbering ("" for none).
+    shared_xaxes, shared_yaxes : bool
+    horizontal_spacing, vertical_spacing : float, optional
+        Between subplots, as a fraction of the figure's width or height [1] (plotly's
+        defaults: 0.2 / cols, 0.3 / rows, 0.5 / rows with titles).
+    row_heights : sequence of float, optional
+        Relative heights of the rows, from the top [1].
     """
-    layout = copy.deepcopy(_grid_layout(rows, cols, tuple(bool(t) for t in titles),
-                                        tuple(sorted(options.items()))))
-    notes = iter(layout.get("annotations", ()))
-    for title in titles:
-        if title:
-            next(notes)["text"] = title
+    hs = 0.2 / cols if horizontal_spacing is None else horizontal_spacing
+    vs = (0.5 if titles else 0.3) / rows if vertical_spacing is None else vertical_spacing
+    widths = [(1.0 - hs * (cols - 1)) / cols] * cols
+    if row_heights is None:
+        heights = [(1.0 - vs * (rows - 1)) / rows] * rows
+    else:  # from the bottom, as plotly sums them
+        total = float(sum(row_heights))
+        heights = [(1.0 - vs * (rows - 1)) * (h / total) for h in reversed(row_heights)]
+    layout: dict[str, Any] = {}
+    notes = []
+    for r in range(rows):
+        up = rows - 1 - r  # rows below this one
+        y0 = sum(heights[:up]) + up * vs
+        y_domain = [_clip(y0), _clip(y0 + heights[up])]
+        for c in range(cols):
+            x0 = sum(widths[:c]) + c * hs
+            x_domain = [x0, x0 + widths[c]]
+            xa, ya = axis_ids(r + 1, c + 1, cols)
+            layout[f"xaxis{xa[1:]}"] = {"anchor": ya, "domain": x_domain}
+            layout[f"yaxis{ya[1:]}"] = {"anchor": xa, "domain": y_domain}
+            k = r * cols + c
+            if k < len(titles) and titles[k]:
+                notes.append({"y": y_domain[1], "xref": "paper", "x": sum(x_domain) / 2.0,
+                              "yref": "paper", "text": titles[k], "showarrow": False,
+                              "font": {"size": 16}, "xanchor": "center", "yanchor": "bottom"})
+            if shared_xaxes and r < rows - 1:
+                layout[f"xaxis{xa[1:]}"].update(matches=axis_ids(rows, c + 1, cols)[0],
+                                                showticklabels=False)
+            if shared_yaxes and c > 0:
+                layout[f"yaxis{ya[1:]}"].update(matches=axis_ids(r + 1, 1, cols)[1],
+                                                showticklabels=False)
+    if notes:
+        layout["annotations"] = notes
     return {"data": [], "layout": layout}
+
+
+def _clip(y: float) -> float:
+    """A domain bound a rounding error outside [0, 1] put back on its edge, as plotly does."""
+    return 0.0 if -0.01 < y < 0.0 else 1.0 if 1.0 < y < 1.01 else y
 
 
 def axis_ids(row: int, col: int, cols: int = 1) -> tuple[str, str]:

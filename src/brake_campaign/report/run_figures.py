@@ -29,11 +29,10 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from plotly.subplots import make_subplots
 
 from brake_campaign.process.forces.mu_slip import burckhardt
 from brake_campaign.report.downsample import RUN_TRACE_POINTS, downsample, pack16, step_points
-from brake_campaign.report.figures import COLORWAY, MUTED_COLOR, text
+from brake_campaign.report.figures import COLORWAY, MUTED_COLOR, subplots, text
 
 WHEELS: tuple[str, ...] = ("fl", "fr", "rl", "rr")
 WHEEL_COLORS = dict(zip(WHEELS, COLORWAY[:4], strict=True))
@@ -142,10 +141,8 @@ def find_derived(columns: list[str], key: str, wheel: str | None = None) -> str 
 @cache
 def _base_layout() -> dict[str, Any]:
     heights = [h for _, _, h in PANELS] + [MU_SLIP_HEIGHT]
-    fig = make_subplots(rows=MU_SLIP_ROW, cols=1, shared_xaxes=False, vertical_spacing=0.02,
-                        row_heights=[h / sum(heights) for h in heights])
-    layout = fig.to_plotly_json()["layout"]
-    layout.pop("template", None)
+    layout = subplots(MU_SLIP_ROW, 1, vertical_spacing=0.02,
+                      row_heights=[h / sum(heights) for h in heights])["layout"]
     last = len(PANELS)
     for i, (_, title, _) in enumerate(PANELS, start=1):
         layout[f"yaxis{'' if i == 1 else i}"]["title"] = {"text": title, "font": {"size": 11}}
