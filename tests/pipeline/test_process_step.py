@@ -73,3 +73,30 @@ def test_process_applies_the_campaigns_pipeline_toml_as_the_nightly_does(tmp_pat
     (root / "pipeline.toml").write_text("[process]\nmfdd_start_fracton = 0.6\n", encoding="utf-8")
     for command in ("ingest", "process"):
         assert main([command, str(root), "--warehouse", str(tmp_path / "wh3")]) == 2
+
+
+def test_a_runs_sheet_row_and_weather_are_those_of_its_own_start(tmp_path):
+    import pandas as pd
+
+    from brake_campaign.campaign.weather import weather_at
+    from brake_campaign.pipeline.context import load_context
+    from brake_campaign.pipeline.process_step import runsheet_row, weather_at_start
+
+    root, _ = write_example_campaign(tmp_path, n_runs=3, duration_s=8.0, seed=3)
+    ctx = load_context(root)
+    table = ctx.layout.runsheet.table
+    for i, run_id in enumerate(table["run_id"]):
+        row = runsheet_row(ctx, run_id)
+        assert row["run_id"] == run_id and row["start_utc"] == table["start_utc"].iloc[i]
+        alone = weather_at(ctx.weather, pd.DatetimeIndex([row["start_utc"]]))
+        # the first run interpolates every start at once, the others look theirs up
+        assert weather_at_start(ctx, row) == {c: float(alone[c].iloc[0])
+                                              for c in ("wind_speed_mps", "wind_dir_deg",
+                                                        "air_temp_degc", "air_pressure_hpa",
+                                                        "rel_humidity_pct")}
+    assert ctx.weather_at_starts is not None and len(ctx.weather_at_starts) == 3
+    assert runsheet_row(ctx, "r999") == {"run_id": "r999"}
+    # a row from elsewhere than the sheet: its own start
+    later = {"start_utc": table["start_utc"].iloc[0] + pd.Timedelta(seconds=30)}
+    alone = weather_at(ctx.weather, pd.DatetimeIndex([later["start_utc"]]))
+    assert weather_at_start(ctx, later)["air_temp_degc"] == float(alone["air_temp_degc"].iloc[0])

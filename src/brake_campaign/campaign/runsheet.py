@@ -38,6 +38,7 @@ import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import cached_property
 from os import PathLike
 from pathlib import Path
 from typing import Any
@@ -115,6 +116,18 @@ class RunSheet:
     def run_ids(self) -> list[str]:
         """Run ids of the table, in file order."""
         return self.table["run_id"].tolist()
+
+    def row_position(self, run_id: str) -> int | None:
+        """Position in :attr:`table` of ``run_id``'s first row, None where it has none (the
+        positions are found once per sheet: every run of a campaign asks)."""
+        return self._positions.get(run_id)
+
+    @cached_property
+    def _positions(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for i, run_id in enumerate(self.table["run_id"].tolist()):
+            out.setdefault(run_id, i)
+        return out
 
     def clean(self) -> pd.DataFrame:
         """The rows of runs without problems."""

@@ -42,6 +42,10 @@ class CampaignContext:
     notes: list[str]
     #: the campaign's vehicle.toml, or the documented default vehicle (Table 3.1)
     vehicle: VehicleConfig = dataclasses.field(default_factory=default_vehicle)
+    #: the weather log at every start of the run sheet, by start, once a run has asked
+    #: (:func:`~brake_campaign.pipeline.process_step.weather_at_start`)
+    weather_at_starts: dict[pd.Timestamp, dict[str, float]] | None = dataclasses.field(
+        default=None, repr=False, compare=False)
 
     @property
     def config(self) -> CampaignConfig:

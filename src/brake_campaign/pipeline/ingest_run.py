@@ -262,11 +262,13 @@ MAX_START_GAP_S = 600.0
 def start_mismatch(ctx: CampaignContext, run_id: str, recorded: datetime | None) -> str:
     """A note when the run sheet's start of ``run_id`` is more than :data:`MAX_START_GAP_S`
     from the recording's start ``recorded`` (empty otherwise, or where either is unknown)."""
-    table = ctx.layout.runsheet.table
-    rows = table[table["run_id"] == run_id]
-    if recorded is None or rows.empty or pd.isna(rows["start_utc"].iloc[0]):
+    position = ctx.layout.runsheet.row_position(run_id)
+    if recorded is None or position is None:
         return ""
-    sheet = pd.Timestamp(rows["start_utc"].iloc[0]).tz_convert("UTC")
+    start = ctx.layout.runsheet.table["start_utc"].iloc[position]
+    if pd.isna(start):
+        return ""
+    sheet = pd.Timestamp(start).tz_convert("UTC")
     gap_s = (pd.Timestamp(recorded).tz_convert("UTC") - sheet).total_seconds()
     if abs(gap_s) <= MAX_START_GAP_S:
         return ""

@@ -37,22 +37,44 @@ def held_constant_windows(ctx: CampaignContext) -> dict[str, Any]:
 
 
 def runsheet_row(ctx: CampaignContext, run_id: str) -> dict[str, Any]:
-    table = ctx.layout.runsheet.table
-    rows = table[table["run_id"] == run_id]
-    if rows.empty:
+    """The run's (first) run-sheet row, None for its missing values; ``{"run_id": run_id}``
+    for a run the sheet has no row of."""
+    sheet = ctx.layout.runsheet
+    position = sheet.row_position(run_id)
+    if position is None:
         return {"run_id": run_id}
-    return {k: (None if pd.isna(v) else v) for k, v in rows.iloc[0].items()}
+    return {k: (None if pd.isna(v) else v) for k, v in sheet.table.iloc[position].items()}
 
 
 def weather_at_start(ctx: CampaignContext, row: dict[str, Any]) -> dict[str, Any] | None:
-    """The weather log's values at the run start, or None without a log or a start time."""
+    """The weather log's values at the run start, or None without a log or a start time.
+
+    The log is interpolated at every start of the run sheet at once, the first time a run of
+    the campaign asks (the same values as one start at a time: each is interpolated on its
+    own), and kept with the campaign's context.
+    """
     start = row.get("start_utc")
     if ctx.weather is None or start is None:
         return None
+    at = pd.Timestamp(start)
+    starts = ctx.weather_at_starts
+    if starts is None:
+        table = ctx.layout.runsheet.table
+        times = pd.DatetimeIndex(table["start_utc"].dropna().unique())
+        starts = ctx.weather_at_starts = _weather_at(ctx.weather, times)
+    if at not in starts:  # a row from elsewhere than the sheet
+        return _weather_at(ctx.weather, pd.DatetimeIndex([at]))[at]
+    return dict(starts[at])
+
+
+def _weather_at(weather: pd.DataFrame, times: pd.DatetimeIndex
+                ) -> dict[pd.Timestamp, dict[str, float]]:
+    """The weather columns at each of ``times``."""
     with _warnings.catch_warnings():
         _warnings.simplefilter("ignore", WeatherCoverageWarning)  # NaN values say it
-        values = weather_at(ctx.weather, pd.DatetimeIndex([pd.Timestamp(start)]))
-    return {c: float(values[c].iloc[0]) for c in values.columns if c in WEATHER_COLUMNS}
+        values = weather_at(weather, times)
+    columns = [c for c in values.columns if c in WEATHER_COLUMNS]
+    return {at: {c: float(values[c].iloc[i]) for c in columns} for i, at in enumerate(times)}
 
 
 def _units(derived: pd.DataFrame) -> dict[str, str]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -73,9 +74,9 @@ class RunInputs:
         """Number of samples."""
         return int(self.t.size)
 
-    @property
+    @cached_property
     def dt(self) -> float:
-        """Median sample interval [s]."""
+        """Median sample interval [s] (computed once: every step reads it)."""
         return float(np.median(np.diff(self.t)))
 
     @property
