@@ -66,6 +66,30 @@ def test_front_end_edges_are_within_a_tenth_of_a_millisecond_where_midpoints_are
     assert 0.8 <= np.mean(within) <= 1.0      # the stated uncertainties are of the right size
 
 
+@pytest.mark.parametrize("free_ramp", [True, False])
+def test_the_residuals_of_all_pulses_at_once_fit_as_the_loop_over_them_to_the_bit(
+        free_ramp, monkeypatch):
+    from brake_campaign.process.speed import edge_frontend
+
+    o = ProcessOptions()
+    runs = list(_runs(8, seed=5))
+    prior = dict(tau_prior_s=o.light_barrier_tau_s, tau_prior_u_s=o.light_barrier_tau_u_s)
+    # a held ramp where the pulses have it: the one a fit with a free ramp finds
+    ramps = [fit_edges(t, x, find_pulses(t, x, o), ramp_s=o.light_barrier_beam_width_m / v,
+                       ramp_u_s=o.light_barrier_beam_width_u_m / v, **prior).ramp_s
+             for t, x, v, _ in runs]
+    fits = {}
+    for at_once in (True, False):
+        monkeypatch.setattr(edge_frontend, "_AT_ONCE", at_once)
+        fits[at_once] = [fit_edges(
+            t, x, find_pulses(t, x, o),
+            ramp_s=o.light_barrier_beam_width_m / v if free_ramp else ramp,
+            ramp_u_s=o.light_barrier_beam_width_u_m / v if free_ramp else 0.0, **prior)
+            for (t, x, v, _), ramp in zip(runs, ramps, strict=True)]
+    assert all(f.problem == "" for f in fits[True])
+    assert repr(fits[True]) == repr(fits[False])  # every float to its last bit
+
+
 def test_a_pulse_with_missing_samples_is_not_fitted():
     o = ProcessOptions()
     t, x, v, _ = next(_runs(1, seed=4))

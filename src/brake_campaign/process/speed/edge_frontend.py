@@ -45,6 +45,9 @@ from brake_campaign.process.speed.events import Pulse
 
 #: samples before a pulse's first sample and after its last that the fit uses
 _BEFORE, _AFTER = 4, 6
+#: the fit's residuals for all pulses at once (False: the loop over the pulses, which the tests
+#: hold them to, bit for bit)
+_AT_ONCE = True
 
 
 def ramp_response(t: np.ndarray, t_start: float, duration_s: float, tau_s: float) -> np.ndarray:
@@ -145,9 +148,20 @@ def fit_edges(time_s: np.ndarray, light_barrier_v: np.ndarray, pulses: list[Puls
     free_ramp = ramp_u_s > 0
     k0 = 2 if free_ramp else 1     # q = [tau, (ramp), low_1, amp_1, on_1, off_1, low_2, ...]
 
+    # the pulses' samples side by side, twice (for the rising and the falling edges), for
+    # residuals computed for all pulses at once
+    pulse_of = np.concatenate([np.full(sl.stop - sl.start, j)
+                               for j, (sl, *_) in enumerate(segs)])
+    edge_of = np.concatenate((pulse_of, pulse_of + len(segs)))
+    tt_twice = np.tile(np.concatenate([seg[2] for seg in segs]), 2)
+    x_all = np.concatenate([x[seg[0]] for seg in segs])
+    n_all = x_all.size
+
     def residuals(q: np.ndarray) -> np.ndarray:
         tau = q[0] * ms
         ramp = q[1] * ms if free_ramp else ramp_s
+        if _AT_ONCE and tau > 0 and ramp > 0:
+            return residuals_at_once(q, tau, ramp)
         out = []
         for j, (sl, _, tt, _, _, _) in enumerate(segs):
             low, amp, t_on, t_off = q[k0 + 4 * j:k0 + 4 + 4 * j]
@@ -155,6 +169,23 @@ def fit_edges(time_s: np.ndarray, light_barrier_v: np.ndarray, pulses: list[Puls
                                  - ramp_response(tt, t_off * ms - ramp / 2, ramp, tau))
             out.append(model - x[sl])
         out.append(np.array([sigma * (tau - tau_prior_s) / tau_prior_u_s]))
+        if free_ramp:
+            out.append(np.array([sigma * (ramp - ramp_s) / ramp_u_s]))
+        return np.concatenate(out)
+
+    def residuals_at_once(q: np.ndarray, tau: float, ramp: float) -> np.ndarray:
+        """The residuals as the loop over the pulses gives them, bit for bit: the same
+        operations on each sample (:func:`ramp_response` for ``tau``, ``ramp`` > 0), on all
+        pulses' samples and both edges at once (a fit evaluates them some 90 times)."""
+        low, amp, t_on, t_off = q[k0:].reshape(-1, 4).T
+        u = tt_twice - (np.concatenate((t_on, t_off)) * ms - ramp / 2)[edge_of]
+        rise = np.maximum(u, 0.0)
+        rise = rise + tau * np.expm1(-rise / tau)
+        fall = np.maximum(u - ramp, 0.0)
+        fall = fall + tau * np.expm1(-fall / tau)
+        response = (rise - fall) / ramp
+        model = low[pulse_of] + amp[pulse_of] * (response[:n_all] - response[n_all:])
+        out = [model - x_all, np.array([sigma * (tau - tau_prior_s) / tau_prior_u_s])]
         if free_ramp:
             out.append(np.array([sigma * (ramp - ramp_s) / ramp_u_s]))
         return np.concatenate(out)
