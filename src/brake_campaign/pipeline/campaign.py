@@ -40,6 +40,7 @@ import pandas as pd
 
 from brake_campaign.campaign.config import CampaignConfig
 from brake_campaign.core.blas_threads import one_blas_thread
+from brake_campaign.core.heap import keep_freed_memory
 from brake_campaign.errors import (
     BrakeCampaignError,
     WarehouseError,
@@ -108,8 +109,11 @@ def do_run(ctx: CampaignContext, run_id: str, writer: WarehouseWriter, *,
     ``process_options`` (from the pipeline config) are handed to the process step as
     ``options=``; None leaves the step's defaults. ``low_memory``: store the signals before
     processing, in this thread (see the module docs). Returns once the run's files are on
-    disk.
+    disk. Unless ``low_memory``, the process keeps the memory a run frees for the next
+    (:func:`~brake_campaign.core.heap.keep_freed_memory`).
     """
+    if not low_memory:
+        keep_freed_memory()
     with helper_thread(low_memory) as helper:
         return finish_run(start_run(ctx, run_id, writer, helper, process=process,
                                     process_options=process_options), writer)
@@ -199,7 +203,8 @@ def run_campaign(campaign_dir: str | PathLike[str], warehouse_root: str | PathLi
     low_memory : bool
         One run's data in memory at a time: hash, read, store and process each run in turn
         in this thread, without overlapping the store with the next run's read (slower; see
-        the module docs).
+        the module docs). Otherwise the process keeps up to 128 MB of the memory a run frees
+        for the next run (:func:`~brake_campaign.core.heap.keep_freed_memory`).
 
     Returns
     -------
@@ -287,6 +292,8 @@ def _run_locked(ctx: CampaignContext, writer: WarehouseWriter, *, process: bool,
         except Exception as err:  # a store that failed: the run fails, the rest go on
             done(_defect(run.outcome.run_id, err))
 
+    if not low_memory:
+        keep_freed_memory()  # what a run frees, the next one takes (core/heap.py)
     pending: RunInFlight | None = None  # the previous run, stored while this one is read
     with helper_thread(low_memory) as helper:
         for run_id in run_ids:
