@@ -86,7 +86,11 @@ class ColumnSpec:
         return DTYPES[self.dtype].pandas
 
 
+@cache
 def _load_toml(name: str) -> dict:
+    """A schema file, parsed once per process: ``tables.toml`` (107 kB, about 17 ms of CPU
+    for tomllib) is read by :func:`tables` and by :func:`table_columns` for every table.
+    Callers only read it; each builds objects of its own."""
     path = resource_dir("data_schema") / name
     try:
         with path.open("rb") as fh:
