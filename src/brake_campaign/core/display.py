@@ -11,10 +11,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from functools import cache
+from typing import TYPE_CHECKING
 
-import jinja2
 import pandas as pd
 from markupsafe import Markup
+
+if TYPE_CHECKING:
+    import jinja2
 
 #: rows of a table a display shows before it says how many more there are
 MAX_ROWS = 30
@@ -33,6 +36,11 @@ _TEMPLATE = """\
 
 @cache
 def _template() -> jinja2.Template:
+    # only a notebook renders a display: the warehouse reader, which every process of a
+    # night imports, does not load Jinja for it
+    # start-up: +18 ms CPU if at the top (after pandas, median of 3 fresh processes)
+    import jinja2
+
     env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
     return env.from_string(_TEMPLATE)
 
