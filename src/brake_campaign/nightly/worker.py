@@ -23,7 +23,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from brake_campaign.core import iir
+from brake_campaign.core import iir, schema
 from brake_campaign.core.atomic import remove_file
 from brake_campaign.core.failpoints import failpoint
 from brake_campaign.errors import BrakeCampaignError, WarehouseWriteError, WorkerMismatchError
@@ -80,14 +80,27 @@ def _check_code(task: RunTask) -> None:
 def warm_up() -> None:
     """Pay the per-run path's first-use costs now, on inputs of a few bytes: numba and its
     compiled kernels (the rim parse, the section and transfer-function filters, the tire's
-    effective load, the profile of the μ-slip peak) and
-    scipy.optimize (the mu-slip fit of the process step). The fork server calls it
-    (:mod:`brake_campaign.nightly.preload`) so that every worker starts warm."""
-    # start-up: +185 ms CPU if at the top (bench_startup.py --lazy-imports)
+    effective load, the profile of the μ-slip peak), scipy.optimize (the mu-slip fit of the
+    process step), the process step's code (which ``do_run`` imports at a worker's first
+    run), scipy.interpolate (the smoothing of a measured rim response; the report's
+    statistics import it too) and the warehouse's table schemas. The fork server calls it
+    (:mod:`brake_campaign.nightly.preload`) so that every worker starts warm: what a worker
+    would load at its first run is loaded once a night, not once per worker."""
+    # each alone, if at the top (bench_startup.py --lazy-imports, least of 3, load average 5):
+    # start-up: +309 ms CPU if at the top
+    import scipy.interpolate  # noqa: F401
+
+    # start-up: +290 ms CPU if at the top
     import scipy.optimize  # noqa: F401
 
-    # start-up: +158 ms CPU if at the top (bench_startup.py --lazy-imports)
+    # start-up: +509 ms CPU if at the top (scipy.optimize included)
+    import brake_campaign.pipeline.process_step  # noqa: F401
+
+    # start-up: +212 ms CPU if at the top (numba)
     from brake_campaign.ingest.rim_csv import numbers
+
+    for table in schema.tables():
+        schema.table_columns(table)
 
     numbers.parse_block(b"0,0;1,5\n0,0004;-2,5\n", 0,
                         {0: np.dtype(np.float64), 1: np.dtype(np.float32)}, 2)
