@@ -108,6 +108,8 @@ def warm_up() -> None:
     iir.sosfiltfilt(sos, np.zeros(40), padlen=9)
     iir.lfilter([0.5], [1.0, -0.5], np.zeros(4), [0.0])
     effective_load(np.zeros(4), np.ones(4), 0.002, np.ones(2), np.ones(2))
+    # and for a strided load (a decimated row, as the μ-slip step's): the kernel's other type
+    effective_load(np.zeros(8)[::2], np.ones(4), 0.002, np.ones(2), np.ones(2))
     mu_profile(np.ones(2), np.ones(2), np.ones(2), np.ones(2), 1.0)
 
 
