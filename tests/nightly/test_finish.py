@@ -9,9 +9,14 @@ import subprocess
 import sys
 
 import pytest
+import scipy.linalg  # noqa: F401  (its OpenBLAS is one of those limited)
+from threadpoolctl import threadpool_info, threadpool_limits
 
 from brake_campaign.core.failpoints import ENV
+from brake_campaign.nightly import finish
 from brake_campaign.nightly.batch import run_nightly
+from brake_campaign.nightly.finish import StepsJob
+from brake_campaign.nightly.result import StepResult
 from brake_campaign.nightly.state import control_dir
 from nightly_helpers import assert_same_warehouse, example_root
 
@@ -71,6 +76,26 @@ def test_a_step_worker_that_dies_fails_its_campaigns_steps_only(root_and_clean, 
     assert {c.campaign_id: c.steps["report"][:4] for c in again.campaigns} == {
         "camp_a": "done", "camp_b": "unch"}
     assert_same_warehouse(clean, wh)
+
+
+def test_a_campaigns_steps_run_on_one_blas_thread(monkeypatch):
+    seen = []
+
+    def step(name, job, comparisons):  # what each step sees, instead of its work
+        seen.append({lib["filepath"]: lib["num_threads"] for lib in threadpool_info()
+                     if lib["user_api"] == "blas"})
+        return StepResult("done", name)
+
+    monkeypatch.setattr(finish, "_run_step", step)
+    job = StepsJob("camp_t", "wh", "reports", ("stats", "report"), {}, "hard", None)
+    with threadpool_limits(limits=2, user_api="blas"):  # as on a 2-core machine, any machine
+        done = finish.run_steps_job(job)
+        after = {lib["filepath"]: lib["num_threads"] for lib in threadpool_info()
+                 if lib["user_api"] == "blas"}
+    assert [(s, r.note) for s, r, _ in done.results] == [("stats", "stats"),
+                                                        ("report", "report")]
+    assert len(seen) == 2 and all(s and set(s.values()) == {1} for s in seen)
+    assert set(after.values()) == {2}  # the limits given back
 
 
 @pytest.mark.slow

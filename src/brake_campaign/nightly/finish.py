@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from brake_campaign.core.atomic import remove_file
+from brake_campaign.core.blas_threads import one_blas_thread
 from brake_campaign.core.failpoints import failpoint
 from brake_campaign.core.gc_pause import collector_paused
 from brake_campaign.errors import WarehouseError
@@ -98,17 +99,22 @@ class StepsDone:
 
 def run_steps_job(job: StepsJob) -> StepsDone:
     """Run a campaign's statistics and/or report; a step's failure is its result, never an
-    exception. The report gets the comparisons the statistics made in the same job."""
+    exception. The report gets the comparisons the statistics made in the same job. Numpy's
+    and scipy's BLAS run on one thread meanwhile
+    (:func:`~brake_campaign.core.blas_threads.one_blas_thread`, as for a run): the night's
+    parallelism is its processes, and a step's model fits are too small to gain from a second
+    thread, whose waiting only spins."""
     failpoint(f"step-worker:{job.campaign_id}")
     done = StepsDone(job.campaign_id)
     comparisons: dict[str, Any] = {}
-    for step in job.steps:
-        t0 = time.perf_counter()
-        res = _run_step(step, job, comparisons)
-        if step == "stats":
-            comparisons = res.comparisons
-        done.results.append((step, dataclasses.replace(res, comparisons={}),
-                             time.perf_counter() - t0))
+    with one_blas_thread():
+        for step in job.steps:
+            t0 = time.perf_counter()
+            res = _run_step(step, job, comparisons)
+            if step == "stats":
+                comparisons = res.comparisons
+            done.results.append((step, dataclasses.replace(res, comparisons={}),
+                                 time.perf_counter() - t0))
     return done
 
 
