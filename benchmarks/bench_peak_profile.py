@@ -18,12 +18,12 @@ import time
 import numpy as np
 
 from brake_campaign.process.forces.peak_profile import (
-    C2_GRID,
     CHI2_95,
-    SLIP_GRID,
+    PEAK_PER_C1,
     _interval,
     mu_interval,
     mu_profile,
+    pair_sums,
 )
 
 
@@ -32,17 +32,8 @@ def pairs(seed: int = 3) -> tuple:
     s = np.abs(rng.normal(0.12, 0.06, 800)).clip(0.0, 1.0)
     c1, c2, top = 1.28, 24.0, 0.17
     y = c1 * (1 - np.exp(-c2 * s)) - c1 * c2 * np.exp(-c2 * top) * s + rng.normal(0, 0.02, s.size)
-    a = 1.0 - np.exp(-np.outer(s, C2_GRID))
-    ay, aa, a_s = a.T @ y, np.einsum("ij,ij->j", a, a), a.T @ s
-    b = C2_GRID[None, :] * np.exp(-np.outer(SLIP_GRID, C2_GRID))
-    gy = ay[None, :] - b * float(s @ y)
-    gg = aa[None, :] - 2.0 * b * a_s[None, :] + b * b * float(s @ s)
-    yy = float(y @ y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c = gy / gg
-        ssr = np.where((c > 0) & (gg > 0), yy - gy * c, np.inf)
-    e = np.exp(-np.outer(SLIP_GRID, C2_GRID))
-    h = (1.0 - e) - C2_GRID[None, :] * SLIP_GRID[:, None] * e
+    _, _, gy, gg, yy, c, ssr = pair_sums(s, y)
+    h = PEAK_PER_C1
     ok = np.isfinite(ssr) & (h > 0)
     i0 = np.unravel_index(np.argmin(ssr), ssr.shape)
     best = float(c[i0] * h[i0])

@@ -6,14 +6,14 @@ import pytest
 
 from brake_campaign.process.forces.mu_slip import burckhardt, burckhardt_peak
 from brake_campaign.process.forces.peak_profile import (
-    C2_GRID,
     CHI2_95,
+    PEAK_PER_C1,
     POOLED_GRID,
-    SLIP_GRID,
     _interval,
     integrated_autocorrelation,
     mu_interval,
     mu_profile,
+    pair_sums,
     peak_profile,
     pooled_interval,
 )
@@ -99,17 +99,8 @@ def test_mu_interval_is_the_full_profiles_to_the_last_bit(seed):
     c1, c2 = rng.uniform(0.8, 1.3), rng.uniform(10.0, 60.0)
     y = c1 * (1 - np.exp(-c2 * s)) - c1 * c2 * np.exp(-c2 * top) * s
     y = y + rng.normal(0.0, rng.uniform(0.005, 0.1), n)
-    a = 1.0 - np.exp(-np.outer(s, C2_GRID))
-    ay, aa, a_s = a.T @ y, np.einsum("ij,ij->j", a, a), a.T @ s
-    sy, ss, yy = float(s @ y), float(s @ s), float(y @ y)
-    b = C2_GRID[None, :] * np.exp(-np.outer(SLIP_GRID, C2_GRID))
-    gy = ay[None, :] - b * sy
-    gg = aa[None, :] - 2.0 * b * a_s[None, :] + b * b * ss
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c = gy / gg
-        ssr = np.where((c > 0) & (gg > 0), yy - gy * c, np.inf)
-    e = np.exp(-np.outer(SLIP_GRID, C2_GRID))
-    h = (1.0 - e) - C2_GRID[None, :] * SLIP_GRID[:, None] * e
+    _, _, gy, gg, yy, c, ssr = pair_sums(s, y)
+    h = PEAK_PER_C1
     finite = np.isfinite(ssr) & (h > 0)
     ssr_min = float(ssr.min())
     scale = ssr_min / (n - 3) * rng.uniform(1.0, 80.0)

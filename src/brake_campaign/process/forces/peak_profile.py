@@ -44,6 +44,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -58,6 +59,11 @@ POOLED_GRID = (0.03, 0.04, *(round(0.05 + 0.01 * i, 2) for i in range(21)), 0.30
                1.00)
 #: Δχ² of a two-sided 95 % interval (one parameter)
 CHI2_95 = 3.841
+#: a curve's value at its peak per unit c1 on the (λ*, c2) grid [1]:
+#: ``h = (1 − e^(−c2 λ*)) − c2 λ* e^(−c2 λ*)``, so that ``μ_max = c1 h``
+_E = np.exp(-np.outer(SLIP_GRID, C2_GRID))
+PEAK_PER_C1 = (1.0 - _E) - C2_GRID[None, :] * SLIP_GRID[:, None] * _E
+del _E
 
 
 def profile_column(wheel: str, slip: float) -> str:
@@ -136,16 +142,7 @@ def peak_profile(slip: np.ndarray, mu: np.ndarray, *, max_points: int = 800) -> 
         idx = np.linspace(0, s.size - 1, max_points).astype(np.int64)
         s, y = s[idx], y[idx]
     n = s.size
-    a = 1.0 - np.exp(-np.outer(s, C2_GRID))             # (n, c2)
-    ay, aa, a_s = a.T @ y, np.einsum("ij,ij->j", a, a), a.T @ s
-    sy, ss, yy = float(s @ y), float(s @ s), float(y @ y)
-    # b(λ*, c2) = c2 exp(−c2 λ*): the shape g = a − b s
-    b = C2_GRID[None, :] * np.exp(-np.outer(SLIP_GRID, C2_GRID))   # (λ*, c2)
-    gy = ay[None, :] - b * sy
-    gg = aa[None, :] - 2.0 * b * a_s[None, :] + b * b * ss
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c1 = gy / gg
-        ssr = np.where((c1 > 0) & (gg > 0), yy - gy * c1, np.inf)
+    a, b, gy, gg, yy, c1, ssr = pair_sums(s, y)
     j_best = np.argmin(ssr, axis=1)
     prof = ssr[np.arange(SLIP_GRID.size), j_best]
     i0 = int(np.argmin(prof))
@@ -159,9 +156,7 @@ def peak_profile(slip: np.ndarray, mu: np.ndarray, *, max_points: int = 800) -> 
     dchi2 = (prof - ssr_min) / scale
     fine = np.linspace(SLIP_GRID[0], SLIP_GRID[-1], 8000)
     slip_lo, slip_hi = _interval(fine, _hermite(SLIP_GRID, dchi2, fine), CHI2_95)
-    # μ_max: its value at the peak per unit c1, h = (1 − e^(−c2 λ*)) − c2 λ* e^(−c2 λ*)
-    e = np.exp(-np.outer(SLIP_GRID, C2_GRID))
-    h = (1.0 - e) - C2_GRID[None, :] * SLIP_GRID[:, None] * e
+    h = PEAK_PER_C1
     mu_best = float(c1[i0, j0] * h[i0, j0])
     finite = np.isfinite(ssr) & (h > 0)
     grid = mu_best + np.linspace(-0.25, 0.25, 201) * max(abs(mu_best), 0.1)
@@ -169,6 +164,38 @@ def peak_profile(slip: np.ndarray, mu: np.ndarray, *, max_points: int = 800) -> 
                                ssr_min, scale)
     at = np.interp(np.asarray(POOLED_GRID), SLIP_GRID, dchi2)
     return PeakProfile(slip_lo, slip_hi, mu_lo, mu_hi, tuple(float(x) for x in at), tau)
+
+
+class PairSums(NamedTuple):
+    """One run's least-squares sums on the (λ*, c2) grid (module docs) [1]: ``a`` the shape's
+    first term ``1 − e^(−c2 λ)`` per pair of the run and c2, ``b`` its slope
+    ``c2 e^(−c2 λ*)`` per (λ*, c2), ``gy`` and ``gg`` the shape's products with μ and with
+    itself, ``yy`` the sum of μ², ``c1`` the best c1 and ``ssr`` its residual sum of squares
+    per (λ*, c2) (inf where that c1 is not positive)."""
+
+    a: np.ndarray
+    b: np.ndarray
+    gy: np.ndarray
+    gg: np.ndarray
+    yy: float
+    c1: np.ndarray
+    ssr: np.ndarray
+
+
+def pair_sums(s: np.ndarray, y: np.ndarray) -> PairSums:
+    """The sums of :class:`PairSums` from the run's slips ``s`` and friction coefficients
+    ``y`` [1] (the pairs :func:`peak_profile` keeps)."""
+    a = 1.0 - np.exp(-np.outer(s, C2_GRID))             # (n, c2)
+    ay, aa, a_s = a.T @ y, np.einsum("ij,ij->j", a, a), a.T @ s
+    sy, ss, yy = float(s @ y), float(s @ s), float(y @ y)
+    # b(λ*, c2) = c2 exp(−c2 λ*): the shape g = a − b s
+    b = C2_GRID[None, :] * np.exp(-np.outer(SLIP_GRID, C2_GRID))   # (λ*, c2)
+    gy = ay[None, :] - b * sy
+    gg = aa[None, :] - 2.0 * b * a_s[None, :] + b * b * ss
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c1 = gy / gg
+        ssr = np.where((c1 > 0) & (gg > 0), yy - gy * c1, np.inf)
+    return PairSums(a, b, gy, gg, yy, c1, ssr)
 
 
 def mu_interval(mu_max: np.ndarray, h: np.ndarray, gy: np.ndarray, gg: np.ndarray, yy: float,
