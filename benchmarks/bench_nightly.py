@@ -111,6 +111,8 @@ print("NIGHT " + json.dumps({
 
 
 #: the CPU time of one process role of a night, measured part by part in a fresh process
+#: (the step worker's: its reports folder a fourth argument, the page's path printed; also
+#: ``bench_report_cpu.py``'s)
 BUDGET = """
 import json, sys, time, warnings
 from pathlib import Path
@@ -151,11 +153,12 @@ else:
         runs = open_warehouse(wh).runs_of(p.campaign_id)
         return run_stats(wh, p.campaign_id, runs, options, p.layout.config.baseline_strategy)
     res = part("statistics", stats)
+    reports = Path(sys.argv[4]) if len(sys.argv) > 4 else wh / "reports"
     def report():
         from brake_campaign.nightly.report_step import run_report
-        run_report(wh, p.campaign_id, wh / "reports", config=p.layout.config,
-                   responses=options["responses"], comparisons=res.comparisons)
-    part("report", report)
+        return run_report(wh, p.campaign_id, reports, config=p.layout.config,
+                          responses=options["responses"], comparisons=res.comparisons)
+    print("PAGE " + str(part("report", report).output))
 print("BUDGET " + json.dumps(out))
 """
 ROLES = ("driver", "fork server", "runs", "step worker")

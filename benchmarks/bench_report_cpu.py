@@ -33,40 +33,8 @@ from pathlib import Path
 from typing import Any
 
 from baseline_rev import extract_baseline  # benchmarks/, beside this script
+from bench_nightly import BUDGET  # a night's part in a fresh process: the step worker's here
 
-#: the step worker's part of a night, timed part by part in a fresh process
-STEP = """
-import json, sys, time, warnings
-from pathlib import Path
-warnings.simplefilter("ignore")
-campaign, wh, reports = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
-from brake_campaign.nightly.plan import plan_campaign
-from brake_campaign.pipeline.config import load_pipeline
-p = plan_campaign(campaign, wh, load_pipeline(None))
-out = {}
-def part(name, fn):
-    c = time.process_time()
-    value = fn()
-    out[name] = time.process_time() - c
-    return value
-def imports():
-    import brake_campaign.nightly.report_step, brake_campaign.nightly.stats_step
-    import brake_campaign.report
-part("import of statistics and report", imports)
-options = p.pipeline.step_config("stats")
-def stats():
-    from brake_campaign.nightly.stats_step import run_stats
-    from brake_campaign.warehouse import open_warehouse
-    runs = open_warehouse(wh).runs_of(p.campaign_id)
-    return run_stats(wh, p.campaign_id, runs, options, p.layout.config.baseline_strategy)
-res = part("statistics", stats)
-def report():
-    from brake_campaign.nightly.report_step import run_report
-    return run_report(wh, p.campaign_id, reports, config=p.layout.config,
-                      responses=options["responses"], comparisons=res.comparisons)
-step = part("report", report)
-print("STEP " + json.dumps({"cpu_s": out, "page": step.output}))
-"""
 PARTS = ("import of statistics and report", "statistics", "report")
 BLOCK = re.compile(r'<script type="application/octet-stream" id="(payload-\w+)" '
                    r'data-encoding="deflate-raw\+(base85|base64)"([^>]*)>([^<]*)</script>')
@@ -96,10 +64,12 @@ def make_campaign(work: Path, n_runs: int) -> tuple[Path, Path]:
 def step_once(campaign: Path, warehouse: Path, reports: Path, env: dict[str, str]
               ) -> dict[str, Any]:
     """One step worker's night in a fresh process: CPU seconds per part and the page."""
-    res = subprocess.run([sys.executable, "-c", STEP, str(campaign), str(warehouse),
-                          str(reports)], env=env, capture_output=True, text=True, check=True)
-    line = next(x for x in res.stdout.splitlines() if x.startswith("STEP "))
-    return dict(json.loads(line[5:]))
+    res = subprocess.run([sys.executable, "-c", BUDGET, "step worker", str(campaign),
+                          str(warehouse), str(reports)], env=env, capture_output=True,
+                         text=True, check=True)
+    lines = res.stdout.splitlines()
+    cpu = json.loads(next(x for x in lines if x.startswith("BUDGET "))[7:])
+    return {"cpu_s": cpu, "page": next(x for x in lines if x.startswith("PAGE "))[5:]}
 
 
 def page_content(path: Path) -> dict[str, Any]:
